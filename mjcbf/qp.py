@@ -20,6 +20,7 @@ import math
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import piqp
 
@@ -87,7 +88,7 @@ def assemble(u_ref: np.ndarray, k_u: float, soft: Rows, soft_weights: np.ndarray
 
 def build_problem(u_ref: np.ndarray, k_u: float, G_soft: np.ndarray, h_soft: np.ndarray,
                   soft_weights: np.ndarray, G_hard: np.ndarray, h_hard: np.ndarray) -> Problem:
-    """:func:`assemble` on plain arrays (no :class:`Rows`), for the hot loop.
+    """:func:`assemble` on plain arrays (no :class:`Rows`).
 
     ``P`` and ``G`` are built Fortran-ordered, as PIQP takes them, so the
     solver call copies nothing.
@@ -96,40 +97,89 @@ def build_problem(u_ref: np.ndarray, k_u: float, G_soft: np.ndarray, h_soft: np.
         u_ref: (nu,). k_u: Tracking weight. G_soft: (m, nu). h_soft: (m,).
         soft_weights: (m,). G_hard: (r, nu). h_hard: (r,).
     """
+    f = _f64
+    return build_problem_blocks(f(u_ref), k_u, (f(G_soft),), (f(h_soft),), (f(soft_weights),),
+                                (f(G_hard),), (f(h_hard),))
+
+
+def build_problem_blocks(u_ref: np.ndarray, k_u: float, G_soft: tuple, h_soft: tuple,
+                         w_soft: tuple, G_hard: tuple, h_hard: tuple) -> Problem:
+    """:func:`build_problem` with the soft and hard rows given as tuples of
+    blocks (stacked in order), for the controller's hot loop: one compiled
+    call instead of a dozen array operations per QP.
+
+    Args:
+        u_ref: (nu,) float64. k_u: Tracking weight.
+        G_soft, h_soft, w_soft: Tuples of C-contiguous float64 blocks (m_b, nu),
+            (m_b,), (m_b,). G_hard, h_hard: Tuples of blocks (r_b, nu), (r_b,).
+    """
     nu = u_ref.shape[0]
-    m = h_soft.shape[0]
-    n = nu + m
+    m = sum(h.shape[0] for h in h_soft)
     bounds = _BOUNDS.get((nu, m))
     if bounds is None:
         bounds = _BOUNDS[(nu, m)] = _bounds(nu, m)
-    lb, ub, slack_rows, slack_cols = bounds
-    d = np.empty(n)
-    d[:nu] = 2.0 * k_u
-    d[nu:] = 2.0 * soft_weights
-    P = np.diag(d).T                             # diagonal, so its transpose is itself
+    P, c, G, h = _problem_arrays(u_ref, float(k_u), G_soft, h_soft, w_soft, G_hard, h_hard)
+    return Problem(P, c, G, h, bounds[0], bounds[1], nu)
+
+
+def _f64(a: np.ndarray) -> np.ndarray:
+    """C-contiguous, writable float64 (one array type for the compiled kernel)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
+
+
+@numba.njit(cache=True)
+def _problem_arrays(u_ref, k_u, G_soft, h_soft, w_soft, G_hard, h_hard):
+    """``P`` (n, n), ``c`` (n,), ``G`` (m + r, n) Fortran-ordered and ``h``
+    (m + r,) of the QP (module doc) from row blocks."""
+    nu = u_ref.shape[0]
+    m = 0
+    for hb in h_soft:
+        m += hb.shape[0]
+    r = 0
+    for hb in h_hard:
+        r += hb.shape[0]
+    n = nu + m
+    P = np.zeros((n, n))                     # diagonal: its own transpose
     c = np.zeros(n)
-    c[:nu] = (-2.0 * k_u) * u_ref
-    G = np.zeros((n, m + h_hard.shape[0])).T     # Fortran-ordered (m + r, n)
-    G[:m, :nu] = G_soft
-    G[slack_rows, slack_cols] = -1.0
-    G[m:, :nu] = G_hard
-    h = np.concatenate((h_soft, h_hard))
-    return Problem(P, c, G, h, lb, ub, nu)
+    for j in range(nu):
+        P[j, j] = 2.0 * k_u
+        c[j] = (-2.0 * k_u) * u_ref[j]
+    Gt = np.zeros((n, m + r))                # G transposed, so G = Gt.T is Fortran-ordered
+    h = np.empty(m + r)
+    t = 0
+    for b in range(len(h_soft)):
+        Gb, hb, wb = G_soft[b], h_soft[b], w_soft[b]
+        for q in range(hb.shape[0]):
+            for j in range(nu):
+                Gt[j, t] = Gb[q, j]
+            Gt[nu + t, t] = -1.0             # the row's own slack
+            P[nu + t, nu + t] = 2.0 * wb[q]
+            h[t] = hb[q]
+            t += 1
+    for b in range(len(h_hard)):
+        Gb, hb = G_hard[b], h_hard[b]
+        for q in range(hb.shape[0]):
+            for j in range(nu):
+                Gt[j, t] = Gb[q, j]
+            h[t] = hb[q]
+            t += 1
+    return P.T, c, Gt.T, h
 
 
 _BOUNDS: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
 _SOLVED = piqp.PIQP_SOLVED
 
 
-def _bounds(nu: int, m: int) -> tuple[np.ndarray, ...]:
-    """Variable bounds (free inputs, non-negative slacks) and the slack entries
-    of ``G``, shared read-only by every problem of that shape."""
+def _bounds(nu: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds (free inputs, non-negative slacks), shared read-only by
+    every problem of that shape."""
     lb = np.zeros(nu + m)
     lb[:nu] = -np.inf
     ub = np.full(nu + m, np.inf)
     lb.flags.writeable = False
     ub.flags.writeable = False
-    return lb, ub, np.arange(m), nu + np.arange(m)
+    return lb, ub
 
 
 @dataclass
@@ -197,3 +247,15 @@ class SolverPool:
         # isfinite().all() for these sizes).
         ok = status == _SOLVED and math.isfinite(float(x.sum()))
         return Solution(x, ok, "PIQP_SOLVED" if ok else status.name, time.perf_counter() - t0)
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) the problem builder for the
+    block layouts the controllers use; returns the time it took, in [s]."""
+    t0 = time.perf_counter()
+    E2, E1 = np.zeros((0, 2)), np.zeros(0)
+    u, G, h = np.zeros(2), np.ones((1, 2)), np.ones(1)
+    build_problem(u, 1.0, E2, E1, E1, G, h)
+    build_problem_blocks(u, 1.0, (G, E2), (h, E1), (h.copy(), E1), (G, E2, E2, E2, E2, G),
+                         (h, E1, E1, E1, E1, h))
+    return time.perf_counter() - t0

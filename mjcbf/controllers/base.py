@@ -41,6 +41,8 @@ class ControllerStats:
         step_seconds: Wall time of each control step, in [s].
         solve_seconds: Wall time of each exact QP solve, in [s].
         infeasible_stop: Set when a method ends the run on infeasibility.
+        setup_seconds: One-off controller setup not in ``step_seconds``
+            (CBF-VO: compiling or loading its numba kernels), in [s].
     """
 
     steps: int = 0
@@ -55,6 +57,7 @@ class ControllerStats:
     step_seconds: list[float] = field(default_factory=list)
     solve_seconds: list[float] = field(default_factory=list)
     infeasible_stop: bool = False
+    setup_seconds: float = 0.0
 
     def per_agent_step_us(self) -> np.ndarray:
         """Controller time per agent-step of each step, in [us]."""

@@ -77,14 +77,16 @@ import math
 
 import numpy as np
 
-from .. import barriers
 from ..obstacles import StaticRows
 from ..params import Params
-from ..qp import Rows, SolverPool, assemble, build_problem
+from .. import qp
+from ..qp import Rows, SolverPool, assemble, build_problem_blocks
 from ..world import World
+from . import pair_rows
 from .base import Controller
 
 _ROW_TOL = 1e-6
+_EMPTY = np.empty(0)
 _DENSE_PAIRS = 40000
 """Use a dense (k, M) distance matrix up to this many agent-object pairs, a
 k-d tree above (the tree's fixed cost is larger than the matrix's for small
@@ -159,13 +161,13 @@ def _soft_minimiser(U_ref: np.ndarray, k_u: np.ndarray, G: np.ndarray, h: np.nda
 
     Returns:
         ``(U, ok)``: (k, nu) and a mask (k,) of agents whose active set is
-        consistent.
+        consistent (after at most 4 updates).
     """
     k, nu = U_ref.shape
+    if nu == 2:
+        return pair_rows.soft_minimiser_2d(U_ref, k_u, G, h, w, owner, 4)
     res = np.einsum("qj,qj->q", G, U_ref[owner]) - h
     active = res > 0.0
-    if nu == 2:
-        return _soft_minimiser_2d(U_ref, k_u, G, h, w, owner, active)
     outer = G[:, :, None] * G[:, None, :]
     H0 = k_u[:, None, None] * np.eye(nu)
     b0 = k_u[:, None] * U_ref
@@ -178,35 +180,14 @@ def _soft_minimiser(U_ref: np.ndarray, k_u: np.ndarray, G: np.ndarray, h: np.nda
         np.add.at(b, owner, (ws * h)[:, None] * G)
         U = np.linalg.solve(H, b[:, :, None])[:, :, 0]
         res = np.einsum("qj,qj->q", G, U[owner]) - h
+        # Consistency is judged against the set U was computed with (not the
+        # updated one, which would pass trivially after the last iteration).
+        ok = np.ones(k, dtype=bool)
+        ok[owner[(active & (res < 0.0)) | (~active & (res > 0.0))]] = False
         new = res > 0.0
         if np.array_equal(new, active):
             break
         active = new
-    ok = np.ones(k, dtype=bool)
-    ok[owner[(active & (res < 0.0)) | (~active & (res > 0.0))]] = False
-    return U, ok
-
-
-def _soft_minimiser_2d(U_ref, k_u, G, h, w, owner, active):
-    """:func:`_soft_minimiser` for ``nu = 2`` with sums by ``bincount`` and
-    the 2x2 systems solved explicitly (same result, fewer array calls)."""
-    k = U_ref.shape[0]
-    g0, g1 = G[:, 0], G[:, 1]
-    gg = (g0 * g0, g0 * g1, g1 * g1, h * g0, h * g1)
-    base = (k_u, 0.0, k_u, k_u * U_ref[:, 0], k_u * U_ref[:, 1])
-    for _ in range(4):
-        ws = np.where(active, w, 0.0)
-        a, b, c, r0, r1 = (np.bincount(owner, ws * x, minlength=k) + y
-                           for x, y in zip(gg, base))
-        det = a * c - b * b                     # > 0: k_u I + a PSD matrix
-        U = np.stack([(c * r0 - b * r1) / det, (a * r1 - b * r0) / det], axis=1)
-        res = g0 * U[owner, 0] + g1 * U[owner, 1] - h
-        new = res > 0.0
-        if np.array_equal(new, active):
-            break
-        active = new
-    ok = np.ones(k, dtype=bool)
-    ok[owner[(active & (res < 0.0)) | (~active & (res > 0.0))]] = False
     return U, ok
 
 
@@ -240,6 +221,7 @@ class CbfVoController(Controller):
         self.stop_on_infeasible = stop_on_infeasible
         self.dt = world.scene.timestep
         self.pool = SolverPool()
+        self.stats.setup_seconds += pair_rows.warm_up() + qp.warm_up()
         n = world.n
         infl = np.array([1.0 + p.inflation for p in world.params])
         obstacles = world.scene.obstacles
@@ -392,68 +374,31 @@ class CbfVoController(Controller):
 
         n_, j_, dist = self._pairs(idx, p_i, allP, self._query_radius(idx, v_i, a, B, verts))
         self.pairs_considered += len(n_)
-        pos = allP[j_] - p_i[n_]                                       # (Q, 2)
-        vel = allV[j_] - v_i[n_]
-        r = self.R[j_] + self.R[idx][n_]                                # (Q,)
-        aa = a[n_]
-        BB = B[n_]
-        # Same input polygon for every agent (the usual case): one matmul per support.
+        # Same input polygon for every agent (the usual case).
         uniform = verts is not None and (k == 1 or bool(np.all(verts == verts[:1])))
-        uq = U_ref[n_]
-
-        hc, dhc_dp, dhc_dv, approaching = barriers.h_brake(pos, vel, r, self.u_max[idx][n_])
-        hmin = float(hc.min()) if len(hc) else np.inf
-        bad = np.zeros(k, dtype=bool)       # agents whose u_ref violates a row
-        if self.use_brake:
-            Gc, bc = barriers.cbf_row(hc, dhc_dp, dhc_dv, vel, aa, BB, self.alpha_c[idx][n_])
-            c_mask = approaching
-            if verts is not None:
-                # max over the input set of G u; rows it cannot exceed never bind.
-                support = _support(Gc, n_, verts, uniform)
-                c_mask = c_mask & (support > bc - _ROW_TOL)
-            Gc, bc, nc = Gc[c_mask], bc[c_mask], n_[c_mask]
-            if self.use_guard[idx].any():
-                Gg, bg, g_mask = self._guard_rows(pos, vel, aa, BB, j_, idx[n_], dt)
-                if verts is not None:
-                    g_mask &= _support(Gg, n_, verts, uniform) > bg - _ROW_TOL
-                Gc = np.concatenate([Gc, Gg[g_mask]])
-                bc = np.concatenate([bc, bg[g_mask]])
-                order = np.argsort(np.concatenate([nc, n_[g_mask]]), kind="stable")
-                nc = np.concatenate([nc, n_[g_mask]])
-                Gc, bc, nc = Gc[order], bc[order], nc[order]
-            bad[nc[np.einsum("qj,qj->q", Gc, U_ref[nc]) > bc]] = True
-        else:
-            Gc, bc, nc = np.zeros((0, nu)), np.zeros(0), np.zeros(0, dtype=np.int64)
-        if self.use_vo and (self.k_vo[idx].max() > 0 or self.vo_hard):
-            tcol = barriers.time_to_collision(pos, vel, r, 0.0)
-            hv, dhv_dp, dhv_dv, valid = barriers.h_vo(pos, vel, r)
-            Gv, bv = barriers.cbf_row(hv, dhv_dp, dhv_dv, vel, aa, BB, self.alpha_vo[idx][n_])
-            vo_mask = valid & np.isfinite(tcol) & (tcol > 0) & (tcol <= self.horizon[idx][n_])
-            if dist is not None:
-                vo_mask &= dist <= self.sensing[idx][n_]
-            if verts is not None:
-                # Exact: a row that holds on the whole input set gets no slack.
-                support = _support(Gv, n_, verts, uniform)
-                vo_mask &= support > bv - _ROW_TOL
-            Gv, bv, nv, tv = Gv[vo_mask], bv[vo_mask], n_[vo_mask], tcol[vo_mask]
-            soft_bad = np.zeros(k, dtype=bool)
-            soft_bad[nv[np.einsum("qj,qj->q", Gv, uq[vo_mask]) > bv]] = True
-            wv = self.k_vo[idx][nv] / tv
-        else:
-            Gv, bv, nv, wv = np.zeros((0, nu)), np.zeros(0), np.zeros(0, dtype=np.int64), \
-                np.zeros(0)
-            soft_bad = np.zeros(k, dtype=bool)
+        # Braking, guard and VO rows of every candidate pair, with the agents
+        # whose u_ref violates one (see mjcbf.controllers.pair_rows).
+        c_ = np.ascontiguousarray
+        use_vo = self.use_vo and bool(self.k_vo[idx].max() > 0 or self.vo_hard)
+        hmin, Gc, bc, nc, Gv, bv, nv, wv, bad, soft_bad = pair_rows.group_rows(
+            c_(n_), c_(j_), idx, allP, allV, c_(p_i), c_(v_i), c_(a), c_(B), c_(U_ref),
+            self.R, self.R_guard, self.guard_share, self.use_guard, self.u_max[idx],
+            self.alpha_c[idx], self.alpha_vo[idx], self.horizon[idx], self.sensing[idx],
+            self.k_vo[idx], _EMPTY if dist is None else c_(dist),
+            np.empty((k, 0, nu)) if verts is None else c_(verts), uniform,
+            self.use_brake, bool(self.use_guard[idx].any()), use_vo, dt, _ROW_TOL)
         static_rows = self.static.rows(self._data, idx, p_i, v_i, a, B) \
             if self.use_brake else None
         static_soft = self._soft_static(self._data, idx, p_i, v_i, a, B) \
             if self.use_vo and self._soft_static is not None else None
+        G_in, h_in, G_spd, h_spd = c_(G_in), c_(h_in), c_(G_spd), c_(h_spd)
         if verts is not None:
-            spd_keep = np.max(np.matmul(G_spd, np.swapaxes(verts, 1, 2)), axis=2) \
-                > h_spd - _ROW_TOL
+            spd_keep = pair_rows.polygon_keep(G_spd, h_spd, c_(verts), _ROW_TOL)
         else:
             spd_keep = np.ones(h_spd.shape, dtype=bool)
-        bad |= np.any((np.matmul(G_spd, U_ref[:, :, None])[:, :, 0] > h_spd) & spd_keep, axis=1)
-        bad |= np.any(np.matmul(G_in, U_ref[:, :, None])[:, :, 0] > h_in, axis=1)
+        in_keep = np.ones(h_in.shape, dtype=bool)
+        bad |= pair_rows.violates(G_spd, h_spd, spd_keep, U_ref)
+        bad |= pair_rows.violates(G_in, h_in, in_keep, U_ref)
         U = U_ref.copy()
         # Tried only where u_ref violates nothing but soft rows (a point that
         # moves away from u_ref rarely repairs a hard row it violates).
@@ -464,11 +409,9 @@ class CbfVoController(Controller):
             # Second exact shortcut: the minimiser of the objective with the
             # slacks eliminated, where it satisfies every hard row.
             U_s, ok = _soft_minimiser(U_ref, self.k_u[idx], Gv, bv, wv, nv)
-            ok &= try_soft & ~np.any(np.matmul(G_in, U_s[:, :, None])[:, :, 0] > h_in, axis=1)
-            ok &= ~np.any((np.matmul(G_spd, U_s[:, :, None])[:, :, 0] > h_spd) & spd_keep,
-                          axis=1)
-            if len(bc):
-                ok[nc[np.einsum("qj,qj->q", Gc, U_s[nc]) > bc]] = False
+            ok &= try_soft & ~pair_rows.violates(G_in, h_in, in_keep, U_s)
+            ok &= ~pair_rows.violates(G_spd, h_spd, spd_keep, U_s)
+            ok &= ~pair_rows.rows_violated(nc, Gc, bc, U_s, k)
             U[ok] = U_s[ok]
             bad &= ~ok
         # Row ranges of each agent in the pair-sorted row arrays (Python ints:
@@ -476,6 +419,7 @@ class CbfVoController(Controller):
         oc = np.searchsorted(nc, np.arange(k + 1)).tolist()
         ov = np.searchsorted(nv, np.arange(k + 1)).tolist()
         k_u = self.k_u[idx].tolist()
+        E2, E1 = np.zeros((0, nu)), np.zeros(0)
 
         st = self.stats
         fast = k
@@ -492,23 +436,20 @@ class CbfVoController(Controller):
             fast -= 1
             i = idx[n]
             c0, c1, v0, v1 = oc[n], oc[n + 1], ov[n], ov[n + 1]
-            Gh_c, hh_c = Gc[c0:c1], bc[c0:c1]
-            if sr is not None and len(sr):
-                Gh_c, hh_c = np.concatenate([Gh_c, sr.G]), np.concatenate([hh_c, sr.h])
-            Gs, hs, ws = Gv[v0:v1], bv[v0:v1], wv[v0:v1]
-            if ss is not None and len(ss[0]):
-                Gs, hs = np.concatenate([Gs, ss[0].G]), np.concatenate([hs, ss[0].h])
-                ws = np.concatenate([ws, ss[1]])
+            sr_G, sr_h = (sr.G, sr.h) if sr is not None and len(sr) else (E2, E1)
+            ss_G, ss_h, ss_w = (ss[0].G, ss[0].h, ss[1]) if ss is not None and len(ss[0]) \
+                else (E2, E1, E1)
             keep = spd_keep[n]
             G_sp, h_sp = G_spd[n][keep], h_spd[n][keep]
-            if self.vo_hard:
-                G_hard = np.concatenate([Gh_c, Gs, G_sp, G_in[n]])
-                h_hard = np.concatenate([hh_c, hs, h_sp, h_in[n]])
-                Gs, hs, ws = Gs[:0], hs[:0], ws[:0]
+            soft = ((Gv[v0:v1], ss_G), (bv[v0:v1], ss_h), (wv[v0:v1], ss_w))
+            if self.vo_hard:   # the VO rows join the hard rows, without slacks
+                hard = ((Gc[c0:c1], sr_G) + soft[0] + (G_sp, G_in[n]),
+                        (bc[c0:c1], sr_h) + soft[1] + (h_sp, h_in[n]))
+                soft = ((E2, E2), (E1, E1), (E1, E1))
             else:
-                G_hard = np.concatenate([Gh_c, G_sp, G_in[n]])
-                h_hard = np.concatenate([hh_c, h_sp, h_in[n]])
-            prob = build_problem(U_ref[n], k_u[n], Gs, hs, ws, G_hard, h_hard)
+                hard = ((Gc[c0:c1], sr_G, E2, E2, G_sp, G_in[n]),
+                        (bc[c0:c1], sr_h, E1, E1, h_sp, h_in[n]))
+            prob = build_problem_blocks(U_ref[n], k_u[n], *soft, *hard)
             sol = self.pool.solve(prob)
             st.qp_solves += 1
             st.solve_seconds.append(sol.seconds)
@@ -518,25 +459,17 @@ class CbfVoController(Controller):
                 st.qp_failures += 1
                 if self.stop_on_infeasible:
                     st.infeasible_stop = True
-                hard_c = Rows(Gh_c, hh_c)
-                soft = Rows(Gs, hs) if not self.vo_hard else Rows.empty(nu)
-                vo_h = Rows(Gv[v0:v1], bv[v0:v1]) if self.vo_hard \
-                    else Rows.empty(nu)
-                if self.vo_hard and ss is not None and len(ss[0]):
-                    vo_h = Rows.stack(vo_h, ss[0])
-                u = self._fallback(veh, X_all, rows[n], U_ref[n], i, soft,
-                                   ws if not self.vo_hard else np.zeros(0),
-                                   Rows.stack(hard_c, vo_h, Rows(G_sp, h_sp)),
+                # Every row but the input set is relaxable (VO rows too, if hard).
+                relax = [Rows(G, h) for G, h in zip(hard[0][:-1], hard[1][:-1])]
+                u = self._fallback(veh, X_all, rows[n], U_ref[n], i,
+                                   Rows.stack(*(Rows(G, h) for G, h in zip(*soft[:2]))),
+                                   np.concatenate(soft[2]), Rows.stack(*relax),
                                    Rows(G_in[n], h_in[n]))
             U[n] = u
         self.closed_form_solves += fast
         # Hard-row check of the applied inputs (braking rows, pairwise and
         # static): violation > tol * (1 + max |h|) over the agent's rows.
-        viol = np.zeros(k)
-        hmax = np.zeros(k)
-        if len(bc):
-            np.maximum.at(viol, nc, np.einsum("qj,qj->q", Gc, U[nc]) - bc)
-            np.maximum.at(hmax, nc, np.abs(bc))
+        viol, hmax = pair_rows.hard_violation(nc, Gc, bc, U, k)
         if static_rows is not None:
             for n, sr in enumerate(static_rows):
                 if len(sr):

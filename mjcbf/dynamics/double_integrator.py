@@ -21,6 +21,13 @@ MASS = 1.0
 """Mass of a disc agent, in [kg]."""
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only contiguous copy of ``a``."""
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
 class DoubleIntegrator(Vehicle):
     name = "double_integrator"
     nx = 4
@@ -51,6 +58,15 @@ class DoubleIntegrator(Vehicle):
         ang = np.arange(n_sides) * (2.0 * np.pi / n_sides)
         self._vertices = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # unit polygon (r, 2)
         self._prev_err: np.ndarray | None = None
+        # State-independent arrays, built once (read-only: callers select rows,
+        # which copies). They cost more to rebuild every step than to use.
+        k, dt = self.k, None
+        self._B = _frozen(np.broadcast_to(np.eye(2), (k, 2, 2)))
+        self._a = _frozen(np.zeros((k, 2)))
+        self._G_in = _frozen(np.broadcast_to(normals, (k, n_sides, 2)))
+        self._h_in = _frozen(self.u_max[:, None] * unit_b[None, :])
+        self._verts = _frozen(self.u_max[:, None, None] * self._vertices[None, :, :])
+        self._G_spd: tuple[float | None, np.ndarray | None] = (dt, None)
 
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
@@ -92,22 +108,22 @@ class DoubleIntegrator(Vehicle):
         return f, g
 
     def point_dynamics(self, X: np.ndarray):
-        k = X.shape[0]
-        B = np.broadcast_to(np.eye(2), (k, 2, 2))
-        return X[:, 0:2], X[:, 2:4], np.zeros((k, 2)), B
+        if X.shape[0] != self.k:
+            k = X.shape[0]
+            return X[:, 0:2], X[:, 2:4], np.zeros((k, 2)), np.broadcast_to(np.eye(2), (k, 2, 2))
+        return X[:, 0:2], X[:, 2:4], self._a, self._B
 
     def input_rows(self, X: np.ndarray, dt: float):
-        k = X.shape[0]
-        r = self._normals.shape[0]
-        G_in = np.broadcast_to(self._normals, (k, r, 2))
-        h_in = self.u_max[:, None] * self._unit_b[None, :]
+        if X.shape[0] != self.k:  # the interface passes the whole group
+            raise ValueError(f"X has {X.shape[0]} rows; the group has {self.k} agents")
+        if self._G_spd[0] != dt:
+            self._G_spd = (dt, _frozen(np.broadcast_to(self._normals * dt, self._G_in.shape)))
         # Speed limit on the next-step velocity: n . (v + u dt) <= v_max cos(pi/r).
-        G_spd = np.broadcast_to(self._normals * dt, (k, r, 2))
         h_spd = self.v_max[:, None] * self._unit_b[None, :] - X[:, 2:4] @ self._normals.T
-        return G_in, h_in, G_spd, h_spd
+        return self._G_in, self._h_in, self._G_spd[1], h_spd
 
     def input_vertices(self, X: np.ndarray) -> np.ndarray:
-        return self.u_max[:, None, None] * self._vertices[None, :, :]
+        return self._verts
 
     def reference(self, X: np.ndarray, goals: np.ndarray, dt: float) -> np.ndarray:
         """The authors' PD law (reference notes, section 2).
