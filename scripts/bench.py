@@ -21,6 +21,7 @@ dense solves, on the QPs of a few captured steps (``--block-steps``).
 Usage::
 
     python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--out results/bench.md]
+                            [--reference FILE_OR_GIT_REV ...]
 
 Timings depend on the machine and its load; the file records the CPU model.
 """
@@ -54,6 +55,25 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or "unknown"
+
+
+def reference_file(spec: str) -> str:
+    """``spec`` if it is a file, else ``git show spec:mjcbf/controllers/cbfvo.py``
+    written to a temporary file."""
+    import subprocess
+    import tempfile
+
+    if Path(spec).is_file():
+        return spec
+    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{spec}:mjcbf/controllers/cbfvo.py"],
+                         capture_output=True, text=True)
+    if src.returncode != 0:
+        sys.exit(f"bench.py: --reference {spec}: neither a file nor a git revision "
+                 f"({src.stderr.strip()})")
+    tmp = tempfile.NamedTemporaryFile("w", suffix="_cbfvo.py", delete=False)
+    tmp.write(src.stdout)
+    tmp.close()
+    return tmp.name
 
 
 def scene_for(n: int, steps: int):
@@ -200,23 +220,25 @@ def main() -> None:
     ap.add_argument("--block-steps", type=int, nargs="+", default=[300, 301, 302],
                     help="steps whose QPs are captured for the sparse block-diagonal test")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
-    ap.add_argument("--reference", default=None,
-                    help="a reference cbfvo.py (e.g. the core version) timed on circle12 in "
-                         "the same process, for a load-independent speed-up ratio")
+    ap.add_argument("--reference", action="append", default=[], metavar="FILE|REV",
+                    help="a reference cbfvo.py, or a git revision whose "
+                         "mjcbf/controllers/cbfvo.py is used, timed on circle12 in the same "
+                         "process for a load-independent speed-up ratio (repeatable)")
     args = ap.parse_args()
-    rows, block, ref = [], {}, None
-    if args.reference:
+    rows, block, refs = [], {}, []
+    for spec in args.reference:
         sys.path.insert(0, str(ROOT / "scripts"))
         from replay_check import load_reference
 
-        Reference = load_reference(args.reference)
+        Reference = load_reference(reference_file(spec))
         circle = scene_for(12, args.steps)
         ref = []
         for _ in range(3):  # interleaved, median: the machine's load drifts
             old = run_cbfvo(circle, args.steps, factory=Reference)
             new = run_cbfvo(circle, args.steps)
             ref.append((old["ctrl_mean"], new["ctrl_mean"], old["ctrl_cpu"], new["ctrl_cpu"]))
-        print(f"reference: {ref}", file=sys.stderr, flush=True)
+        refs.append((spec, ref))
+        print(f"reference {spec}: {ref}", file=sys.stderr, flush=True)
     for n in args.sizes:
         scene = scene_for(n, args.steps)
         cap = set(args.block_steps) if n == max(args.sizes) else None
@@ -229,10 +251,10 @@ def main() -> None:
         print(f"N={n}: ctrl {c['ctrl_mean']:.1f} us (p95 {c['ctrl_p95']:.1f}), qp "
               f"{c['qp_mean']:.1f} us, orca {o['step_us']:.2f} us, mj_step {c['mj_ms']:.2f} ms,"
               f" rss {rss_mb:.0f} MB", file=sys.stderr, flush=True)
-    write_md(args, rows, block, ref)
+    write_md(args, rows, block, refs)
 
 
-def write_md(args, rows, block, ref=None) -> None:
+def write_md(args, rows, block, refs=()) -> None:
     cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
     lines = [
         "# CBF-VO speed and scale benchmark", "",
@@ -272,12 +294,14 @@ def write_md(args, rows, block, ref=None) -> None:
         gc = by_n[1000]["ctrl_cpu"] / by_n[100]["ctrl_cpu"]
         lines += ["", f"Growth of the controller time per agent-step from N = 100 to "
                       f"N = 1000: {g:.2f}x wall, {gc:.2f}x CPU."]
-    if ref:
+    for spec, ref in refs:
         old = float(np.median([r[0] for r in ref]))
         new = float(np.median([r[1] for r in ref]))
         old_c = float(np.median([r[2] for r in ref]))
         new_c = float(np.median([r[3] for r in ref]))
-        lines += ["", f"## Same-process comparison with `{args.reference}` on circle12", "",
+        lines += ["", f"## Same-process comparison with `{spec}` on circle12", "",
+                  f"The controller module `mjcbf/controllers/cbfvo.py` of `{spec}` (run on "
+                  "this version's vehicles, QP builder and solver pool) against this version. "
                   "Three interleaved runs each (controller time per agent-step, us, wall / "
                   "CPU): reference "
                   + ", ".join(f"{r[0]:.1f} / {r[2]:.1f}" for r in ref) + "; this version "

@@ -37,8 +37,9 @@ distance matrix for small scenes, within a per-step query radius:
   version, a finite sensing radius never culls a braking row that could be
   violated (safety first).
 
-Barrier rows of all candidate pairs of a group are computed with array
-operations. An agent whose reference input ``u_ref`` satisfies all of its
+Barrier rows of all candidate pairs of a group are computed in one compiled
+pass (:mod:`mjcbf.controllers.pair_rows`, the :mod:`mjcbf.barriers`
+expressions in numba). An agent whose reference input ``u_ref`` satisfies all of its
 rows gets ``u = u_ref`` without a solver call: with zero slacks the objective
 is 0, its global minimum, so this is the QP's unique solution. Likewise, where
 the minimiser of the objective with the slacks eliminated
