@@ -97,6 +97,11 @@ class Params:
                 raise ParameterError(f"params.{f.name}: must be a number, got {value!r}")
             if math.isnan(value):
                 raise ParameterError(f"params.{f.name}: must be a number, got NaN")
+            if f.type == "float" and not isinstance(value, float):
+                # An integer written in a scene (alpha_vo = 100) is stored as a
+                # float: the arrays built from Params then have one dtype (and
+                # the compiled kernels one signature).
+                object.__setattr__(self, f.name, float(value))
         positive = ("alpha_vo", "alpha_c", "k_u", "v_max", "u_max", "goal_tolerance",
                     "t_overlap", "tcol_horizon", "steer_max", "wheelbase",
                     "hard_slack_weight", "sensing_radius")

@@ -211,7 +211,7 @@ def test_controller_steps_compile_nothing():
     """The warm-up at construction covers every argument type a run uses, so
     no control step (timed) pays for compilation."""
     from mjcbf import qp, sim
-    from mjcbf.scene import load_scene
+    from mjcbf.scene import load_scene, read_document
 
     kernels = [getattr(pair_rows, n) for n in ("group_rows", "hard_violation",
                                                "soft_minimiser_2d", "polygon_keep",
@@ -222,4 +222,12 @@ def test_controller_steps_compile_nothing():
     before = [len(kf.signatures) for kf in kernels]
     for name in ("circle4", "doorway", "cars2", "pillars"):
         sim.run(dataclasses.replace(load_scene(f"scenes/{name}.toml"), duration=3.0))
+    # Integers where floats are meant (as a sweep's --set params.alpha_vo=100
+    # gives) are stored as floats, so they add no signature either.
+    doc = read_document("scenes/circle2.toml")
+    doc["duration"] = 3
+    doc["params"] = {"alpha_vo": 100, "u_max": 1, "alpha_c": 10, "k_vo": 1}
+    scene = load_scene(doc)
+    assert isinstance(scene.params.alpha_vo, float)
+    sim.run(scene)
     assert [len(kf.signatures) for kf in kernels] == before
