@@ -116,7 +116,9 @@ def summary(m: dict, out: Path | None = None) -> str:
         f"  controller time    {m['controller_time_us']['mean']:.1f} us mean,"
         f" {m['controller_time_us']['p95']:.1f} us p95 per agent-step;"
         f" QP {m['qp_time_us']['mean']:.1f} us mean per solve",
-        f"  wall time          {m['wall_time_s']:.2f} s",
+        f"  wall time          {m['wall_time_s']:.2f} s"
+        + (f" (+{m['controller_setup_s']:.1f} s controller setup: numba kernels compiled,"
+           f" cached for later runs)" if m.get("controller_setup_s", 0.0) > 1.0 else ""),
     ]
     if out is not None:
         lines.append(f"  wrote              {out}/metrics.json, {out}/trajectory.npz")
