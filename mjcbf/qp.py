@@ -115,11 +115,17 @@ def build_problem_blocks(u_ref: np.ndarray, k_u: float, G_soft: tuple, h_soft: t
     """
     nu = u_ref.shape[0]
     m = sum(h.shape[0] for h in h_soft)
+    P, c, G, h = _problem_arrays(u_ref, float(k_u), G_soft, h_soft, w_soft, G_hard, h_hard)
+    return Problem(P, c, G, h, *variable_bounds(nu, m), nu)
+
+
+def variable_bounds(nu: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(lb, ub)`` (nu + m,) of a problem with ``nu`` inputs (free) and ``m``
+    slacks (``>= 0``); one read-only pair per shape, shared by every problem."""
     bounds = _BOUNDS.get((nu, m))
     if bounds is None:
         bounds = _BOUNDS[(nu, m)] = _bounds(nu, m)
-    P, c, G, h = _problem_arrays(u_ref, float(k_u), G_soft, h_soft, w_soft, G_hard, h_hard)
-    return Problem(P, c, G, h, bounds[0], bounds[1], nu)
+    return bounds
 
 
 def _f64(a: np.ndarray) -> np.ndarray:

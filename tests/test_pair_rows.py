@@ -211,14 +211,18 @@ def test_controller_steps_compile_nothing():
     """The warm-up at construction covers every argument type a run uses, so
     no control step (timed) pays for compilation."""
     from mjcbf import qp, sim
+    from mjcbf.dynamics import double_integrator
     from mjcbf.scene import load_scene, read_document
+    from mjcbf.world import World
 
     kernels = [getattr(pair_rows, n) for n in ("group_rows", "hard_violation",
                                                "soft_minimiser_2d", "polygon_keep",
                                                "violates", "rows_violated")]
     kernels.append(qp._problem_arrays)
+    kernels.append(double_integrator._pd_law)
     pair_rows.warm_up()
     qp.warm_up()
+    World(load_scene("scenes/circle2.toml"))   # a disc vehicle warms its PD kernel
     before = [len(kf.signatures) for kf in kernels]
     for name in ("circle4", "doorway", "cars2", "pillars"):
         sim.run(dataclasses.replace(load_scene(f"scenes/{name}.toml"), duration=3.0))

@@ -81,7 +81,7 @@ import numpy as np
 from ..obstacles import StaticRows
 from ..params import Params
 from .. import qp
-from ..qp import Rows, SolverPool, assemble, build_problem_blocks
+from ..qp import Rows, SolverPool, assemble
 from ..world import World
 from . import pair_rows
 from .base import Controller
@@ -437,20 +437,16 @@ class CbfVoController(Controller):
             fast -= 1
             i = idx[n]
             c0, c1, v0, v1 = oc[n], oc[n + 1], ov[n], ov[n + 1]
-            sr_G, sr_h = (sr.G, sr.h) if sr is not None and len(sr) else (E2, E1)
-            ss_G, ss_h, ss_w = (ss[0].G, ss[0].h, ss[1]) if ss is not None and len(ss[0]) \
-                else (E2, E1, E1)
-            keep = spd_keep[n]
-            G_sp, h_sp = G_spd[n][keep], h_spd[n][keep]
-            soft = ((Gv[v0:v1], ss_G), (bv[v0:v1], ss_h), (wv[v0:v1], ss_w))
-            if self.vo_hard:   # the VO rows join the hard rows, without slacks
-                hard = ((Gc[c0:c1], sr_G) + soft[0] + (G_sp, G_in[n]),
-                        (bc[c0:c1], sr_h) + soft[1] + (h_sp, h_in[n]))
-                soft = ((E2, E2), (E1, E1), (E1, E1))
-            else:
-                hard = ((Gc[c0:c1], sr_G, E2, E2, G_sp, G_in[n]),
-                        (bc[c0:c1], sr_h, E1, E1, h_sp, h_in[n]))
-            prob = build_problem_blocks(U_ref[n], k_u[n], *soft, *hard)
+            sr_G, sr_h = (c_(sr.G), c_(sr.h)) if sr is not None and len(sr) else (E2, E1)
+            ss_G, ss_h, ss_w = (c_(ss[0].G), c_(ss[0].h), c_(ss[1])) \
+                if ss is not None and len(ss[0]) else (E2, E1, E1)
+            # Soft rows: VO, static soft; hard rows: braking/guard, static, (VO if
+            # hard), kept speed rows, input rows (pair_rows.agent_problem).
+            P, c, G, h = pair_rows.agent_problem(
+                U_ref[n], k_u[n], Gv, bv, wv, v0, v1, ss_G, ss_h, ss_w, Gc, bc, c0, c1,
+                sr_G, sr_h, G_spd[n], h_spd[n], spd_keep[n], G_in[n], h_in[n], self.vo_hard)
+            m = 0 if self.vo_hard else v1 - v0 + len(ss_h)
+            prob = qp.Problem(P, c, G, h, *qp.variable_bounds(nu, m), nu)
             sol = self.pool.solve(prob)
             st.qp_solves += 1
             st.solve_seconds.append(sol.seconds)
@@ -461,10 +457,14 @@ class CbfVoController(Controller):
                 if self.stop_on_infeasible:
                     st.infeasible_stop = True
                 # Every row but the input set is relaxable (VO rows too, if hard).
-                relax = [Rows(G, h) for G, h in zip(hard[0][:-1], hard[1][:-1])]
-                u = self._fallback(veh, X_all, rows[n], U_ref[n], i,
-                                   Rows.stack(*(Rows(G, h) for G, h in zip(*soft[:2]))),
-                                   np.concatenate(soft[2]), Rows.stack(*relax),
+                keep = spd_keep[n]
+                vo = Rows.stack(Rows(Gv[v0:v1], bv[v0:v1]), Rows(ss_G, ss_h))
+                relax = Rows.stack(Rows(Gc[c0:c1], bc[c0:c1]), Rows(sr_G, sr_h),
+                                   vo if self.vo_hard else Rows.empty(nu),
+                                   Rows(G_spd[n][keep], h_spd[n][keep]))
+                soft, w_soft = (Rows.empty(nu), E1) if self.vo_hard \
+                    else (vo, np.concatenate([wv[v0:v1], ss_w]))
+                u = self._fallback(veh, X_all, rows[n], U_ref[n], i, soft, w_soft, relax,
                                    Rows(G_in[n], h_in[n]))
             U[n] = u
         self.closed_form_solves += fast

@@ -34,6 +34,8 @@ import math
 import numba
 import numpy as np
 
+from ..qp import _problem_arrays
+
 _EPS = 1e-12  # = mjcbf.barriers._EPS
 
 
@@ -359,6 +361,30 @@ def rows_violated(nc, Gc, bc, U, k):
     return out
 
 
+@numba.njit(cache=True)
+def agent_problem(u_ref, k_u, Gv, bv, wv, v0, v1, ss_G, ss_h, ss_w, Gc, bc, c0, c1,
+                  sr_G, sr_h, G_spd, h_spd, spd_keep, G_in, h_in, vo_hard):
+    """One agent's QP arrays ``(P, c, G, h)`` (:func:`mjcbf.qp._problem_arrays`)
+    from its group's row arrays, without Python-level slicing.
+
+    Soft rows: the agent's VO rows ``Gv[v0:v1]`` then static soft rows ``ss``.
+    Hard rows: its braking/guard rows ``Gc[c0:c1]``, static hard rows ``sr``,
+    (the soft rows, if ``vo_hard``), its kept speed rows, its input rows.
+    """
+    E2 = np.zeros((0, Gv.shape[1]))
+    E1 = np.zeros(0)
+    C = np.ascontiguousarray
+    g_sp = C(G_spd[spd_keep])
+    h_sp = C(h_spd[spd_keep])
+    gv, hv, w = C(Gv[v0:v1]), C(bv[v0:v1]), C(wv[v0:v1])
+    gc, hc = C(Gc[c0:c1]), C(bc[c0:c1])
+    if vo_hard:
+        return _problem_arrays(u_ref, k_u, (E2, E2), (E1, E1), (E1, E1),
+                               (gc, sr_G, gv, ss_G, g_sp, G_in), (hc, sr_h, hv, ss_h, h_sp, h_in))
+    return _problem_arrays(u_ref, k_u, (gv, ss_G), (hv, ss_h), (w, ss_w),
+                           (gc, sr_G, E2, E2, g_sp, G_in), (hc, sr_h, E1, E1, h_sp, h_in))
+
+
 def warm_up() -> float:
     """Compile (or load from numba's cache) every kernel with the argument
     types the controller passes, so no control step pays for it.
@@ -386,4 +412,7 @@ def warm_up() -> float:
     keep = polygon_keep(Gp, hp, verts, 1e-6)
     violates(Gp, hp, keep, X2)
     rows_violated(nc, Gc, bc, X2, 1)
+    E2, E1 = np.zeros((0, 2)), np.zeros(0)
+    agent_problem(X2[0], 1.0, Gv, bv, wv, 0, len(bv), E2, E1, E1, Gc, bc, 0, len(bc), E2, E1,
+                  Gp[0], hp[0], keep[0], Gp[0], hp[0], False)
     return time.perf_counter() - t0

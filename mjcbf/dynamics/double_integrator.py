@@ -9,7 +9,10 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import math
+
 import mujoco
+import numba
 import numpy as np
 from dm_control import mjcf
 
@@ -19,6 +22,41 @@ from .base import Vehicle, model_path, polygon_rows
 
 MASS = 1.0
 """Mass of a disc agent, in [kg]."""
+
+
+@numba.njit(cache=True)
+def _pd_law(X, goals, prev, first, p_gain, d_gain, v_pref, u_max, dt):
+    """:meth:`DoubleIntegrator.reference` for all agents in one compiled loop
+    (same expressions and order as the numpy form it replaced); returns
+    ``(u, err)``, (k, 2) each."""
+    k = X.shape[0]
+    u = np.empty((k, 2))
+    err = np.empty((k, 2))
+    for n in range(k):
+        e0 = goals[n, 0] - X[n, 0]
+        e1 = goals[n, 1] - X[n, 1]
+        err[n, 0] = e0
+        err[n, 1] = e1
+        dist = math.sqrt(e0 * e0 + e1 * e1)
+        d0 = e0 / dist if dist > 1e-12 else 0.0
+        d1 = e1 / dist if dist > 1e-12 else 0.0
+        q0 = e0 if first else prev[n, 0]
+        q1 = e1 if first else prev[n, 1]
+        u[n, 0] = _clip(p_gain[n] * (v_pref[n] * d0 - X[n, 2]) + d_gain[n] * (e0 - q0) / dt,
+                        u_max[n])
+        u[n, 1] = _clip(p_gain[n] * (v_pref[n] * d1 - X[n, 3]) + d_gain[n] * (e1 - q1) / dt,
+                        u_max[n])
+    return u, err
+
+
+@numba.njit(cache=True, inline="always")
+def _clip(x, bound):
+    """``np.clip(x, -bound, bound)``."""
+    if x < -bound:
+        return -bound
+    if x > bound:
+        return bound
+    return x
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -67,6 +105,9 @@ class DoubleIntegrator(Vehicle):
         self._h_in = _frozen(self.u_max[:, None] * unit_b[None, :])
         self._verts = _frozen(self.u_max[:, None, None] * self._vertices[None, :, :])
         self._G_spd: tuple[float | None, np.ndarray | None] = (dt, None)
+        # Compile (or load) the PD kernel now, not inside the first timed step.
+        z = np.zeros((1, 2))
+        _pd_law(np.zeros((1, 4)), z, z, True, np.ones(1), np.ones(1), np.ones(1), np.ones(1), 1.0)
 
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
@@ -132,15 +173,13 @@ class DoubleIntegrator(Vehicle):
         clipped to +-u_max per axis. Unlike the authors' code, ``e_prev``
         starts at the first error, so the first step gets no derivative kick.
         """
-        err = goals - X[:, 0:2]
-        dist = np.linalg.norm(err, axis=1, keepdims=True)
-        direction = np.divide(err, dist, out=np.zeros_like(err), where=dist > 1e-12)
-        prev = err if self._prev_err is None or self._prev_err.shape != err.shape \
-            else self._prev_err
-        self._prev_err = err.copy()
-        u = (self.p_gain[:, None] * (self.v_pref[:, None] * direction - X[:, 2:4])
-             + self.d_gain[:, None] * (err - prev) / dt)
-        return np.clip(u, -self.u_max[:, None], self.u_max[:, None])
+        X = np.ascontiguousarray(X, dtype=float)
+        goals = np.ascontiguousarray(goals, dtype=float)
+        first = self._prev_err is None or self._prev_err.shape != goals.shape
+        prev = goals if first else self._prev_err  # (ignored when first)
+        u, self._prev_err = _pd_law(X, goals, prev, first, self.p_gain, self.d_gain,
+                                    self.v_pref, self.u_max, float(dt))
+        return u
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         v = X[:, 2:4]
