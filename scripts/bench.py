@@ -20,7 +20,8 @@ dense solves, on the QPs of a few captured steps (``--block-steps``).
 
 Usage::
 
-    python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--out results/bench.md]
+    python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 3]
+                            [--out results/bench.md]
                             [--reference FILE_OR_GIT_REV ...]
 
 Timings depend on the machine and its load; the file records the CPU model.
@@ -219,6 +220,8 @@ def main() -> None:
                     help="control steps per N (fewer if all agents arrive first)")
     ap.add_argument("--block-steps", type=int, nargs="+", default=[300, 301, 302],
                     help="steps whose QPs are captured for the sparse block-diagonal test")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="runs per N (CBF-VO and ORCA); the median run is reported")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
     ap.add_argument("--reference", action="append", default=[], metavar="FILE|REV",
                     help="a reference cbfvo.py, or a git revision whose "
@@ -242,9 +245,18 @@ def main() -> None:
     for n in args.sizes:
         scene = scene_for(n, args.steps)
         cap = set(args.block_steps) if n == max(args.sizes) else None
-        c = run_cbfvo(scene, args.steps, cap)
+        # Repeats, interleaved with ORCA; the median run (by mean controller
+        # time) is reported: one run can land in a slow spell of a shared VM.
+        runs = []
+        for r in range(args.repeats):
+            runs.append((run_cbfvo(scene, args.steps, cap if r == 0 else None),
+                         run_orca(scene, args.steps)))
         rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-        o = run_orca(scene, args.steps)
+        means = [c["ctrl_mean"] for c, _ in runs]
+        c = sorted(runs, key=lambda co: co[0]["ctrl_mean"])[len(runs) // 2][0]
+        c["captured"] = runs[0][0]["captured"]
+        c["ctrl_runs"] = means
+        o = sorted((o for _, o in runs), key=lambda o: o["step_us"])[len(runs) // 2]
         if cap:
             block = block_sparse_vs_dense(c["captured"])
         rows.append((n, scene.name, c, o, rss_mb))
@@ -269,14 +281,17 @@ def write_md(args, rows, block, refs=()) -> None:
         f"at most {args.steps} steps ({args.steps * 0.05:.0f} s). ORCA runs on the same "
         "starts and goals (radius inflated by 10 %, v_max, neighbour distance = sensing "
         "radius, 20 neighbours, time horizon 3 s). Memory is the process's peak RSS after "
-        "that N (monotone over the table).", "",
+        "that N (monotone over the table). Each N ran "
+        f"{args.repeats} times (CBF-VO and ORCA interleaved); the table shows the median run "
+        "by mean controller time (ORCA: by doStep time), the last column every run's "
+        "mean.", "",
         "| N | scene | steps | ctrl mean [us/agent-step] | ctrl p95 | ctrl CPU mean | "
         "PIQP [us/solve] | "
         "closed form | pairs/agent | mj_step [ms/step] | ContactMonitor [ms/step] | "
         "peak RSS [MB] | contacts | QP fail "
         "| ORCA doStep [us/agent-step] | CBF-VO / ORCA | ORCA collisions | ORCA not at goal "
-        "| ORCA doStep CPU | CBF-VO / ORCA (CPU) | CBF-VO all at goal |",
-        "|" + "---|" * 21,
+        "| ORCA doStep CPU | CBF-VO / ORCA (CPU) | CBF-VO all at goal | ctrl mean, each run |",
+        "|" + "---|" * 22,
     ]
     for n, name, c, o, rss in rows:
         ratio = c["ctrl_mean"] / o["step_us"] if o["step_us"] > 0 else float("nan")
@@ -287,7 +302,8 @@ def write_md(args, rows, block, refs=()) -> None:
             f"{c['mj_ms']:.3f} | {c['monitor_ms']:.3f} | {rss:.0f} | {c['collisions']} | "
             f"{c['qp_failures']} | "
             f"{o['step_us']:.2f} | {ratio:.0f}x | {o['collisions']} | {o['not_at_goal']} | "
-            f"{o['cpu_us']:.2f} | {c['ctrl_cpu'] / max(o['cpu_us'], 1e-9):.0f}x | {c['done']} |")
+            f"{o['cpu_us']:.2f} | {c['ctrl_cpu'] / max(o['cpu_us'], 1e-9):.0f}x | {c['done']} | "
+            + " / ".join(f"{x:.1f}" for x in c.get("ctrl_runs", [c["ctrl_mean"]])) + " |")
     by_n = {n: c for n, _, c, _, _ in rows}
     if 100 in by_n and 1000 in by_n:
         g = by_n[1000]["ctrl_mean"] / by_n[100]["ctrl_mean"]
