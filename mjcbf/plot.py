@@ -27,7 +27,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import MjcbfError
-from .sim import publish, read_trajectory
+from .sim import check_output_file, publish, read_trajectory
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -90,17 +90,7 @@ def load_run(run_dir: str | Path) -> RunData:
 
 def check_figure_path(path: str | Path) -> Path:
     """Fail before drawing if a figure cannot be written at ``path``."""
-    p = Path(path)
-    if p.suffix.lower() not in FIGURE_SUFFIXES:
-        raise MjcbfError(f"--out: must end in {', '.join(FIGURE_SUFFIXES)}, got {str(path)!r}")
-    if p.is_dir():
-        raise MjcbfError(f"--out: {p} is a directory")
-    parent = p.resolve().parent
-    if not parent.is_dir():
-        raise MjcbfError(f"--out: cannot write {p} (directory {parent} does not exist)")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise MjcbfError(f"--out: cannot write {p} (no write permission in {parent})")
-    return p
+    return check_output_file(path, "--out", FIGURE_SUFFIXES)
 
 
 def panel_title(run: RunData) -> str:

@@ -98,25 +98,9 @@ def build_problem(u_ref: np.ndarray, k_u: float, G_soft: np.ndarray, h_soft: np.
         soft_weights: (m,). G_hard: (r, nu). h_hard: (r,).
     """
     f = _f64
-    return build_problem_blocks(f(u_ref), k_u, (f(G_soft),), (f(h_soft),), (f(soft_weights),),
-                                (f(G_hard),), (f(h_hard),))
-
-
-def build_problem_blocks(u_ref: np.ndarray, k_u: float, G_soft: tuple, h_soft: tuple,
-                         w_soft: tuple, G_hard: tuple, h_hard: tuple) -> Problem:
-    """:func:`build_problem` with the soft and hard rows given as tuples of
-    blocks (stacked in order), for the controller's hot loop: one compiled
-    call instead of a dozen array operations per QP.
-
-    Args:
-        u_ref: (nu,) float64. k_u: Tracking weight.
-        G_soft, h_soft, w_soft: Tuples of C-contiguous float64 blocks (m_b, nu),
-            (m_b,), (m_b,). G_hard, h_hard: Tuples of blocks (r_b, nu), (r_b,).
-    """
-    nu = u_ref.shape[0]
-    m = sum(h.shape[0] for h in h_soft)
-    P, c, G, h = _problem_arrays(u_ref, float(k_u), G_soft, h_soft, w_soft, G_hard, h_hard)
-    return Problem(P, c, G, h, *variable_bounds(nu, m), nu)
+    P, c, G, h = _problem_arrays(f(u_ref), float(k_u), (f(G_soft),), (f(h_soft),),
+                                 (f(soft_weights),), (f(G_hard),), (f(h_hard),))
+    return Problem(P, c, G, h, *variable_bounds(len(u_ref), len(h_soft)), len(u_ref))
 
 
 def variable_bounds(nu: int, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +121,10 @@ def _f64(a: np.ndarray) -> np.ndarray:
 @numba.njit(cache=True)
 def _problem_arrays(u_ref, k_u, G_soft, h_soft, w_soft, G_hard, h_hard):
     """``P`` (n, n), ``c`` (n,), ``G`` (m + r, n) Fortran-ordered and ``h``
-    (m + r,) of the QP (module doc) from row blocks."""
+    (m + r,) of the QP (module doc) from row blocks: tuples of C-contiguous
+    float64 arrays (m_b, nu), (m_b,), (m_b,) soft and (r_b, nu), (r_b,) hard,
+    stacked in order (:func:`build_problem` passes one block each,
+    ``mjcbf.controllers.pair_rows.agent_problem`` an agent's row groups)."""
     nu = u_ref.shape[0]
     m = 0
     for hb in h_soft:
@@ -256,12 +243,9 @@ class SolverPool:
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's cache) the problem builder for the
-    block layouts the controllers use; returns the time it took, in [s]."""
+    """Compile (or load from numba's cache) the problem builder, which the
+    fallback QP uses; returns the time it took, in [s]."""
     t0 = time.perf_counter()
     E2, E1 = np.zeros((0, 2)), np.zeros(0)
-    u, G, h = np.zeros(2), np.ones((1, 2)), np.ones(1)
-    build_problem(u, 1.0, E2, E1, E1, G, h)
-    build_problem_blocks(u, 1.0, (G, E2), (h, E1), (h.copy(), E1), (G, E2, E2, E2, E2, G),
-                         (h, E1, E1, E1, E1, h))
+    build_problem(np.zeros(2), 1.0, E2, E1, E1, np.ones((1, 2)), np.ones(1))
     return time.perf_counter() - t0

@@ -42,7 +42,7 @@ import numpy as np
 
 from .errors import RenderError
 from .world import DEFAULT_OFFSCREEN, World, scene_extent
-from .sim import publish, read_trajectory
+from .sim import check_output_file, publish, read_trajectory
 
 CONTACT_RGBA = (0.95, 0.05, 0.05, 1.0)
 """Colour of an agent while it is in MuJoCo contact (no agent colour is red)."""
@@ -163,23 +163,7 @@ def check_backend() -> str:
 
 def check_video_path(path: str | Path) -> Path:
     """Fail before simulating if an mp4 cannot be written at ``path``."""
-    p = Path(path)
-    if p.suffix.lower() != ".mp4":
-        raise RenderError(f"--video: must end in .mp4, got {str(path)!r}")
-    if p.is_dir():
-        raise RenderError(f"--video: {p} is a directory")
-    parent = p.resolve().parent
-    if not parent.is_dir():
-        raise RenderError(f"--video: cannot write {p} (directory {parent} does not exist)")
-    try:  # a real probe: os.access says yes to root even on a read-only mount
-        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise RenderError(f"--video: cannot write {p} ({exc.strerror or exc} in {parent})")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise RenderError(f"--video: cannot overwrite {p} (file is read-only)")
-    return p
+    return check_output_file(path, "--video", (".mp4",), RenderError)
 
 
 def ffmpeg_path() -> str:

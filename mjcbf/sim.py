@@ -15,7 +15,7 @@ import platform
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -254,6 +254,30 @@ def compute_metrics(scene: Scene, world: World, controller: Controller,
 
 # ---------------------------------------------------------------------------
 # Writing a run directory atomically.
+
+
+def check_output_file(path: str | Path, flag: str, suffixes: tuple[str, ...],
+                      error: type[MjcbfError] = MjcbfError) -> Path:
+    """Fail early (before simulating or drawing) if a file cannot be written at
+    ``path``: wrong suffix, a directory, a missing or unwritable parent, or a
+    read-only file in the way. ``flag`` names the option in the one-line error."""
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise error(f"{flag}: must end in {', '.join(suffixes)}, got {str(path)!r}")
+    if p.is_dir():
+        raise error(f"{flag}: {p} is a directory")
+    parent = p.resolve().parent
+    if not parent.is_dir():
+        raise error(f"{flag}: cannot write {p} (directory {parent} does not exist)")
+    try:  # a real probe: os.access says yes to root even on a read-only mount
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise error(f"{flag}: cannot write {p} ({exc.strerror or exc} in {parent})")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise error(f"{flag}: cannot overwrite {p} (file is read-only)")
+    return p
 
 
 def check_output_dir(out: Path) -> None:

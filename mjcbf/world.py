@@ -13,8 +13,6 @@ from __future__ import annotations
 import colorsys
 import math
 from dataclasses import dataclass
-from typing import Sequence
-
 import mujoco
 import numpy as np
 from dm_control import mjcf

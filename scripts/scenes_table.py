@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -132,7 +131,7 @@ def main(argv=None) -> int:
         rows = list(pool.map(one, jobs))
     wall = time.perf_counter() - t0
     cmd = "python scripts/scenes_table.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = [f"# Scene library: success, contacts, episode time, deadlocks",
+    text = ["# Scene library: success, contacts, episode time, deadlocks",
             "", f"Command: `{cmd.strip()}`", "",
             f"{args.seeds} seeds per cell; seed s jitters every start by N(0, {args.jitter}^2) m "
             "per axis (`default_rng(s)`). Contacts: MuJoCo contact onsets "

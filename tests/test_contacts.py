@@ -1,6 +1,5 @@
 """Contact counting on hand-made scenes, from MuJoCo contacts on true geometry."""
 
-import numpy as np
 import pytest
 
 from mjcbf import load_scene, run

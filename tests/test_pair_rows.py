@@ -8,7 +8,7 @@ import pytest
 
 from mjcbf import barriers
 from mjcbf.controllers import pair_rows
-from mjcbf.qp import build_problem, build_problem_blocks
+from mjcbf.qp import Problem, _problem_arrays, build_problem, variable_bounds
 
 RNG = np.random.default_rng(7)
 TOL = 1e-6
@@ -195,7 +195,8 @@ def test_problem_blocks_equal_the_stacked_problem():
     ws = [RNG.uniform(1, 9, size=m) for m in (3, 0)]
     H = [RNG.normal(size=(m, 2)) for m in (2, 0, 1, 0, 4, 16)]
     hh = [RNG.normal(size=m) for m in (2, 0, 1, 0, 4, 16)]
-    a = build_problem_blocks(u, 1.5, tuple(S), tuple(hs), tuple(ws), tuple(H), tuple(hh))
+    a = Problem(*_problem_arrays(u, 1.5, tuple(S), tuple(hs), tuple(ws), tuple(H), tuple(hh)),
+                *variable_bounds(2, 3), 2)
     b = build_problem(u, 1.5, np.concatenate(S), np.concatenate(hs), np.concatenate(ws),
                       np.concatenate(H), np.concatenate(hh))
     for x, y in zip((a.P, a.c, a.G, a.h, a.lb, a.ub), (b.P, b.c, b.G, b.h, b.lb, b.ub)):

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from mjcbf import load_scene, run
-from mjcbf.controllers.cbfvo import CbfVoController
 from mjcbf.qp import Solution, SolverPool
 
 

@@ -25,7 +25,7 @@ MASS = 1.0
 
 
 @numba.njit(cache=True)
-def _pd_law(X, goals, prev, first, p_gain, d_gain, v_pref, u_max, dt):
+def _pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
     """:meth:`DoubleIntegrator.reference` for all agents in one compiled loop
     (same expressions and order as the numpy form it replaced); returns
     ``(u, err)``, (k, 2) each."""
@@ -40,8 +40,8 @@ def _pd_law(X, goals, prev, first, p_gain, d_gain, v_pref, u_max, dt):
         dist = math.sqrt(e0 * e0 + e1 * e1)
         d0 = e0 / dist if dist > 1e-12 else 0.0
         d1 = e1 / dist if dist > 1e-12 else 0.0
-        q0 = e0 if first else prev[n, 0]
-        q1 = e1 if first else prev[n, 1]
+        q0 = prev[n, 0]
+        q1 = prev[n, 1]
         u[n, 0] = _clip(p_gain[n] * (v_pref[n] * d0 - X[n, 2]) + d_gain[n] * (e0 - q0) / dt,
                         u_max[n])
         u[n, 1] = _clip(p_gain[n] * (v_pref[n] * d1 - X[n, 3]) + d_gain[n] * (e1 - q1) / dt,
@@ -98,16 +98,16 @@ class DoubleIntegrator(Vehicle):
         self._prev_err: np.ndarray | None = None
         # State-independent arrays, built once (read-only: callers select rows,
         # which copies). They cost more to rebuild every step than to use.
-        k, dt = self.k, None
+        k = self.k
         self._B = _frozen(np.broadcast_to(np.eye(2), (k, 2, 2)))
         self._a = _frozen(np.zeros((k, 2)))
         self._G_in = _frozen(np.broadcast_to(normals, (k, n_sides, 2)))
         self._h_in = _frozen(self.u_max[:, None] * unit_b[None, :])
         self._verts = _frozen(self.u_max[:, None, None] * self._vertices[None, :, :])
-        self._G_spd: tuple[float | None, np.ndarray | None] = (dt, None)
+        self._G_spd: dict[float, np.ndarray] = {}  # per time step
         # Compile (or load) the PD kernel now, not inside the first timed step.
         z = np.zeros((1, 2))
-        _pd_law(np.zeros((1, 4)), z, z, True, np.ones(1), np.ones(1), np.ones(1), np.ones(1), 1.0)
+        _pd_law(np.zeros((1, 4)), z, z, np.ones(1), np.ones(1), np.ones(1), np.ones(1), 1.0)
 
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
@@ -157,11 +157,13 @@ class DoubleIntegrator(Vehicle):
     def input_rows(self, X: np.ndarray, dt: float):
         if X.shape[0] != self.k:  # the interface passes the whole group
             raise ValueError(f"X has {X.shape[0]} rows; the group has {self.k} agents")
-        if self._G_spd[0] != dt:
-            self._G_spd = (dt, _frozen(np.broadcast_to(self._normals * dt, self._G_in.shape)))
+        G_spd = self._G_spd.get(dt)
+        if G_spd is None:
+            G_spd = self._G_spd[dt] = _frozen(np.broadcast_to(self._normals * dt,
+                                                              self._G_in.shape))
         # Speed limit on the next-step velocity: n . (v + u dt) <= v_max cos(pi/r).
         h_spd = self.v_max[:, None] * self._unit_b[None, :] - X[:, 2:4] @ self._normals.T
-        return self._G_in, self._h_in, self._G_spd[1], h_spd
+        return self._G_in, self._h_in, G_spd, h_spd
 
     def input_vertices(self, X: np.ndarray) -> np.ndarray:
         return self._verts
@@ -175,9 +177,10 @@ class DoubleIntegrator(Vehicle):
         """
         X = np.ascontiguousarray(X, dtype=float)
         goals = np.ascontiguousarray(goals, dtype=float)
-        first = self._prev_err is None or self._prev_err.shape != goals.shape
-        prev = goals if first else self._prev_err  # (ignored when first)
-        u, self._prev_err = _pd_law(X, goals, prev, first, self.p_gain, self.d_gain,
+        prev = self._prev_err
+        if prev is None or prev.shape != goals.shape:
+            prev = goals - X[:, 0:2]  # the first error: no derivative kick
+        u, self._prev_err = _pd_law(X, goals, prev, self.p_gain, self.d_gain,
                                     self.v_pref, self.u_max, float(dt))
         return u
 
