@@ -1,0 +1,135 @@
+"""Digests of every shipped scene's run, to prove a refactor changes no behaviour.
+
+Runs every scene in ``scenes/`` (the large ones truncated) with its own method,
+and every registered method on ``circle8``, then writes one SHA-256 digest per
+``trajectory.npz`` array and per ``metrics.json`` key (timings and versions
+left out: they differ between any two runs). Two digest files from two
+revisions are compared with ``--compare``: every entry must be equal; keys
+that only one side has are listed separately (a new metric is not a change of
+behaviour).
+
+Usage::
+
+    python scripts/digests.py --out /tmp/digests_before.json
+    python scripts/digests.py --out /tmp/digests_after.json --compare /tmp/digests_before.json
+
+Only the public API (``mjcbf.load_scene``, ``mjcbf.run``) is used, so the same
+script runs on the revisions before and after a redesign.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import hashlib
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+TRUNCATE = {"circle100": 20.0, "crossing1000": 20.0}
+"""Scenes simulated only for this long, in [s] (their full episodes take minutes)."""
+METHODS_ON = "circle8"
+TIMING_KEYS = {"wall_time_s", "controller_time_us", "controller_setup_s", "qp_time_us",
+               "compute_us_per_agent_step", "versions", "provenance", "wall_time"}
+
+
+def _digest_value(value) -> str:
+    text = json.dumps(value, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _digest_array(a: np.ndarray) -> str:
+    a = np.ascontiguousarray(a)
+    h = hashlib.sha256(f"{a.dtype.str}{a.shape}".encode())
+    h.update(a.tobytes())
+    return h.hexdigest()[:16]
+
+
+def case(job: tuple[str, str | None]) -> tuple[str, dict[str, str]]:
+    """Run one case: ``(scene file, method or None)`` -> (case name, digests)."""
+    import mjcbf
+
+    path, method = job
+    name = Path(path).stem
+    overrides = [f"duration={TRUNCATE[name]}"] if name in TRUNCATE else []
+    scene = mjcbf.load_scene(path, overrides=overrides, method=method)
+    result = mjcbf.run(scene)
+    out = {f"traj.{k}": _digest_array(np.asarray(v)) for k, v in result.trajectory.items()}
+    for key, value in result.metrics.items():
+        if key not in TIMING_KEYS:
+            out[f"metrics.{key}"] = _digest_value(value)
+    label = f"{name}[{method}]" if method else name
+    return label, out
+
+
+def jobs() -> list[tuple[str, str | None]]:
+    import mjcbf
+
+    try:
+        from mjcbf.controllers import method_names
+    except ImportError:  # pragma: no cover - a layout without that module
+        method_names = mjcbf.method_names  # type: ignore[attr-defined]
+    scenes = sorted(str(p) for p in (ROOT / "scenes").rglob("*.toml"))
+    methods = [m for m in method_names() if m != "cbfvo"]
+    try:
+        import pyrvo  # noqa: F401
+    except ImportError:
+        methods = [m for m in methods if m != "orca"]
+    circle = str(ROOT / "scenes" / f"{METHODS_ON}.toml")
+    return [(s, None) for s in scenes] + [(circle, m) for m in methods]
+
+
+def compare(new: dict, old: dict) -> int:
+    changed, only_new, only_old = [], [], []
+    for label in sorted(set(new) | set(old)):
+        if label not in old:
+            only_new.append(label)
+            continue
+        if label not in new:
+            only_old.append(label)
+            continue
+        a, b = new[label], old[label]
+        for key in sorted(set(a) | set(b)):
+            if key not in b:
+                only_new.append(f"{label}:{key}")
+            elif key not in a:
+                only_old.append(f"{label}:{key}")
+            elif a[key] != b[key]:
+                changed.append(f"{label}:{key}")
+    for title, items in (("changed", changed), ("only in the new file", only_new),
+                         ("only in the old file", only_old)):
+        print(f"{title}: {len(items)}")
+        for item in items:
+            print(f"  {item}")
+    return 1 if changed or only_old else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True, help="digest file to write (.json)")
+    ap.add_argument("--compare", type=Path, default=None, help="digest file to compare with")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--only", default=None, help="run only cases whose name contains this")
+    args = ap.parse_args(argv)
+    todo = jobs()
+    if args.only:
+        todo = [j for j in todo if args.only in Path(j[0]).stem or args.only == j[1]]
+    t0 = time.perf_counter()
+    results: dict[str, dict[str, str]] = {}
+    with cf.ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for label, digests in pool.map(case, todo):
+            results[label] = digests
+            print(f"{label}: {len(digests)} digests", flush=True)
+    args.out.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {args.out} ({len(results)} cases, {time.perf_counter() - t0:.0f} s)")
+    if args.compare is not None:
+        return compare(results, json.loads(args.compare.read_text()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
