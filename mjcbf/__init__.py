@@ -37,7 +37,7 @@ from .world import World, build_world  # noqa: E402
 from .sim import RunResult, run, write_run  # noqa: E402
 from . import plugins  # noqa: E402,F401
 
-__version__ = "0.1.0"
+from .version import __version__  # noqa: E402
 
 __all__ = ["MjcbfError", "ParameterError", "RenderError", "SceneError", "Params", "AgentSpec",
            "ObstacleSpec", "Scene", "load_scene", "World", "build_world", "RunResult", "run",

@@ -66,7 +66,8 @@ def load_cli_scene(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .sim import check_output_dir, run, write_run
+    from .rundir import check_run_dir
+    from .sim import run, write_run
 
     if args.seed is not None and args.seed < 0:
         raise MjcbfError(f"--seed: must be >= 0, got {args.seed}")
@@ -77,7 +78,7 @@ def _run(args: argparse.Namespace) -> int:
         job = VideoJob(args.video, video_options(args))
     scene = load_cli_scene(args)
     out = args.out or Path("runs") / f"{scene.name}-{scene.method}-s{scene.seed}"
-    check_output_dir(out)
+    check_run_dir(out)
     if job is None:
         result = run(scene, use_callback=args.callback, progress=not args.quiet)
         write_run(result, scene, out)

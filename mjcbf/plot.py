@@ -27,7 +27,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import MjcbfError
-from .sim import check_output_file, publish, read_trajectory
+from .rundir import check_output_file, publish, read_trajectory
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 

@@ -2,13 +2,11 @@
 scene table or a CLI subcommand, so that scene files and the CLI see them all.
 Add one import line here per new module."""
 
-from . import controllers, dynamics  # noqa: F401
+from . import controllers, vehicles  # noqa: F401
 from . import random_scene  # noqa: F401
 from . import perturbation  # noqa: F401
 from . import viewer  # noqa: F401,E402  (mjcbf view)
-from .controllers import sampling  # noqa: F401,E402  (vo, rvo, ovvo; [sampling] table)
-from .controllers import variants  # noqa: F401,E402  (hvo, cbf)
-from .controllers import orca  # noqa: F401,E402  (orca; pyrvo imported lazily)
 from . import sweep  # noqa: F401,E402  (mjcbf sweep)
 from . import deadlock  # noqa: F401,E402  ([deadlock] table)
 from . import formations  # noqa: F401,E402  (crossing formation; [record] table)
+from .controllers import sampling  # noqa: F401,E402  ([sampling] table)

@@ -42,7 +42,7 @@ import numpy as np
 
 from .errors import RenderError
 from .world import DEFAULT_OFFSCREEN, World, scene_extent
-from .sim import check_output_file, publish, read_trajectory
+from .rundir import check_output_file, publish, read_trajectory
 
 CONTACT_RGBA = (0.95, 0.05, 0.05, 1.0)
 """Colour of an agent while it is in MuJoCo contact (no agent colour is red)."""

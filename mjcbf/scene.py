@@ -35,303 +35,15 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from .errors import MjcbfError, ParameterError, SceneError
+from .fields import Fields, kind_of as _kind
 from .params import Params
+from .shapes import SHAPES
+from .spec import MAX_AGENTS, AgentSpec, ObstacleSpec, Scene
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
-
-MAX_AGENTS = 20000
-"""Upper bound on the number of agents in one scene (a guard against typos)."""
-
-
-@dataclass(frozen=True)
-class AgentSpec:
-    """One agent of a scene.
-
-    Attributes:
-        position: Start position (x, y), in [m].
-        goal: Goal position (x, y), in [m].
-        radius: True radius of the agent's collision geometry, in [m].
-        velocity: Initial velocity (vx, vy), in [m/s].
-        passive: A passive agent has no controller and keeps its velocity.
-        dynamics: Name of the vehicle model (see :mod:`mjcbf.dynamics`).
-        heading: Initial heading, in [rad], for vehicles that have one;
-            ``None`` points it at the goal.
-        name: Optional unique name (default ``agent_<index>``).
-    """
-
-    position: tuple[float, float]
-    goal: tuple[float, float]
-    radius: float
-    velocity: tuple[float, float] = (0.0, 0.0)
-    passive: bool = False
-    dynamics: str = "double_integrator"
-    heading: float | None = None
-    name: str | None = None
-
-
-@dataclass(frozen=True)
-class ObstacleSpec:
-    """A static obstacle. ``shape`` is ``"disc"`` in the core schema.
-
-    Attributes:
-        position: Centre (x, y), in [m].
-        radius: Radius, in [m] (disc, capsule).
-        shape: ``"disc"``, ``"box"`` or ``"capsule"``.
-        size: Half extents (hx, hy) of a box, in [m].
-        length: Distance between a capsule's end centres, in [m].
-        yaw: Rotation about z, in [rad].
-    """
-
-    position: tuple[float, float]
-    radius: float = 0.0
-    shape: str = "disc"
-    size: tuple[float, float] = (0.0, 0.0)
-    length: float = 0.0
-    yaw: float = 0.0
-
-    @property
-    def bounding_radius(self) -> float:
-        """Radius of the smallest centred disc containing the obstacle, in [m]."""
-        if self.shape == "box":
-            return float(math.hypot(*self.size))
-        if self.shape == "capsule":
-            return self.radius + 0.5 * self.length
-        return self.radius
-
-
-@dataclass(frozen=True)
-class Scene:
-    """A parsed scene. Use :func:`load_scene` to make one.
-
-    Attributes:
-        name: Scene name (used in output names).
-        dynamics: Default vehicle model of the agents.
-        method: Controller name (see :mod:`mjcbf.controllers`).
-        timestep: Physics and control time step, in [s].
-        duration: Episode limit, in [s].
-        seed: Seed of every random choice of the scene and run.
-        stop_at_goal: End the episode at the first instant every controlled
-            agent is inside its goal tolerance (as the authors' model does).
-        agents: All agents, the formation's first, then the explicit ones.
-        obstacles: Static obstacles.
-        params: Controller parameters (vehicle defaults + ``[params]``).
-        param_overrides: The ``[params]`` table as written.
-        formation: The ``[formation]`` table as written (``None`` if absent).
-        extra: Tables added by later features (e.g. ``perturbation``),
-            validated by their own modules.
-        description: One-line description.
-        source: Where the scene came from (a path or ``"<scene>"``).
-    """
-
-    name: str
-    dynamics: str
-    method: str
-    timestep: float
-    duration: float
-    seed: int
-    stop_at_goal: bool
-    agents: tuple[AgentSpec, ...]
-    obstacles: tuple[ObstacleSpec, ...]
-    params: Params
-    param_overrides: Mapping[str, Any] = field(default_factory=dict)
-    formation: Mapping[str, Any] | None = None
-    extra: Mapping[str, Any] = field(default_factory=dict)
-    description: str = ""
-    source: str = "<scene>"
-
-    @property
-    def steps(self) -> int:
-        """Number of physics steps of a full episode."""
-        return int(round(self.duration / self.timestep))
-
-    @property
-    def n_agents(self) -> int:
-        return len(self.agents)
-
-    def to_document(self) -> dict[str, Any]:
-        """A scene document (TOML/JSON-able dict) with the formation expanded.
-
-        Loading it again gives the same agents (noise already applied), so a
-        saved run can rebuild exactly the world it ran in.
-        """
-        doc: dict[str, Any] = {
-            "name": self.name, "dynamics": self.dynamics, "method": self.method,
-            "timestep": self.timestep, "duration": self.duration, "seed": self.seed,
-            "stop_at_goal": self.stop_at_goal, "description": self.description,
-            "agents": [], "obstacles": [], "params": dict(self.param_overrides),
-        }
-        for a in self.agents:
-            entry: dict[str, Any] = {
-                "position": list(a.position), "goal": list(a.goal), "radius": a.radius,
-                "velocity": list(a.velocity), "passive": a.passive, "dynamics": a.dynamics,
-            }
-            if a.heading is not None:
-                entry["heading"] = a.heading
-            if a.name is not None:
-                entry["name"] = a.name
-            doc["agents"].append(entry)
-        for o in self.obstacles:
-            entry = {"position": list(o.position), "shape": o.shape}
-            if o.shape in ("disc", "capsule"):
-                entry["radius"] = o.radius
-            if o.shape == "box":
-                entry["size"] = list(o.size)
-            if o.shape == "capsule":
-                entry["length"] = o.length
-            if o.shape != "disc":
-                entry["yaw"] = o.yaw
-            doc["obstacles"].append(entry)
-        for key, value in self.extra.items():
-            doc[key] = copy.deepcopy(value)
-        return doc
-
-
-# ---------------------------------------------------------------------------
-# Field reader: one place for type, range and finiteness checks.
-
-
-class Fields:
-    """Reads typed fields out of one table of a scene document.
-
-    Every accessor raises :class:`SceneError` naming ``path.key``. Call
-    :meth:`finish` at the end to reject keys nobody read.
-    """
-
-    def __init__(self, table: Any, path: str, source: str):
-        if not isinstance(table, Mapping):
-            raise SceneError(path or "scene", f"must be a table, got {_kind(table)}", source)
-        self.table = table
-        self.path = path
-        self.source = source
-        self._seen: set[str] = set()
-
-    def _name(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else key
-
-    def error(self, key: str, problem: str) -> SceneError:
-        return SceneError(self._name(key), problem, self.source)
-
-    def has(self, key: str) -> bool:
-        return key in self.table
-
-    def raw(self, key: str, default: Any = None) -> Any:
-        self._seen.add(key)
-        return self.table.get(key, default)
-
-    def number(self, key: str, default: float | None = None, *, minimum: float | None = None,
-               maximum: float | None = None, positive: bool = False,
-               allow_inf: bool = False) -> float:
-        self._seen.add(key)
-        if key not in self.table:
-            if default is None:
-                raise self.error(key, "is required")
-            return float(default)
-        value = self.table[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {_kind(value)}")
-        value = float(value)
-        if math.isnan(value):
-            raise self.error(key, "must be a number, got NaN")
-        if math.isinf(value) and not allow_inf:
-            raise self.error(key, f"must be finite, got {value}")
-        if positive and not value > 0:
-            raise self.error(key, f"must be > 0, got {value:g}")
-        if minimum is not None and value < minimum:
-            raise self.error(key, f"must be >= {minimum:g}, got {value:g}")
-        if maximum is not None and value > maximum:
-            raise self.error(key, f"must be <= {maximum:g}, got {value:g}")
-        return value
-
-    def integer(self, key: str, default: int | None = None, *, minimum: int | None = None,
-                maximum: int | None = None) -> int:
-        self._seen.add(key)
-        if key not in self.table:
-            if default is None:
-                raise self.error(key, "is required")
-            return default
-        value = self.table[key]
-        if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
-                value = int(value)
-            else:
-                raise self.error(key, f"must be an integer, got {_kind(value)}")
-        if minimum is not None and value < minimum:
-            raise self.error(key, f"must be >= {minimum}, got {value}")
-        if maximum is not None and value > maximum:
-            raise self.error(key, f"must be <= {maximum}, got {value}")
-        return int(value)
-
-    def vec2(self, key: str, default: Sequence[float] | None = None) -> tuple[float, float]:
-        self._seen.add(key)
-        if key not in self.table:
-            if default is None:
-                raise self.error(key, "is required")
-            return (float(default[0]), float(default[1]))
-        value = self.table[key]
-        if not isinstance(value, (list, tuple)) or len(value) != 2:
-            raise self.error(key, f"must be a list of two numbers [x, y], got {_kind(value)}")
-        out = []
-        for c in value:
-            if isinstance(c, bool) or not isinstance(c, (int, float)):
-                raise self.error(key, f"must be a list of two numbers, got an element {_kind(c)}")
-            if not math.isfinite(c):
-                raise self.error(key, f"must be finite, got {c}")
-            out.append(float(c))
-        return (out[0], out[1])
-
-    def string(self, key: str, default: str | None = None,
-               choices: Iterable[str] | None = None) -> str:
-        self._seen.add(key)
-        if key not in self.table:
-            if default is None:
-                raise self.error(key, "is required")
-            value = default
-        else:
-            value = self.table[key]
-        if not isinstance(value, str):
-            raise self.error(key, f"must be a string, got {_kind(value)}")
-        if choices is not None:
-            options = sorted(choices)
-            if value not in options:
-                raise self.error(key, f"unknown value {value!r} (valid: {', '.join(options)})")
-        return value
-
-    def boolean(self, key: str, default: bool) -> bool:
-        self._seen.add(key)
-        value = self.table.get(key, default)
-        if not isinstance(value, bool):
-            raise self.error(key, f"must be true or false, got {_kind(value)}")
-        return value
-
-    def table_list(self, key: str) -> list[Any]:
-        self._seen.add(key)
-        value = self.table.get(key, [])
-        if not isinstance(value, list):
-            raise self.error(key, f"must be an array of tables ([[{key}]]), got {_kind(value)}")
-        return value
-
-    def finish(self) -> None:
-        for key in self.table:
-            if key not in self._seen:
-                raise self.error(key, "unknown key")
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, (int, float)):
-        return f"a number ({value!r})"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, Mapping):
-        return "a table"
-    if isinstance(value, (list, tuple)):
-        return f"a list of {len(value)}"
-    return type(value).__name__
-
 
 # ---------------------------------------------------------------------------
 # Formation generators, registered by kind.
@@ -497,7 +209,7 @@ def load_scene(source: str | Path | Mapping[str, Any], *, overrides: Sequence[st
 
 def _parse(doc: Mapping[str, Any], source: str) -> Scene:
     from .controllers import method_names
-    from .dynamics import dynamics_names, get_dynamics
+    from .vehicles import get_vehicle as get_dynamics, vehicle_names as dynamics_names
 
     top = Fields(doc, "", source)
     for key in doc:
@@ -571,23 +283,10 @@ def _parse_agent(f: Fields, default_dynamics: str, valid_dynamics: list[str]) ->
     return spec
 
 
-OBSTACLE_SHAPES = ("disc", "box", "capsule")
-
-
 def _parse_obstacle(f: Fields) -> ObstacleSpec:
-    shape = f.string("shape", "disc", choices=OBSTACLE_SHAPES)
+    shape = f.string("shape", "disc", choices=SHAPES.names())
     position = f.vec2("position")
-    if shape == "disc":
-        spec = ObstacleSpec(position=position, radius=f.number("radius", positive=True))
-    elif shape == "box":
-        size = f.vec2("size")
-        if min(size) <= 0:
-            raise f.error("size", f"half extents must be > 0, got {list(size)}")
-        spec = ObstacleSpec(position=position, shape="box", size=size, yaw=f.number("yaw", 0.0))
-    else:
-        spec = ObstacleSpec(position=position, shape="capsule",
-                            radius=f.number("radius", positive=True),
-                            length=f.number("length", minimum=0.0), yaw=f.number("yaw", 0.0))
+    spec = ObstacleSpec(position=position, shape=shape, **SHAPES.get(shape)().parse(f))
     f.finish()
     return spec
 
@@ -643,18 +342,7 @@ def _check_overlaps(agents: Sequence[AgentSpec], obstacles: Sequence[ObstacleSpe
 
 def _obstacle_distance(o: ObstacleSpec, point: np.ndarray) -> float:
     """Distance from a point to the obstacle's surface (negative inside), in [m]."""
-    c, s = math.cos(o.yaw), math.sin(o.yaw)
-    rel = point - np.array(o.position)
-    local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
-    if o.shape == "box":
-        q = np.abs(local) - np.array(o.size)
-        outside = np.linalg.norm(np.maximum(q, 0.0))
-        return float(outside + min(max(q[0], q[1]), 0.0))
-    if o.shape == "capsule":
-        half = 0.5 * o.length
-        closest = np.array([min(max(local[0], -half), half), 0.0])
-        return float(np.linalg.norm(local - closest) - o.radius)
-    return float(np.linalg.norm(rel) - o.radius)
+    return SHAPES.get(o.shape)().signed_distance(o, point)
 
 
 def builtin_scene(kind: str, agents: int | None = None) -> dict[str, Any]:

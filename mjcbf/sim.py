@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import platform
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +22,8 @@ import numpy as np
 from . import deadlock, perturbation
 from .contacts import ContactMonitor
 from .controllers import Controller, make_controller
-from .errors import MjcbfError
+from .rundir import json_default, write_run_dir
+from .version import __version__
 from .metrics import extra_metrics
 from .scene import Scene
 from .world import World
@@ -253,111 +251,19 @@ def compute_metrics(scene: Scene, world: World, controller: Controller,
 
 
 # ---------------------------------------------------------------------------
-# Writing a run directory atomically.
+# Writing a run directory (mjcbf.rundir: whole or not at all, never over a
+# file mjcbf did not write).
 
 
-def check_output_file(path: str | Path, flag: str, suffixes: tuple[str, ...],
-                      error: type[MjcbfError] = MjcbfError) -> Path:
-    """Fail early (before simulating or drawing) if a file cannot be written at
-    ``path``: wrong suffix, a directory, a missing or unwritable parent, or a
-    read-only file in the way. ``flag`` names the option in the one-line error."""
-    p = Path(path)
-    if p.suffix.lower() not in suffixes:
-        raise error(f"{flag}: must end in {', '.join(suffixes)}, got {str(path)!r}")
-    if p.is_dir():
-        raise error(f"{flag}: {p} is a directory")
-    parent = p.resolve().parent
-    if not parent.is_dir():
-        raise error(f"{flag}: cannot write {p} (directory {parent} does not exist)")
-    try:  # a real probe: os.access says yes to root even on a read-only mount
-        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise error(f"{flag}: cannot write {p} ({exc.strerror or exc} in {parent})")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise error(f"{flag}: cannot overwrite {p} (file is read-only)")
-    return p
-
-
-def check_output_dir(out: Path) -> None:
-    """Fail early (before simulating) if ``out`` cannot be created."""
-    parent = out.resolve().parent
-    probe = parent
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK):
-        raise MjcbfError(f"--out: cannot create {out} (no write permission in {probe})")
-    if out.exists() and not out.is_dir():
-        raise MjcbfError(f"--out: {out} exists and is not a directory")
-
-
-def write_run(result: RunResult, scene: Scene, out: Path,
+def write_run(result: RunResult, scene: Scene, out: str | Path,
               extra_files: dict[str, Callable[[Path], None]] | None = None) -> Path:
-    """Write ``metrics.json``, ``trajectory.npz`` and ``scene.json`` into ``out``.
-
-    Files go to a temporary directory beside ``out`` first and are moved in
-    place only when all are written, so a failure leaves nothing half-written.
-    """
-    out = Path(out)
-    check_output_dir(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        (tmp / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
-        np.savez_compressed(tmp / "trajectory.npz", **result.trajectory)
-        (tmp / "scene.json").write_text(json.dumps(scene.to_document(), indent=2,
-                                                   default=_json_default) + "\n")
-        for name, writer in (extra_files or {}).items():
-            writer(tmp / name)
-        if out.exists():
-            shutil.rmtree(out)
-        publish(tmp, out, directory=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
-
-
-def read_trajectory(run_dir: str | Path, required: tuple[str, ...],
-                    error: type[MjcbfError] = MjcbfError) -> dict[str, np.ndarray]:
-    """The arrays of ``RUN_DIR/trajectory.npz`` (the inverse of :func:`write_run`).
-
-    Raises:
-        error: One line if ``run_dir`` is not a run directory, the file cannot
-            be read, or it lacks one of the ``required`` arrays.
-    """
-    d = Path(run_dir)
-    if not d.is_dir():
-        raise error(f"RUN_DIR: {d} is not a directory")
-    traj = d / "trajectory.npz"
-    if not traj.is_file():
-        raise error(f"RUN_DIR: {d} has no trajectory.npz (not a run directory?)")
-    try:
-        with np.load(traj) as z:
-            missing = [k for k in required if k not in z.files]
-            if missing:
-                raise error(f"RUN_DIR: {traj} lacks {', '.join(missing)}")
-            return {k: z[k] for k in z.files}
-    except MjcbfError:
-        raise
-    except Exception as exc:
-        raise error(f"RUN_DIR: {traj} cannot be read ({exc.__class__.__name__}: {exc})")
-
-
-def publish(tmp: Path | str, final: Path | str, *, directory: bool = False) -> None:
-    """Move a finished temporary file or directory into place with the
-    permissions a plain ``open``/``mkdir`` would have given it (``mkstemp`` and
-    ``mkdtemp`` create private 0600/0700 entries)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, (0o777 if directory else 0o666) & ~umask)
-    os.replace(tmp, final)
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"cannot serialise {type(value).__name__}")
+    """Write ``metrics.json``, ``trajectory.npz`` and ``scene.json`` into ``out``
+    (see :mod:`mjcbf.rundir` for what is refused)."""
+    files: dict[str, Callable[[Path], None]] = {
+        "metrics.json": lambda p: p.write_text(json.dumps(result.metrics, indent=2) + "\n"),
+        "trajectory.npz": lambda p: np.savez_compressed(p, **result.trajectory),
+        "scene.json": lambda p: p.write_text(json.dumps(scene.to_document(), indent=2,
+                                                        default=json_default) + "\n"),
+    }
+    files.update(extra_files or {})
+    return write_run_dir(out, files, version=__version__)

@@ -17,9 +17,10 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from .dynamics import Vehicle, get_dynamics
+from .shapes import SHAPES
+from .vehicles import Vehicle, get_vehicle
 from .params import Params
-from .scene import AgentSpec, ObstacleSpec, Scene
+from .spec import AgentSpec, ObstacleSpec, Scene
 
 OBSTACLE_RGBA = (0.45, 0.45, 0.45, 1.0)
 PASSIVE_RGBA = (0.15, 0.15, 0.15, 1.0)
@@ -62,7 +63,7 @@ def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN
     root.option.timestep = scene.timestep
     # Planar vehicles (slide joints in x, y) do not feel gravity; wheeled ones
     # need it for tyre friction, so it is on when any vehicle asks for it.
-    gravity = any(get_dynamics(a.dynamics).needs_gravity for a in scene.agents)
+    gravity = any(get_vehicle(a.dynamics).needs_gravity for a in scene.agents)
     root.option.gravity = [0.0, 0.0, -9.81 if gravity else 0.0]
     root.option.integrator = "Euler"
     root.visual.__getattr__("global").offwidth = int(offscreen[0])
@@ -93,7 +94,7 @@ def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN
     n = scene.n_agents
     for i, spec in enumerate(scene.agents):
         rgba = PASSIVE_RGBA if spec.passive else agent_color(i, n)
-        cls = get_dynamics(spec.dynamics)
+        cls = get_vehicle(spec.dynamics)
         child = cls.build_mjcf(spec, agent_params(scene, spec), rgba=rgba, z=z)
         child.model = f"agent{i}"
         root.worldbody.attach(child)
@@ -110,27 +111,16 @@ def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN
 
 def add_obstacle(root: mjcf.RootElement, k: int, o: ObstacleSpec, z: float) -> None:
     """Add static obstacle ``k`` as a world geom (collides with agents)."""
-    quat = [math.cos(o.yaw / 2.0), 0.0, 0.0, math.sin(o.yaw / 2.0)]
-    common = dict(name=f"obstacle{k}", pos=[o.position[0], o.position[1], z], rgba=OBSTACLE_RGBA,
-                  contype=1, conaffinity=1, condim=1, margin=0, gap=0)
-    if o.shape == "disc":
-        # A sphere at the agents' height: sphere-sphere distance = planar distance.
-        root.worldbody.add("geom", type="sphere", size=[o.radius], **common)
-    elif o.shape == "box":
-        root.worldbody.add("geom", type="box", size=[o.size[0], o.size[1], max(z, 0.5)],
-                           quat=quat, **common)
-    else:
-        # MuJoCo capsules lie along local z: rotate z onto the yawed x axis.
-        c, s = math.cos(o.yaw), math.sin(o.yaw)
-        root.worldbody.add("geom", type="capsule", size=[o.radius, 0.5 * o.length],
-                           zaxis=[c, s, 0.0], **common)
+    SHAPES.get(o.shape)().add_geom(
+        root.worldbody, o, z, name=f"obstacle{k}", pos=[o.position[0], o.position[1], z],
+        rgba=OBSTACLE_RGBA, contype=1, conaffinity=1, condim=1, margin=0, gap=0)
 
 
 def agent_params(scene: Scene, spec: AgentSpec) -> Params:
     """Parameters of one agent: its vehicle's defaults plus the scene's overrides."""
     if spec.dynamics == scene.dynamics:
         return scene.params
-    return Params.from_mapping(get_dynamics(spec.dynamics).default_params(),
+    return Params.from_mapping(get_vehicle(spec.dynamics).default_params(),
                                scene.param_overrides)
 
 
@@ -178,7 +168,7 @@ class World:
         self.groups: list[Group] = []
         self.agent_geoms: list[np.ndarray] = [np.zeros(0, dtype=np.int64)] * self.n
         for kind, idx in by_kind.items():
-            cls = get_dynamics(kind)
+            cls = get_vehicle(kind)
             vehicle = cls(self.model, [f"agent{i}/" for i in idx], [self.params[i] for i in idx])
             self.groups.append(Group(vehicle, np.array(idx)))
             for i, g in zip(idx, vehicle.geom_ids()):

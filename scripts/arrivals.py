@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from mjcbf.errors import MjcbfError
-from mjcbf.sim import read_trajectory
+from mjcbf.rundir import read_trajectory
 
 
 def main() -> None:

@@ -8,7 +8,7 @@ import pytest
 import mjcbf  # noqa: F401  (registers every vehicle)
 import mujoco
 from mjcbf import barriers
-from mjcbf.dynamics.bicycle import bicycle_rhs
+from mjcbf.vehicles.bicycle import bicycle_rhs
 from mjcbf.scene import load_scene
 from mjcbf.sim import run
 from mjcbf.world import World

@@ -9,7 +9,7 @@ import pytest
 
 from mjcbf import barriers
 from mjcbf.contacts import ContactMonitor
-from mjcbf.controllers import CbfVoController
+from mjcbf.controllers.cbfvo import CbfVoController
 from mjcbf.obstacles import StaticRows, h_brake_convex
 from mjcbf.scene import load_scene
 from mjcbf.sim import run

@@ -212,7 +212,7 @@ def test_controller_steps_compile_nothing():
     """The warm-up at construction covers every argument type a run uses, so
     no control step (timed) pays for compilation."""
     from mjcbf import qp, sim
-    from mjcbf.dynamics import double_integrator
+    from mjcbf.vehicles import double_integrator
     from mjcbf.scene import load_scene, read_document
     from mjcbf.world import World
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mjcbf.dynamics import polygon_rows
+from mjcbf.vehicles import polygon_rows
 from mjcbf.qp import Rows, SolverPool, assemble
 
 RNG = np.random.default_rng(1)

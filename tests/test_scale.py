@@ -11,7 +11,7 @@ import mjcbf.plugins  # noqa: F401
 from mjcbf import barriers
 from mjcbf.controllers import cbfvo
 from mjcbf.controllers.cbfvo import CbfVoController, brake_radius, default_sensing_radius
-from mjcbf.dynamics import polygon_rows
+from mjcbf.vehicles import polygon_rows
 from mjcbf.params import Params
 from mjcbf.qp import SolverPool, build_problem
 from mjcbf.scene import builtin_scene, load_scene

@@ -15,7 +15,7 @@ import pytest
 from dm_control import mjcf
 
 import mjcbf  # noqa: F401
-from mjcbf.dynamics import Vehicle, dynamics_names, register_dynamics, unregister_dynamics
+from mjcbf.vehicles import VEHICLES, Vehicle, register_vehicle, vehicle_names
 from mjcbf.params import Params
 from mjcbf.scene import load_scene
 from mjcbf.sim import run
@@ -129,13 +129,13 @@ class Unicycle(Vehicle):
 
 @pytest.fixture
 def toy():
-    register_dynamics(Unicycle)
+    register_vehicle(Unicycle)
     yield Unicycle
-    unregister_dynamics(Unicycle.name)
+    VEHICLES.unregister(Unicycle.name)
 
 
 def test_toy_vehicle_swaps_two_agents_without_contacts(toy):
-    assert "toy_unicycle" in dynamics_names()
+    assert "toy_unicycle" in vehicle_names()
     scene = load_scene({
         "name": "toy2", "dynamics": "toy_unicycle", "timestep": 0.05, "duration": 40.0,
         "formation": {"kind": "circle", "agents": 2, "radius": 5.0, "agent_radius": 0.5,

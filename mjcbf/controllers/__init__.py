@@ -1,49 +1,42 @@
 """Controllers, registered by method name (``method = "..."`` in scene files).
 
 Every controller is a callable ``controller(model, data)`` with MuJoCo's
-control-callback signature (see :mod:`mjcbf.controllers.base`).
+control-callback signature (see :mod:`mjcbf.controllers.base`). A method is a
+factory ``factory(world) -> Controller`` registered in :data:`METHODS` or
+through the ``mjcbf.methods`` entry-point group.
 """
 
 from __future__ import annotations
 
 from typing import Callable
 
-from ..errors import MjcbfError
+from ..registry import Registry
 from .base import Controller, ControllerStats
 
 Factory = Callable[..., Controller]
-_METHODS: dict[str, Factory] = {}
+
+METHODS: Registry[Factory] = Registry(
+    "method", "mjcbf.methods",
+    {"cbfvo": "mjcbf.controllers.variants:cbfvo", "hvo": "mjcbf.controllers.variants:hvo",
+     "cbf": "mjcbf.controllers.variants:cbf", "vo": "mjcbf.controllers.sampling:vo",
+     "rvo": "mjcbf.controllers.sampling:rvo", "ovvo": "mjcbf.controllers.sampling:ovvo",
+     "orca": "mjcbf.controllers.orca:orca"},
+    field="method")
 
 
 def register_method(name: str) -> Callable[[Factory], Factory]:
-    """Register a controller factory ``factory(world) -> Controller`` as ``name``."""
-
-    def deco(factory: Factory) -> Factory:
-        if name in _METHODS and _METHODS[name] is not factory:
-            raise ValueError(f"method {name!r} is registered already")
-        _METHODS[name] = factory
-        return factory
-
-    return deco
+    """Decorator: register ``factory(world) -> Controller`` as method ``name``."""
+    return METHODS.register(name)  # type: ignore[return-value]
 
 
 def method_names() -> list[str]:
-    return sorted(_METHODS)
+    return METHODS.names()
 
 
 def make_controller(name: str, world) -> Controller:
     """Build the controller ``name`` for a compiled world."""
-    try:
-        factory = _METHODS[name]
-    except KeyError:
-        raise MjcbfError(f"method: unknown method {name!r} (valid: {', '.join(method_names())})"
-                         ) from None
-    return factory(world)
+    return METHODS.get(name)(world)
 
 
-from .cbfvo import CbfVoController  # noqa: E402
-
-register_method("cbfvo")(lambda world: CbfVoController(world))
-
-__all__ = ["Controller", "ControllerStats", "CbfVoController", "register_method",
-           "method_names", "make_controller"]
+__all__ = ["METHODS", "Controller", "ControllerStats", "register_method", "method_names",
+           "make_controller"]

@@ -34,7 +34,6 @@ import numpy as np
 
 from ..errors import MjcbfError
 from ..world import World
-from . import register_method
 from .base import Controller, require_point_mass
 
 
@@ -142,4 +141,6 @@ class OrcaController(Controller):
         return [U[g.index[rows]] for g, rows in zip(world.groups, self._ctrl_rows)]
 
 
-register_method("orca")(lambda world: OrcaController(world))
+def orca(world) -> OrcaController:
+    """ORCA through pyrvo (RVO2)."""
+    return OrcaController(world)

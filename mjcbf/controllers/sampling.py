@@ -75,7 +75,6 @@ from .. import barriers
 from ..errors import MjcbfError
 from ..scene import Fields, register_table
 from ..world import World
-from . import register_method
 from .base import Controller, require_point_mass
 
 
@@ -316,5 +315,16 @@ class SamplingController(Controller):
         return commands
 
 
-for _name in ("vo", "rvo", "ovvo"):
-    register_method(_name)(lambda world, _p=_name: SamplingController(world, _p))
+def vo(world) -> SamplingController:
+    """Sampling-based velocity obstacles."""
+    return SamplingController(world, "vo")
+
+
+def rvo(world) -> SamplingController:
+    """Sampling-based reciprocal velocity obstacles."""
+    return SamplingController(world, "rvo")
+
+
+def ovvo(world) -> SamplingController:
+    """Sampling-based OVVO."""
+    return SamplingController(world, "ovvo")

@@ -14,9 +14,19 @@
 
 from __future__ import annotations
 
-from . import register_method
 from .cbfvo import CbfVoController
 
-register_method("hvo")(lambda world: CbfVoController(world, vo_hard=True, use_brake=False,
-                                                     stop_on_infeasible=True))
-register_method("cbf")(lambda world: CbfVoController(world, use_vo=False))
+
+def cbfvo(world) -> CbfVoController:
+    """The paper's method."""
+    return CbfVoController(world)
+
+
+def hvo(world) -> CbfVoController:
+    """Hard VO rows, no braking row; the run ends on the first infeasible QP."""
+    return CbfVoController(world, vo_hard=True, use_brake=False, stop_on_infeasible=True)
+
+
+def cbf(world) -> CbfVoController:
+    """Braking rows only (ablation)."""
+    return CbfVoController(world, use_vo=False)

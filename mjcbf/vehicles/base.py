@@ -1,7 +1,7 @@
 """The vehicle interface: what a new vehicle must provide.
 
 A vehicle is one Python class (subclass of :class:`Vehicle`, registered with
-:func:`mjcbf.dynamics.register_dynamics`) plus one MJCF file in ``models/``.
+:data:`mjcbf.vehicles.VEHICLES`) plus one MJCF file in ``models/``.
 One instance drives a *group* of agents of that kind, so every method works on
 arrays with a leading agent axis ``k``; ``X`` is always the state of the whole
 group (passive agents included, in group order), and controllers select the
@@ -36,12 +36,21 @@ import numpy as np
 from dm_control import mjcf
 
 from ..params import Params
-from ..scene import AgentSpec
+from ..spec import AgentSpec
 
 
 def model_path(filename: str) -> Path:
-    """Path of an MJCF file shipped in ``models/``."""
-    return Path(str(resources.files("mjcbf.models").joinpath(filename)))
+    """Path of an MJCF file shipped in ``models/``.
+
+    An installed package has them as ``mjcbf.models`` (``pyproject.toml`` maps
+    the top-level ``models/`` there); a source checkout run without
+    installing (``python -m mjcbf`` in the repository) reads ``models/``
+    beside the package.
+    """
+    try:
+        return Path(str(resources.files("mjcbf.models").joinpath(filename)))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parents[2] / "models" / filename
 
 
 class Vehicle(abc.ABC):

@@ -56,7 +56,7 @@ import numpy as np
 from dm_control import mjcf
 
 from ..params import Params
-from ..scene import AgentSpec
+from ..spec import AgentSpec
 from .base import Vehicle, model_path
 
 MASS = 1.0

@@ -7,7 +7,7 @@ A real rigid-body car on a free joint: a chassis, two steered front wheels
 the bicycle model; MuJoCo integrates the rigid-body dynamics with contacts.
 
 **The controller still plans with the kinematic bicycle** (the same rows,
-reference law and input set as :class:`~mjcbf.dynamics.bicycle.BicycleCar`),
+reference law and input set as :class:`~mjcbf.vehicles.bicycle.BicycleCar`),
 reading its state from ``MjData``:
 
 * ``p`` = the midpoint of the rear axle (chassis frame origin, where the
@@ -43,7 +43,7 @@ import numpy as np
 from dm_control import mjcf
 
 from ..params import Params
-from ..scene import AgentSpec
+from ..spec import AgentSpec
 from .base import Vehicle, model_path
 from .bicycle import BicycleCar, car_params, heading_of
 

@@ -1,0 +1,255 @@
+"""Run directories and output files: written whole or not at all, and never
+at the cost of a file mjcbf did not write.
+
+Rules (``docs/architecture.md``, "Data safety"):
+
+* A run directory carries a marker file, :data:`MARKER`, listing the files
+  mjcbf wrote there.
+* An existing directory without the marker is refused, unless it is empty.
+  The working directory, its ancestors, the home directory and ``/`` are
+  always refused.
+* A marked run directory is replaced whole only if it holds nothing but the
+  files its marker lists; a file a user added there makes the write refuse
+  (one line naming it), so it is never removed.
+* Files are written into a temporary directory beside the target and moved
+  in place only when all are written.
+* A single output file (a video, a figure) that already exists is replaced
+  only with ``overwrite=True`` (``--overwrite`` on the command line); inside
+  a run directory, the marker's rules apply instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .errors import MjcbfError
+
+MARKER = ".mjcbf-run"
+"""Name of the marker file of a run directory (JSON: ``{"mjcbf": version, "files": [...]}``)."""
+
+
+# ---------------------------------------------------------------------------
+# Names.
+
+
+def safe_name(text: str) -> str:
+    """``text`` as one path component: no separators, no ``..``, no leading dot.
+
+    Characters other than letters, digits, ``.``, ``_``, ``+`` and ``-``
+    become ``_``.
+    """
+    name = re.sub(r"[^A-Za-z0-9._+-]", "_", str(text))
+    name = name.replace("..", "_").lstrip(".")
+    return name or "run"
+
+
+def default_run_dir(scene_name: str, method: str, seed: int, *, agents: int | None = None,
+                    overrides: tuple[str, ...] | list[str] = (), root: str | Path = "runs"
+                    ) -> Path:
+    """``runs/<scene>-<method>-s<seed>``, sanitised, saying what the command
+    line changed: ``-n<agents>`` for ``--agents``, ``-set<hash>`` for ``--set``
+    assignments (so different runs never share a directory)."""
+    name = f"{scene_name}-{method}-s{seed}"
+    if agents is not None:
+        name += f"-n{agents}"
+    if overrides:
+        digest = hashlib.sha256("\n".join(sorted(overrides)).encode()).hexdigest()[:8]
+        name += f"-set{digest}"
+    return Path(root) / safe_name(name)
+
+
+# ---------------------------------------------------------------------------
+# Checks made before any work.
+
+
+def _protected(path: Path) -> str | None:
+    """Why ``path`` may never be a run directory, or ``None``."""
+    resolved = path.resolve()
+    if resolved == Path(resolved.anchor):
+        return "is the file-system root"
+    home = Path.home().resolve()
+    if resolved == home:
+        return "is the home directory"
+    cwd = Path.cwd().resolve()
+    if resolved == cwd:
+        return "is the working directory"
+    if resolved in cwd.parents:
+        return "is an ancestor of the working directory"
+    return None
+
+
+def read_marker(path: Path) -> list[str] | None:
+    """Files listed by the marker of run directory ``path`` (``None``: no marker)."""
+    marker = path / MARKER
+    if not marker.is_file():
+        return None
+    try:
+        doc = json.loads(marker.read_text())
+        files = doc.get("files", [])
+        return [str(f) for f in files] if isinstance(files, list) else []
+    except (OSError, ValueError, AttributeError):
+        return []
+
+
+def check_run_dir(out: str | Path, flag: str = "--out") -> Path:
+    """Fail early (one line naming ``flag``) if writing a run directory at
+    ``out`` could lose a file mjcbf did not write, or cannot succeed.
+
+    Returns:
+        ``out`` as a :class:`~pathlib.Path`.
+    """
+    out = Path(out)
+    why = _protected(out)
+    if why is not None:
+        raise MjcbfError(f"{flag}: refusing to write a run into {out}: it {why}")
+    if out.exists() or out.is_symlink():
+        if out.is_symlink() or not out.is_dir():
+            raise MjcbfError(f"{flag}: {out} exists and is not a directory")
+        listed = read_marker(out)
+        present = sorted(p.name for p in out.iterdir())
+        if listed is None and present:
+            raise MjcbfError(f"{flag}: {out} exists and is not a mjcbf run directory "
+                             f"(no {MARKER} marker); choose another path")
+        if listed is not None:
+            foreign = [p for p in present if p != MARKER and p not in listed]
+            if foreign:
+                more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
+                raise MjcbfError(f"{flag}: {out} holds files mjcbf did not write "
+                                 f"({', '.join(foreign[:3])}{more}); move them or choose "
+                                 f"another path")
+    probe = out.resolve().parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        raise MjcbfError(f"{flag}: cannot create {out} (no write permission in {probe})")
+    return out
+
+
+def check_output_file(path: str | Path, flag: str, suffixes: tuple[str, ...],
+                      error: type[MjcbfError] = MjcbfError, *, overwrite: bool = False) -> Path:
+    """Fail early (before simulating or drawing) if a file cannot be written at
+    ``path``: wrong suffix, a directory, a missing or unwritable parent, a
+    read-only file in the way, or an existing file without ``overwrite``.
+    ``flag`` names the option in the one-line error."""
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise error(f"{flag}: must end in {', '.join(suffixes)}, got {str(path)!r}")
+    if p.is_dir():
+        raise error(f"{flag}: {p} is a directory")
+    parent = p.resolve().parent
+    if not parent.is_dir():
+        raise error(f"{flag}: cannot write {p} (directory {parent} does not exist)")
+    try:  # a real probe: os.access says yes to root even on a read-only mount
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise error(f"{flag}: cannot write {p} ({exc.strerror or exc} in {parent})")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise error(f"{flag}: cannot overwrite {p} (file is read-only)")
+    if p.exists() and not overwrite:
+        raise error(f"{flag}: {p} exists; pass --overwrite to replace it")
+    return p
+
+
+# ---------------------------------------------------------------------------
+# Writing.
+
+
+def publish(tmp: Path | str, final: Path | str, *, directory: bool = False) -> None:
+    """Move a finished temporary file or directory into place with the
+    permissions a plain ``open``/``mkdir`` would have given it (``mkstemp`` and
+    ``mkdtemp`` create private 0600/0700 entries)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, (0o777 if directory else 0o666) & ~umask)
+    os.replace(tmp, final)
+
+
+def json_default(value: Any) -> Any:
+    """``json.dumps`` hook for numpy scalars and non-finite floats (as strings)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, np.generic):
+        return value.item()
+    if hasattr(value, "to_document"):
+        return value.to_document()
+    raise TypeError(f"cannot serialise {type(value).__name__}")
+
+
+def write_run_dir(out: str | Path, files: Mapping[str, Callable[[Path], None]], *,
+                  version: str = "") -> Path:
+    """Write a run directory whole or not at all.
+
+    Args:
+        out: The run directory (checked with :func:`check_run_dir`).
+        files: File name -> writer called with the path to write.
+        version: mjcbf's version, recorded in the marker.
+
+    Returns:
+        ``out``.
+    """
+    out = check_run_dir(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    trash: Path | None = None
+    try:
+        for name, writer in files.items():
+            if Path(name).name != name or name == MARKER:
+                raise MjcbfError(f"run file: bad name {name!r}")
+            writer(tmp / name)
+        (tmp / MARKER).write_text(json.dumps({"mjcbf": version, "files": sorted(files)}) + "\n")
+        if out.exists():
+            check_run_dir(out)  # again, just before replacing: nothing foreign arrived
+            if any(out.iterdir()):
+                trash = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+                os.replace(out, trash / "run")
+            else:
+                out.rmdir()
+        publish(tmp, out, directory=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if trash is not None and (trash / "run").exists() and not out.exists():
+            os.replace(trash / "run", out)  # put the previous run back
+        raise
+    finally:
+        if trash is not None:
+            # Only the previous run's own files (checked above) are in here.
+            shutil.rmtree(trash, ignore_errors=True)
+    return out
+
+
+def read_trajectory(run_dir: str | Path, required: tuple[str, ...],
+                    error: type[MjcbfError] = MjcbfError) -> dict[str, np.ndarray]:
+    """The arrays of ``RUN_DIR/trajectory.npz``.
+
+    Raises:
+        error: One line if ``run_dir`` is not a run directory, the file cannot
+            be read, or it lacks one of the ``required`` arrays.
+    """
+    d = Path(run_dir)
+    if not d.is_dir():
+        raise error(f"RUN_DIR: {d} is not a directory")
+    traj = d / "trajectory.npz"
+    if not traj.is_file():
+        raise error(f"RUN_DIR: {d} has no trajectory.npz (not a run directory?)")
+    try:
+        with np.load(traj) as z:
+            missing = [k for k in required if k not in z.files]
+            if missing:
+                raise error(f"RUN_DIR: {traj} lacks {', '.join(missing)}")
+            return {k: z[k] for k in z.files}
+    except MjcbfError:
+        raise
+    except Exception as exc:
+        raise error(f"RUN_DIR: {traj} cannot be read ({exc.__class__.__name__}: {exc})")

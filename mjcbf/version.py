@@ -1,0 +1,3 @@
+"""mjcbf's version (one place; pyproject.toml reads it)."""
+
+__version__ = "0.1.0"
