@@ -5,8 +5,6 @@ Add one import line here per new module."""
 from . import controllers, vehicles  # noqa: F401
 from . import random_scene  # noqa: F401
 from . import perturbation  # noqa: F401
-from . import viewer  # noqa: F401,E402  (mjcbf view)
-from . import sweep  # noqa: F401,E402  (mjcbf sweep)
 from . import deadlock  # noqa: F401,E402  ([deadlock] table)
 from . import formations  # noqa: F401,E402  (crossing formation; [record] table)
 from .controllers import sampling  # noqa: F401,E402  ([sampling] table)

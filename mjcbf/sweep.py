@@ -38,7 +38,6 @@ from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
-from .cli import register_command
 from .errors import MjcbfError
 
 METHOD_ORDER = ("cbfvo", "vo", "rvo", "hvo", "ovvo", "cbf", "orca")
@@ -427,7 +426,7 @@ def _int_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
 
 
-def _configure(p: argparse.ArgumentParser) -> None:
+def configure_sweep(p: argparse.ArgumentParser) -> None:
     p.add_argument("--methods", default="cbfvo,vo,rvo,hvo,ovvo,cbf,orca",
                    help="comma-separated methods (default: all of the table)")
     p.add_argument("--agents", type=_int_list, default=[2, 4, 8, 12],
@@ -452,7 +451,7 @@ def _configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
 
 
-def _handle(args: argparse.Namespace) -> int:
+def handle_sweep(args: argparse.Namespace) -> int:
     from .controllers import method_names
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -491,5 +490,3 @@ def _handle(args: argparse.Namespace) -> int:
               f"{res.wall_s:.1f} s")
     return 0
 
-
-register_command("sweep", _configure, _handle)

@@ -7,22 +7,13 @@ machines get a one-line error.
 
 from __future__ import annotations
 
-import argparse
 import os
 
-from .cli import load_cli_scene, register_command
 from .errors import MjcbfError
 
 
-def _configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scene", help="scene file (.toml) or a built-in formation (circle)")
-    p.add_argument("--agents", type=int, default=None)
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--method", default=None)
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-
-
-def _view(args: argparse.Namespace) -> int:
+def view(scene) -> int:
+    """Open the interactive viewer on ``scene`` with its controller installed."""
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         raise MjcbfError("view: no display (DISPLAY is not set); the interactive viewer needs "
                          "one; use 'mjcbf run SCENE --video out.mp4' on headless machines")
@@ -32,7 +23,6 @@ def _view(args: argparse.Namespace) -> int:
     from .controllers import make_controller
     from .world import World
 
-    scene = load_cli_scene(args)
     world = World(scene)
     controller = make_controller(scene.method, world)
     mujoco.set_mjcb_control(controller)
@@ -42,5 +32,3 @@ def _view(args: argparse.Namespace) -> int:
         mujoco.set_mjcb_control(None)
     return 0
 
-
-register_command("view", _configure, _view)

@@ -1,0 +1,20 @@
+"""``mjcbf view``: the interactive MuJoCo viewer with the controller live."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import Command, add_scene_arguments, load_cli_scene
+
+
+def _handle(args: argparse.Namespace) -> int:
+    from ..viewer import view
+
+    return view(load_cli_scene(args))
+
+
+COMMAND = Command(
+    help="open the interactive viewer with the controller running (needs a display)",
+    description="Open MuJoCo's interactive viewer on a scene; the controller runs as "
+                "mujoco.set_mjcb_control.",
+    configure=add_scene_arguments, handler=_handle)
