@@ -154,3 +154,43 @@ def h_dot(dh_dp: np.ndarray, dh_dv: np.ndarray, v: np.ndarray, a_i: np.ndarray,
     """``dh/dt`` along the relative dynamics for input ``u_i`` (...,nu)."""
     vdot = -(a_i + np.einsum("...ij,...j->...i", B_i, u_i))
     return np.einsum("...i,...i->...", dh_dp, v) + np.einsum("...i,...i->...", dh_dv, vdot)
+
+
+def guard_row(p: np.ndarray, v: np.ndarray, a_i: np.ndarray, B_i: np.ndarray,
+              delta_g: np.ndarray | float, share: np.ndarray | float, dt: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Discrete-time guard row ``G u_i <= b`` of a pair (the controller's
+    addition to the paper, ``params.discrete_guard``).
+
+    Over one zero-order-hold step of semi-implicit Euler (MuJoCo's
+    ``Euler``), agent i's velocity becomes ``v_i + dt (a_i + B_i u_i)``, so the
+    relative velocity becomes ``v - dt (a_i + B_i u_i)`` and the centre
+    distance along ``p_hat`` after the step is
+    ``|p| + dt p_hat . v - dt^2 p_hat . (a_i + B_i u_i)``. The row keeps it at
+    least ``delta_g``, with agent i responsible for the fraction ``1 / share``
+    of the approach (``share = 2`` for a controlled neighbour, which has the
+    mirrored row; 1 for passive agents and obstacles)::
+
+        share dt^2 p_hat . B_i u_i <= |p| + dt p_hat . v - delta_g - share dt^2 p_hat . a_i
+
+    Args:
+        p: Relative position ``p_j - p_i`` (..., 2), in [m].
+        v: Relative velocity ``v_j - v_i`` (..., 2), in [m/s].
+        a_i: Drift of agent i's reference-point acceleration (..., 2), [m/s^2].
+        B_i: Its input map (..., 2, nu).
+        delta_g: Distance the next step must keep (...), in [m]
+            (true sum of radii + ``guard_fraction`` of the inflation margin).
+        share: ``c`` above (...).
+        dt: Control period, in [s].
+
+    Returns:
+        ``G`` (..., nu) and ``b`` (...).
+    """
+    p = np.asarray(p, dtype=float)
+    d = np.sqrt(np.einsum("...i,...i->...", p, p))
+    p_hat = p / np.maximum(d, _EPS)[..., None]
+    c = np.asarray(share, dtype=float) * dt * dt
+    G = c[..., None] * np.einsum("...i,...ij->...j", p_hat, B_i)
+    b = (d + dt * np.einsum("...i,...i->...", p_hat, v) - delta_g
+         - c * np.einsum("...i,...i->...", p_hat, a_i))
+    return G, b

@@ -35,70 +35,17 @@ All randomness comes from one generator seeded with ``seed``.
 from __future__ import annotations
 
 import collections
-from dataclasses import asdict, dataclass
-from typing import Any
 
 import mujoco
 import numpy as np
 
-from .scene import Fields, Scene, register_table
-
-
-@dataclass(frozen=True)
-class Perturbation:
-    """Levels of every perturbation (all zero / one = off).
-
-    Attributes:
-        position_noise: Std of the noise on observed positions, in [m].
-        velocity_noise: Std of the noise on observed velocities, in [m/s].
-        delay_steps: Control delay, in steps (>= 0).
-        disturbance_force: Std of each component of the random force on each
-            controlled agent's body, in [N].
-        mass_scale: True mass over nominal mass (> 0).
-        seed: Seed of the perturbations' random generator (``None``: the
-            scene's seed).
-    """
-
-    position_noise: float = 0.0
-    velocity_noise: float = 0.0
-    delay_steps: int = 0
-    disturbance_force: float = 0.0
-    mass_scale: float = 1.0
-    seed: int | None = None
-
-    @property
-    def active(self) -> bool:
-        """Whether any perturbation is switched on."""
-        return bool(self.position_noise or self.velocity_noise or self.delay_steps
-                    or self.disturbance_force or self.mass_scale != 1.0)
-
-    def to_table(self) -> dict[str, Any]:
-        """The ``[perturbation]`` table (TOML/JSON-able)."""
-        return {k: v for k, v in asdict(self).items() if v is not None}
-
-
-@register_table("perturbation")
-def parse_perturbation(f: Fields) -> dict[str, Any]:
-    """Validate a ``[perturbation]`` table; returns the normalised table.
-
-    ``Scene.extra["perturbation"]`` keeps a plain dict so that the scene stays
-    serialisable; :func:`from_scene` turns it into a :class:`Perturbation`.
-    """
-    p = Perturbation(
-        position_noise=f.number("position_noise", 0.0, minimum=0.0, maximum=1.0e3),
-        velocity_noise=f.number("velocity_noise", 0.0, minimum=0.0, maximum=1.0e3),
-        delay_steps=f.integer("delay_steps", 0, minimum=0, maximum=10_000),
-        disturbance_force=f.number("disturbance_force", 0.0, minimum=0.0, maximum=1.0e6),
-        mass_scale=f.number("mass_scale", 1.0, positive=True, maximum=1.0e3),
-        seed=f.integer("seed", minimum=0, maximum=2**32 - 1) if f.has("seed") else None)
-    f.finish()
-    return p.to_table()
+from .spec import Scene
+from .tables.perturbation import Perturbation
 
 
 def from_scene(scene: Scene) -> Perturbation:
     """The scene's perturbation (all off when it has no ``[perturbation]`` table)."""
-    table = scene.extra.get("perturbation")
-    return Perturbation(**table) if table else Perturbation()
+    return scene.table("perturbation")  # type: ignore[return-value]
 
 
 # ---------------------------------------------------------------------------
@@ -245,5 +192,4 @@ def apply(scene: Scene, world, controller):
     return controller
 
 
-__all__ = ["Perturbation", "PerturbedController", "apply", "from_scene", "parse_perturbation",
-           "scale_masses"]
+__all__ = ["Perturbation", "PerturbedController", "apply", "from_scene", "scale_masses"]

@@ -25,7 +25,7 @@ from .controllers import Controller, make_controller
 from .rundir import json_default, write_run_dir
 from .version import __version__
 from .metrics import extra_metrics
-from .scene import Scene
+from .spec import Scene
 from .world import World
 
 
@@ -115,7 +115,7 @@ def run(scene: Scene, *, use_callback: bool = False, record_every: int = 1,
     deadlock.install(controller, scene)  # [deadlock]: rotates u_ref of stalled agents
     # [perturbation]: scales agent masses, wraps the controller (noise, delay, forces).
     controller = perturbation.apply(scene, world, controller)
-    rec = scene.extra.get("record")  # [record] (mjcbf.formations) overrides the arguments
+    rec = scene.tables["record"].to_document() if "record" in scene.tables else None
     if rec:
         record_every, record_dtype = rec["every"], np.dtype(rec["dtype"]).type
     monitor = ContactMonitor(model, world.agent_geoms, world.obstacle_geoms,

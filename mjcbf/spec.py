@@ -8,12 +8,12 @@ names, timing and seed, parameters, and typed optional tables
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from .params import Params
 from .shapes import SHAPES
+from .tables import TABLES, Table
 
 MAX_AGENTS = 20000
 """Upper bound on the number of agents in one scene (a guard against typos)."""
@@ -29,7 +29,7 @@ class AgentSpec:
         radius: True radius of the agent's collision geometry, in [m].
         velocity: Initial velocity (vx, vy), in [m/s].
         passive: A passive agent has no controller and keeps its velocity.
-        dynamics: Name of the vehicle model (see :mod:`mjcbf.dynamics`).
+        dynamics: Name of the vehicle model (see :mod:`mjcbf.vehicles`).
         heading: Initial heading, in [rad], for vehicles that have one;
             ``None`` points it at the goal.
         name: Optional unique name (default ``agent_<index>``).
@@ -47,7 +47,7 @@ class AgentSpec:
 
 @dataclass(frozen=True)
 class ObstacleSpec:
-    """A static obstacle. ``shape`` is ``"disc"`` in the core schema.
+    """A static obstacle of a registered shape (:mod:`mjcbf.shapes`).
 
     Attributes:
         position: Centre (x, y), in [m].
@@ -73,7 +73,7 @@ class ObstacleSpec:
 
 @dataclass(frozen=True)
 class Scene:
-    """A parsed scene. Use :func:`load_scene` to make one.
+    """A parsed scene. Use :func:`mjcbf.scenefile.load_scene` to make one.
 
     Attributes:
         name: Scene name (used in output names).
@@ -89,8 +89,10 @@ class Scene:
         params: Controller parameters (vehicle defaults + ``[params]``).
         param_overrides: The ``[params]`` table as written.
         formation: The ``[formation]`` table as written (``None`` if absent).
-        extra: Tables added by later features (e.g. ``perturbation``),
-            validated by their own modules.
+        tables: The optional top-level tables the scene file has (``record``,
+            ``deadlock``, ``perturbation``, ``sampling``, ...), by name, each a
+            typed :class:`~mjcbf.tables.base.Table`; :meth:`table` gives the
+            defaults of one it lacks.
         description: One-line description.
         source: Where the scene came from (a path or ``"<scene>"``).
     """
@@ -107,7 +109,7 @@ class Scene:
     params: Params
     param_overrides: Mapping[str, Any] = field(default_factory=dict)
     formation: Mapping[str, Any] | None = None
-    extra: Mapping[str, Any] = field(default_factory=dict)
+    tables: Mapping[str, Table] = field(default_factory=dict)
     description: str = ""
     source: str = "<scene>"
 
@@ -119,6 +121,17 @@ class Scene:
     @property
     def n_agents(self) -> int:
         return len(self.agents)
+
+    def table(self, name: str) -> Table:
+        """The scene's ``[name]`` table, or that table's defaults if the scene
+        has none.
+
+        Raises:
+            MjcbfError: If no table ``name`` is registered (:data:`mjcbf.tables.TABLES`).
+        """
+        if name in self.tables:
+            return self.tables[name]
+        return TABLES.get(name)()
 
     def to_document(self) -> dict[str, Any]:
         """A scene document (TOML/JSON-able dict) with the formation expanded.
@@ -146,6 +159,6 @@ class Scene:
             entry = {"position": list(o.position), "shape": o.shape}
             entry.update(SHAPES.get(o.shape)().document(o))
             doc["obstacles"].append(entry)
-        for key, value in self.extra.items():
-            doc[key] = copy.deepcopy(value)
+        for key, value in self.tables.items():
+            doc[key] = value.to_document()
         return doc

@@ -5,7 +5,8 @@ nothing, one attached vehicle model per agent (namescope ``agent<i>/``), goal
 markers that collide with nothing, static obstacles, and a top-down camera.
 :func:`build_world` compiles it and returns a :class:`World`, which knows how
 to set the initial state and read every agent's reference point from
-``MjData``.
+``MjData``, holds each agent's resolved parameters, and is the only place
+that edits the compiled model (mass scaling, lighting for rendering).
 """
 
 from __future__ import annotations
@@ -13,12 +14,15 @@ from __future__ import annotations
 import colorsys
 import math
 from dataclasses import dataclass
+from typing import Any, Sequence
+
 import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from .errors import ParameterError
 from .shapes import SHAPES
-from .vehicles import Vehicle, get_vehicle
+from .vehicles import Vehicle, get_vehicle, params_array
 from .params import Params
 from .spec import AgentSpec, ObstacleSpec, Scene
 
@@ -56,9 +60,18 @@ def camera_pose(lo: np.ndarray, hi: np.ndarray, aspect: float = 4.0 / 3.0,
     return center, half_y / math.tan(math.radians(fovy) / 2.0)
 
 
-def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN
-               ) -> mjcf.RootElement:
-    """Compose the scene's MJCF model (not compiled)."""
+def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN,
+               params: Sequence[Params] | None = None) -> mjcf.RootElement:
+    """Compose the scene's MJCF model (not compiled).
+
+    Args:
+        scene: The scene.
+        offscreen: Off-screen buffer (width, height), in pixels.
+        params: Each agent's resolved parameters (N) (default:
+            :func:`resolve_params`).
+    """
+    if params is None:
+        params = resolve_params(scene)
     root = mjcf.RootElement(model=scene.name)
     root.option.timestep = scene.timestep
     # Planar vehicles (slide joints in x, y) do not feel gravity; wheeled ones
@@ -95,7 +108,7 @@ def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN
     for i, spec in enumerate(scene.agents):
         rgba = PASSIVE_RGBA if spec.passive else agent_color(i, n)
         cls = get_vehicle(spec.dynamics)
-        child = cls.build_mjcf(spec, agent_params(scene, spec), rgba=rgba, z=z)
+        child = cls.build_mjcf(spec, params[i], rgba=rgba, z=z)
         child.model = f"agent{i}"
         root.worldbody.attach(child)
         if not spec.passive:
@@ -124,6 +137,23 @@ def agent_params(scene: Scene, spec: AgentSpec) -> Params:
                                scene.param_overrides)
 
 
+def resolve_params(scene: Scene) -> list[Params]:
+    """Parameters of every agent (N), as :func:`agent_params`, resolved once
+    per vehicle kind (agents of one kind share one :class:`Params`)."""
+    by_kind: dict[str, Params] = {}
+    out = []
+    for spec in scene.agents:
+        if spec.dynamics not in by_kind:
+            by_kind[spec.dynamics] = agent_params(scene, spec)
+        out.append(by_kind[spec.dynamics])
+    return out
+
+
+def _finite_or_str(value: Any) -> Any:
+    """``value``, or ``str(value)`` for a non-finite float (JSON has no inf)."""
+    return value if math.isfinite(value) else str(value)
+
+
 @dataclass
 class Group:
     """Agents of one vehicle kind. ``index`` (k,) are scene agent indices."""
@@ -146,12 +176,17 @@ class World:
         controlled: Indices of controlled agents (n_c,).
         agent_geoms: Collision geom ids of each agent (list of N arrays).
         obstacle_geoms: Geom id of each obstacle (M,).
-        params: Per-agent parameters (N).
+        params: Per-agent parameters (N), resolved once; :meth:`param_array`
+            gives one of them for every agent as an array.
     """
 
     def __init__(self, scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN):
         self.scene = scene
-        self.mjcf_root = build_mjcf(scene, offscreen=offscreen)
+        self.params = resolve_params(scene)
+        self._param_arrays: dict[str, np.ndarray] = {}
+        self._agent_bodies: list[np.ndarray] | None = None
+        self._mass_scaled = False
+        self.mjcf_root = build_mjcf(scene, offscreen=offscreen, params=self.params)
         self.model = mujoco.MjModel.from_xml_string(self.mjcf_root.to_xml_string(),
                                                     self.mjcf_root.get_assets())
         self.data = mujoco.MjData(self.model)
@@ -161,7 +196,6 @@ class World:
         self.goal = np.array([a.goal for a in agents], dtype=float)
         self.passive = np.array([a.passive for a in agents], dtype=bool)
         self.controlled = np.nonzero(~self.passive)[0]
-        self.params = [agent_params(scene, a) for a in agents]
         by_kind: dict[str, list[int]] = {}
         for i, a in enumerate(agents):
             by_kind.setdefault(a.dynamics, []).append(i)
@@ -206,10 +240,97 @@ class World:
         return states, P, V
 
     def at_goal(self, P: np.ndarray) -> np.ndarray:
-        """Mask (N,) of agents within their goal tolerance."""
-        tol = np.array([p.goal_tolerance for p in self.params])
-        return np.linalg.norm(P - self.goal, axis=1) <= tol
+        """Mask (N,) of agents whose positions ``P`` (N, 2), in [m], are within
+        their goal tolerance."""
+        return np.linalg.norm(P - self.goal, axis=1) <= self.param_array("goal_tolerance")
+
+    # -- per-agent parameters -------------------------------------------------------
+
+    def param_array(self, name: str) -> np.ndarray:
+        """Parameter ``name`` of every agent, shape (N,), in scene agent order.
+
+        Built once per name and cached; read-only (copy before writing). The
+        dtype is numpy's for the values: float64 for float fields, int64 for
+        ``input_sides``, bool for ``discrete_guard``.
+        """
+        arr = self._param_arrays.get(name)
+        if arr is None:
+            if name not in Params.names():
+                raise ParameterError(f"params.{name}: unknown parameter "
+                                     f"(valid: {', '.join(Params.names())})")
+            arr = params_array(self.params, name)
+            arr.flags.writeable = False
+            self._param_arrays[name] = arr
+        return arr
+
+    def agent_params_doc(self) -> list[dict[str, Any]]:
+        """Each agent's resolved parameters, JSON-able (one dict per agent).
+
+        Returns:
+            ``[{"agent": i, "name": ..., "dynamics": ..., "params": {...}}]``
+            with ``name`` ``None`` for an unnamed agent and non-finite values
+            written as strings (``"inf"``), as ``metrics.json`` does.
+        """
+        return [{"agent": i, "name": spec.name, "dynamics": spec.dynamics,
+                 "params": {k: _finite_or_str(v) for k, v in vars(p).items()}}
+                for i, (spec, p) in enumerate(zip(self.scene.agents, self.params))]
+
+    # -- edits of the compiled model ------------------------------------------------
+
+    def agent_bodies(self) -> list[np.ndarray]:
+        """Body ids of each agent (namescope ``agent<i>/``), list of N int64 arrays."""
+        if self._agent_bodies is None:
+            out: list[list[int]] = [[] for _ in range(self.n)]
+            for b in range(self.model.nbody):
+                name = self.model.body(b).name
+                if name.startswith("agent") and "/" in name:
+                    head = name.split("/", 1)[0][5:]
+                    if head.isdigit() and int(head) < self.n:
+                        out[int(head)].append(b)
+            self._agent_bodies = [np.array(ids, dtype=np.int64) for ids in out]
+        return self._agent_bodies
+
+    def scale_agent_masses(self, scale: float) -> None:
+        """Multiply every agent body's mass and inertia by ``scale`` (once per world).
+
+        The actuators keep their gear, so a commanded force gives ``1 / scale``
+        of the nominal acceleration. A second call on the same world does
+        nothing (a world reused for a second run must not scale twice).
+        """
+        if scale == 1.0 or self._mass_scaled:
+            return
+        model = self.model
+        for ids in self.agent_bodies():
+            model.body_mass[ids] *= scale
+            model.body_inertia[ids] *= scale
+        self._mass_scaled = True
+        # Derived constants (subtree masses, inverse weights) follow the new masses;
+        # a scratch MjData keeps the world's state untouched.
+        mujoco.mj_setConst(model, mujoco.MjData(model))
+
+    def tone_lights(self) -> None:
+        """Light so that a surface facing the camera shows its rgba unclipped.
+
+        The MJCF's headlight (ambient 0.6 + diffuse 0.5) plus the directional
+        light sum to ~1.8 and wash agent colours out towards yellow/white; here
+        ambient + diffuse of all lights sum to ~1 and highlights are faint. Only
+        visual fields change (physics is unaffected).
+        """
+        model = self.model
+        model.vis.headlight.ambient[:] = 0.35
+        model.vis.headlight.diffuse[:] = 0.35
+        model.vis.headlight.specular[:] = 0.05
+        if model.nlight:
+            model.light_ambient[:] = 0.0
+            model.light_diffuse[:] = 0.3 / model.nlight
+            model.light_specular[:] = 0.05
+
+    def set_offscreen_samples(self, samples: int) -> None:
+        """Multisampling of off-screen rendering (``vis.quality.offsamples``);
+        read when a renderer is made; visual only, physics unaffected."""
+        self.model.vis.quality.offsamples = samples
 
 
 def build_world(scene: Scene, **kwargs) -> World:
+    """``World(scene, **kwargs)``: compile ``scene``."""
     return World(scene, **kwargs)

@@ -39,10 +39,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-import mjcbf.plugins  # noqa: F401
 from mjcbf.contacts import ContactMonitor
 from mjcbf.controllers import make_controller
-from mjcbf.scene import load_scene, read_document
+from mjcbf.scenefile import load_scene, read_document
 from mjcbf.world import World
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,6 +12,7 @@ Usage::
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -22,9 +23,11 @@ DISC_CASES = [(2.0, 3.0), (2.0, 2.2), (2.0, 1.9), (2.0, 1.0), (1.0, 1.0), (1.0, 
               (1.5, 1.3), (1.5, 1.0)]                        # (speed m/s, true gap m)
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split())
+                            ).parse_args(argv)
     import mjcbf  # noqa: F401
-    from mjcbf.scene import load_scene
+    from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
 
     infl = 1.1

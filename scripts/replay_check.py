@@ -25,9 +25,8 @@ import sys
 import mujoco
 import numpy as np
 
-import mjcbf.plugins  # noqa: F401
 from mjcbf.controllers.cbfvo import CbfVoController
-from mjcbf.scene import load_scene
+from mjcbf.scenefile import load_scene
 from mjcbf.world import World
 
 

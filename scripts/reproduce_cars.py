@@ -18,7 +18,6 @@ relaxed QP or braking).
 from __future__ import annotations
 
 import argparse
-import multiprocessing as mp
 import os
 import platform
 import sys
@@ -34,7 +33,7 @@ SIZES = (2, 4, 8)
 
 def one(job: tuple[str, int, int]) -> dict:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from mjcbf.scene import load_scene
+    from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
 
     prefix, n, seed = job
@@ -63,10 +62,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_cars.md")
     args = ap.parse_args(argv)
     jobs = [(prefix, n, s) for _, prefix in VEHICLES for n in SIZES for s in range(args.seeds)]
+    from mjcbf.experiments import run_tasks
+
     t0 = time.perf_counter()
     workers = max(1, min(2, args.workers))
-    with mp.get_context("spawn").Pool(workers) as pool:
-        rows = pool.map(one, jobs)
+    rows = run_tasks(one, [(job,) for job in jobs], workers=workers, progress=True,
+                     name="reproduce_cars", labels=[f"{p}{n} seed {s}" for p, n, s in jobs])
     wall = time.perf_counter() - t0
 
     lines = [
@@ -117,4 +118,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit("reproduce_cars.py: interrupted")

@@ -5,7 +5,7 @@
         [--seeds 10] [--agents 2 4 8 12] [--workers 2] [--executor local|dask://HOST:PORT]
         [--runs runs/sweep] [--results results] [--force]
 
-Built on :mod:`mjcbf.sweep` (one process per run, per-run cache in ``--runs``:
+Built on :mod:`mjcbf.experiments` (one process per run, per-run cache in ``--runs``:
 rerunning only simulates what is missing). Two parameter settings, because the
 authors' code and the paper's table disagree (reference notes, section 2):
 
@@ -38,9 +38,12 @@ from pathlib import Path
 
 import numpy as np
 
+from mjcbf.experiments import paper_overrides, paper_table2
+
 ROOT = Path(__file__).resolve().parents[1]
-SETTINGS = {"code": ("timestep=0.05", "params.alpha_vo=100"),
-            "paper": ("timestep=0.01", "params.alpha_vo=10")}
+SETTINGS = {"code": ("timestep=0.05", "params.alpha_vo=100"), "paper": paper_overrides()}
+"""Scene overrides per setting: the authors' code, and the paper's Table I
+(from mjcbf/experiments/paper_table2.json)."""
 
 
 def fmt(values) -> str:
@@ -50,8 +53,7 @@ def fmt(values) -> str:
 
 def ours_table(records, settings, agents, command: str, wall: float) -> str:
     """The CBF-VO rows of every setting against the paper's 'Ours' rows."""
-    from mjcbf.sweep import PAPER_TABLE2
-
+    paper = paper_table2()
     lines = [
         "# CBF-VO on the circle swap (paper Table II, 'Ours' rows)", "",
         f"Command: `{command}` (wall time of that call {wall:.0f} s, cached runs are not "
@@ -82,7 +84,7 @@ def ours_table(records, settings, agents, command: str, wall: float) -> str:
             qf = sum(m["qp_failures"] for m in rows)
             hv = sum(m["hard_row_violations"] for m in rows)
             mc = min(m["min_clearance"] for m in rows)
-            p_sr, p_coll, p_time, p_ms = PAPER_TABLE2[(n, "cbfvo")]
+            p_sr, p_coll, p_time, p_ms = paper[(n, "cbfvo")]
             paper_mean = float(p_time.split("±")[0])
             delta = (np.mean(times) / paper_mean - 1) * 100 if times else float("nan")
             dt, alpha = (x.split("=")[1] for x in SETTINGS[s])
@@ -113,8 +115,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
 
-    import mjcbf.plugins  # noqa: F401
-    from mjcbf import sweep
+    from mjcbf import experiments as sweep
 
     scene = str(ROOT / "scenes" / "circle{n}.toml")
     specs = []
@@ -127,7 +128,7 @@ def main(argv=None) -> int:
     t0 = time.time()
     with sweep.open_executor(args.executor, args.workers) as ex:
         res = sweep.run_sweep(specs, args.runs, executor=ex, force=args.force,
-                              progress=not args.quiet and sys.stderr.isatty())
+                              progress=not args.quiet)
     wall = time.time() - t0
     rows = sweep.aggregate(res.records)
     run_cpu = sum(m["wall_time_s"] for _, m in res.records)
@@ -160,4 +161,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit("reproduce_table.py: interrupted (finished runs are cached; rerun to resume)")

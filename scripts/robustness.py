@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import sys
 import time
 from pathlib import Path
@@ -47,8 +46,8 @@ SCENES = ("circle12", "random20")
 
 def scene_doc(name: str, seed: int) -> dict:
     """The document of a sweep scene for one seed."""
-    from mjcbf.random_scene import random_scene_document
-    from mjcbf.scene import read_document
+    from mjcbf.formations.random import random_scene_document
+    from mjcbf.scenefile import read_document
 
     if name == "circle12":
         doc = read_document(ROOT / "scenes" / "circle12.toml")
@@ -60,7 +59,7 @@ def scene_doc(name: str, seed: int) -> dict:
 def run_task(task: tuple[str, str, str, float, int]) -> dict:
     """One run: (method, scene, perturbation, level, seed) -> metrics row."""
     import mjcbf  # noqa: F401  (registers every method and table)
-    from mjcbf.scene import load_scene
+    from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
 
     method, scene_name, pert, level, seed = task
@@ -295,14 +294,23 @@ def main(argv=None) -> int:
             command += f"` (stopped after {len(rows)} of {saved['planned']} runs; report " \
                        f"from `--from-json`)`"
     else:
+        from mjcbf.experiments import run_tasks
+
         rows = []
-        with mp.get_context("spawn").Pool(args.workers) as pool:
-            for k, row in enumerate(pool.imap_unordered(run_task, tasks, chunksize=1)):
-                rows.append(row)
-                if (k + 1) % 25 == 0:
-                    print(f"{k + 1}/{len(tasks)} runs, {time.perf_counter() - t0:.0f} s",
-                          file=sys.stderr, flush=True)
-                    _save(out, rows, time.perf_counter() - t0, command, seeds, len(tasks))
+
+        def collect(_index: int, row: dict) -> None:
+            rows.append(row)
+            if len(rows) % 25 == 0:
+                print(f"{len(rows)}/{len(tasks)} runs, {time.perf_counter() - t0:.0f} s",
+                      file=sys.stderr, flush=True)
+                _save(out, rows, time.perf_counter() - t0, command, seeds, len(tasks))
+
+        try:
+            run_tasks(run_task, [(t,) for t in tasks], workers=args.workers,
+                      name="robustness", on_result=collect)
+        except KeyboardInterrupt:
+            _save(out, rows, time.perf_counter() - t0, command, seeds, len(tasks))
+            raise
         wall = time.perf_counter() - t0
         _save(out, rows, wall, command, seeds, len(tasks))
     rows.sort(key=lambda r: (r["method"], r["scene"], r["perturbation"], r["level"], r["seed"]))
@@ -314,4 +322,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit("robustness.py: interrupted (rows so far in robustness.json; "
+                 "--from-json writes their report)")

@@ -23,7 +23,6 @@ import argparse
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -37,7 +36,7 @@ METHODS = ("cbfvo", "cbfvo+deadlock", "rvo", "orca")
 
 def jittered(scene, seed: int, std: float):
     """The scene with start positions jittered by N(0, std^2), seeded."""
-    from mjcbf.scene import with_agents
+    from mjcbf.scenefile import with_agents
 
     if std <= 0:
         return scene
@@ -51,7 +50,7 @@ def jittered(scene, seed: int, std: float):
 def one(job):
     """Run one (scene, method, seed); returns a row of metrics."""
     name, method, seed, jitter, duration = job
-    from mjcbf.scene import load_scene
+    from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
 
     overrides = ["deadlock.enabled=true"] if method.endswith("+deadlock") else []
@@ -126,9 +125,11 @@ def main(argv=None) -> int:
     missing = [m for m in args.methods.split(",") if m.split("+")[0] not in known]
     jobs = [(s, m, seed, args.jitter, args.duration) for s in args.scenes.split(",")
             for m in methods for seed in range(args.seeds)]
+    from mjcbf.experiments import run_tasks
+
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        rows = list(pool.map(one, jobs))
+    rows = run_tasks(one, [(job,) for job in jobs], workers=max(1, args.jobs), progress=True,
+                     name="scenes_table", labels=[f"{s} {m} seed {k}" for s, m, k, _, _ in jobs])
     wall = time.perf_counter() - t0
     cmd = "python scripts/scenes_table.py " + " ".join(argv if argv is not None else sys.argv[1:])
     text = ["# Scene library: success, contacts, episode time, deadlocks",
@@ -151,4 +152,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit("scenes_table.py: interrupted")

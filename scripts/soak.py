@@ -17,7 +17,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import multiprocessing as mp
 import sys
 import time
 import traceback
@@ -35,7 +34,7 @@ FALLBACK_WINDOW = 2.0
 
 def scene_for(seed: int) -> dict:
     """The soak scene of one seed (all choices from the seed)."""
-    from mjcbf.random_scene import random_scene_document
+    from mjcbf.formations.random import random_scene_document
 
     rng = np.random.default_rng([seed, 50_4_4])
     n = int(rng.integers(2, 21))
@@ -94,7 +93,7 @@ def explain(doc: dict, event: tuple[float, int, int], fail_times: np.ndarray,
 def run_one(seed: int) -> dict:
     """Run one soak scene; never raises (a crash is recorded)."""
     import mjcbf  # noqa: F401  (registers everything)
-    from mjcbf.scene import load_scene
+    from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
 
     doc = scene_for(seed)
@@ -228,13 +227,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     command = "python scripts/soak.py" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+    from mjcbf.experiments import run_tasks
+
     t0 = time.perf_counter()
     seeds = list(range(args.runs))
-    if args.workers > 1:
-        with mp.get_context("spawn").Pool(args.workers) as pool:
-            rows = pool.map(run_one, seeds, chunksize=1)
-    else:
-        rows = [run_one(s) for s in seeds]
+    rows = run_tasks(run_one, [(s,) for s in seeds], workers=max(1, args.workers),
+                     progress=True, name="soak", labels=[f"seed {s}" for s in seeds])
     text = summarise(rows, command, time.perf_counter() - t0)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
@@ -243,4 +241,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit("soak.py: interrupted")

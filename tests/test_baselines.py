@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
-import mjcbf.plugins  # noqa: F401
 from mjcbf.controllers import make_controller, method_names
 from mjcbf.controllers import sampling as S
 from mjcbf.errors import MjcbfError
-from mjcbf.scene import load_scene
+from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 from mjcbf.world import World
 
@@ -155,11 +154,6 @@ def test_hvo_stops_on_infeasibility_at_8_agents():
     m = run(_scene(8, "hvo", seed=1)).metrics
     assert m["infeasible_stop"] and not m["success"]
     assert m["sim_time"] < 1.0 and m["qp_failures"] >= 1
-
-
-def test_cbf_ablation_has_no_vo_rows():
-    c = make_controller("cbf", World(_scene(2, "cbf")))
-    assert not c.use_vo and c.use_brake
 
 
 def test_orca_two_agent_swap():

@@ -9,7 +9,7 @@ import mjcbf  # noqa: F401  (registers every vehicle)
 import mujoco
 from mjcbf import barriers
 from mjcbf.vehicles.bicycle import bicycle_rhs
-from mjcbf.scene import load_scene
+from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 from mjcbf.world import World
 
@@ -97,7 +97,7 @@ def test_mujoco_bicycle_matches_rk4_over_two_seconds():
     U = np.stack([1.5 * np.sin(2.0 * t), np.where(t < 1.0, 2.5, -1.0)], axis=1)
     ref = x.copy()
     for n in range(steps):
-        veh.write_ctrl(data, U[n:n + 1])
+        veh.write_ctrl(data, U[n:n + 1], np.arange(1))
         mujoco.mj_step(model, data)
         for _ in range(50):  # independent RK4, 50 sub-steps per control step
             ref = _rk4(ref, U[n], L, dt / 50)
@@ -129,7 +129,7 @@ def test_wheeled_car_turns_the_way_it_is_steered(sign):
     for n in range(300):
         t = n * 0.01
         u = [[0.0, 1.5]] if t < 1.0 else [[sign * 0.5, 0.0]]
-        veh.write_ctrl(data, np.array(u))
+        veh.write_ctrl(data, np.array(u), np.arange(1))
         mujoco.mj_step(model, data)
         if n == 99:
             x1 = veh.read_state(data)[0].copy()

@@ -6,7 +6,7 @@ import pytest
 from mjcbf.controllers import make_controller
 from mjcbf.deadlock import DeadlockConfig, config_of, install
 from mjcbf.errors import SceneError
-from mjcbf.scene import load_scene
+from mjcbf.scenefile import load_scene
 from mjcbf.world import World
 
 

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import mjcbf  # noqa: F401
-from mjcbf.random_scene import random_scene_document
-from mjcbf.scene import load_scene
+from mjcbf.formations.random import random_scene_document
+from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 
 INFL = 1.1   # 1 + default inflation

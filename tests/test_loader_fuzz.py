@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from mjcbf.cli import main
-from mjcbf.scene import MAX_AGENTS
+from mjcbf.spec import MAX_AGENTS
 
 LONG = settings.get_current_profile_name() == "long"
 EXAMPLES = 5000 if LONG else 500
@@ -239,7 +239,7 @@ def to_toml(doc: dict) -> str:
 
 def test_the_bases_are_valid():
     import mjcbf  # noqa: F401
-    from mjcbf.scene import load_scene
+    from mjcbf.scenefile import load_scene
 
     for base in BASES:
         text = to_toml(base)

@@ -5,9 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import mjcbf.plugins  # noqa: F401
 from mjcbf.metrics import deadlocked, jerk
-from mjcbf.scene import load_scene
+from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"

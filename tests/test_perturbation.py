@@ -13,7 +13,7 @@ import mjcbf  # noqa: F401
 from mjcbf.controllers import Controller
 from mjcbf.errors import SceneError
 from mjcbf.perturbation import Perturbation, PerturbedController, apply, from_scene
-from mjcbf.scene import load_scene
+from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 from mjcbf.world import World
 

@@ -3,13 +3,16 @@ grid layout, one-line errors and nothing half-written."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import mjcbf
 from mjcbf.cli import main
-from mjcbf.plot import load_run, nice_length, panel_title, plot_runs
+from mjcbf.errors import MjcbfError
 from mjcbf.sim import write_run
+from mjcbf.viz.plot import RunData, draw_run, load_run, nice_length, panel_title, plot_runs
 from mjcbf.world import agent_color
 
 
@@ -122,3 +125,49 @@ def test_bad_inputs(runs, tmp_path, capsys):
         _one_line_error(capsys, main(["plot", *argv]), expected)
     assert [p.name for p in tmp_path.iterdir()] == ["empty"]
     assert list(empty.iterdir()) == []
+
+
+def test_obstacles_are_drawn_with_the_outline_of_their_shape():
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Polygon
+
+    from mjcbf.shapes import SHAPES
+
+    scene = mjcbf.load_scene(
+        {"name": "shapes", "timestep": 0.05, "duration": 1.0, "seed": 0,
+         "formation": {"kind": "circle", "agents": 2, "radius": 4.0, "agent_radius": 0.4},
+         "obstacles": [{"position": [0.0, 0.0], "radius": 0.6},
+                       {"shape": "box", "position": [2.0, 1.0], "size": [0.5, 0.2],
+                        "yaw": 0.3},
+                       {"shape": "capsule", "position": [-2.0, -1.0], "radius": 0.3,
+                        "length": 1.2, "yaw": -0.7}]})
+    pos = np.stack([np.array([[-4.0, 0.0], [4.0, 0.0]]), np.array([[4.0, 0.0], [-4.0, 0.0]])])
+    run = RunData(path=Path("shapes"), t=np.array([0.0, 1.0]), pos=pos,
+                  radius=np.full(2, 0.4), goal=pos[-1], passive=np.zeros(2, bool),
+                  contact=np.zeros((2, 2), bool), obstacles=scene.obstacles, metrics={})
+    ax = Figure().subplots()
+    draw_run(ax, run, arrows=0)
+    drawn = [p for p in ax.patches if isinstance(p, Polygon)]
+    assert len(drawn) == len(scene.obstacles) == 3
+    for o, patch in zip(scene.obstacles, drawn):
+        want = SHAPES.get(o.shape)().outline(o)
+        assert np.allclose(patch.get_xy()[:len(want)], want), o.shape
+
+
+SENTINEL = b"not a figure: a file of the user's"
+
+
+def test_an_existing_figure_is_replaced_only_with_overwrite(runs, tmp_path, capsys):
+    fig = tmp_path / "f.png"
+    fig.write_bytes(SENTINEL)
+    argv = ["plot", str(runs[0]), "--out", str(fig), "--dpi", "40"]
+    _one_line_error(capsys, main(argv), f"--out: {fig} exists; pass --overwrite to replace it")
+    assert fig.read_bytes() == SENTINEL
+    with pytest.raises(MjcbfError, match="exists; pass --overwrite"):
+        plot_runs(runs[:1], fig, dpi=40)
+    assert fig.read_bytes() == SENTINEL
+    assert main(argv + ["--overwrite", "--quiet"]) == 0
+    assert _image(fig).shape[:2] == (128, 128)
+    assert plot_runs(runs[:1], fig, dpi=20, overwrite=True) == fig
+    assert _image(fig).shape[:2] == (64, 64)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]

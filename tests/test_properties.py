@@ -18,8 +18,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mjcbf  # noqa: F401
-from mjcbf.random_scene import random_scene_document
-from mjcbf.scene import load_scene
+from mjcbf.formations.random import random_scene_document
+from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 
 LONG = settings.get_current_profile_name() == "long"

@@ -1,81 +1,131 @@
-"""The QP: assembly as data, solutions against their constraints, failure reporting."""
+"""The QP solver pool (mjcbf.qp.solver): solutions against their constraints,
+failure reporting, solver reuse; and the warm-up that keeps compilation out
+of the control steps."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 
+from mjcbf.qp import SolverPool, build, build_problem
 from mjcbf.vehicles import polygon_rows
-from mjcbf.qp import Rows, SolverPool, assemble
 
 RNG = np.random.default_rng(1)
 
 
+def _violation(G, h, u):
+    """Largest amount by which u violates ``G u <= h`` (0 if none)."""
+    return float(max(0.0, np.max(G @ u - h, initial=0.0)))
+
+
 def random_problem(n_soft, n_hard):
     u_ref = RNG.normal(size=2) * 2
-    soft = Rows(RNG.normal(size=(n_soft, 2)), RNG.normal(size=n_soft))
+    G_soft, h_soft = RNG.normal(size=(n_soft, 2)), RNG.normal(size=n_soft)
     w = RNG.uniform(0.1, 100.0, size=n_soft)
     N, b = polygon_rows(16, 1.0)
     # Hard rows that u = 0 satisfies (b > 0) so the problem is feasible.
-    hard = Rows.stack(Rows(RNG.normal(size=(n_hard, 2)), RNG.uniform(0.05, 1.0, size=n_hard)),
-                      Rows(N, b))
-    return u_ref, soft, w, hard
+    G_hard = np.concatenate([RNG.normal(size=(n_hard, 2)), N])
+    h_hard = np.concatenate([RNG.uniform(0.05, 1.0, size=n_hard), b])
+    return u_ref, (G_soft, h_soft, w), (G_hard, h_hard)
 
 
 @pytest.mark.parametrize("n_soft,n_hard", [(0, 0), (1, 0), (3, 2), (11, 11), (0, 5)])
 def test_solutions_satisfy_hard_rows_bounds_and_optimality(n_soft, n_hard):
     pool = SolverPool()
     for _ in range(30):
-        u_ref, soft, w, hard = random_problem(n_soft, n_hard)
-        prob = assemble(u_ref, 1.0, soft, w, hard)
+        u_ref, soft, hard = random_problem(n_soft, n_hard)
+        (Gs, hs, w), (Gh, hh) = soft, hard
+        prob = build(u_ref, 1.0, [soft], [hard])
         sol = pool.solve(prob)
         assert sol.ok, sol.status
         x = sol.x
         u, lam = x[:2], x[2:]
-        assert hard.violation(u) <= 1e-6
+        assert _violation(Gh, hh, u) <= 1e-6
         assert np.all(lam >= -1e-9)
         # Soft rows hold with their slacks.
         if n_soft:
-            assert np.all(soft.G @ u - lam <= soft.h + 1e-6)
+            assert np.all(Gs @ u - lam <= hs + 1e-6)
         # No random feasible point has a lower objective.
         def obj(uu, ll):
             return np.sum((uu - u_ref) ** 2) + np.sum(w * ll ** 2)
         best = obj(u, lam)
         for _ in range(200):
             uu = RNG.normal(size=2)
-            if hard.violation(uu) > 0:
+            if _violation(Gh, hh, uu) > 0:
                 continue
-            ll = np.maximum(0.0, soft.G @ uu - soft.h) if n_soft else np.zeros(0)
+            ll = np.maximum(0.0, Gs @ uu - hs) if n_soft else np.zeros(0)
             assert obj(uu, ll) >= best - 1e-6
 
 
 def test_feasible_reference_is_returned_exactly():
     pool = SolverPool()
     N, b = polygon_rows(16, 1.0)
-    sol = pool.solve(assemble(np.array([0.2, -0.1]), 1.0, Rows.empty(2), np.zeros(0),
-                              Rows(N, b)))
+    sol = pool.solve(build(np.array([0.2, -0.1]), 1.0, [], [(N, b)]))
+    assert sol.ok and sol.status == "PIQP_SOLVED" and sol.seconds >= 0.0
     np.testing.assert_allclose(sol.x[:2], [0.2, -0.1], atol=1e-7)
 
 
 def test_infeasible_problem_is_reported_not_raised():
     pool = SolverPool()
-    hard = Rows(np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([-1.0, -1.0]))  # u1<=-1, u1>=1
-    sol = pool.solve(assemble(np.zeros(2), 1.0, Rows.empty(2), np.zeros(0), hard))
+    hard = (np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([-1.0, -1.0]))  # u1<=-1, u1>=1
+    sol = pool.solve(build(np.zeros(2), 1.0, [], [hard]))
     assert not sol.ok
     assert "INFEASIBLE" in sol.status or "MAX_ITER" in sol.status or "NUMERICS" in sol.status
+
+
+def test_problem_without_rows_is_solved():
+    sol = SolverPool().solve(build(np.array([0.3, -2.0]), 1.0, [], []))
+    assert sol.ok
+    np.testing.assert_allclose(sol.x, [0.3, -2.0], atol=1e-7)
+
+
+def test_feasible_reference_problems_solve_to_the_reference():
+    pool = SolverPool()
+    N, b = polygon_rows(16, 1.0)
+    for _ in range(50):
+        u_ref = RNG.uniform(-0.6, 0.6, size=2)
+        m = RNG.integers(0, 4)
+        Gs = RNG.normal(size=(m, 2))
+        hs = Gs @ u_ref + RNG.uniform(0.01, 1.0, size=m)   # u_ref satisfies them
+        sol = pool.solve(build_problem(u_ref, 1.0, Gs, hs, RNG.uniform(1, 100, m), N, b))
+        assert sol.ok
+        np.testing.assert_allclose(sol.x[:2], u_ref, atol=1e-6)
 
 
 def test_solver_objects_are_reused_per_size():
     pool = SolverPool()
     for _ in range(5):
-        u_ref, soft, w, hard = random_problem(2, 3)
-        pool.solve(assemble(u_ref, 1.0, soft, w, hard))
+        u_ref, soft, hard = random_problem(2, 3)
+        pool.solve(build(u_ref, 1.0, [soft], [hard]))
     assert len(pool._solvers) == 1
+    u_ref, soft, hard = random_problem(3, 3)
+    pool.solve(build(u_ref, 1.0, [soft], [hard]))
+    assert len(pool._solvers) == 2
 
 
-def test_assemble_shapes_and_slack_structure():
-    u_ref, soft, w, hard = random_problem(3, 2)
-    prob = assemble(u_ref, 2.0, soft, w, hard)
-    assert prob.P.shape == (5, 5) and prob.G.shape == (3 + len(hard), 5)
-    np.testing.assert_allclose(prob.G[:3, 2:], -np.eye(3))
-    np.testing.assert_allclose(prob.G[3:, 2:], 0.0)
-    np.testing.assert_allclose(np.diag(prob.P)[2:], 2 * w)
-    assert np.all(prob.lb[2:] == 0) and np.all(np.isinf(prob.lb[:2]))
+def test_controller_steps_compile_nothing():
+    """The warm-up at construction covers every argument type a run uses, so
+    no control step (timed) pays for compilation."""
+    from mjcbf import qp, sim
+    from mjcbf.qp import pair_kernel, problem, rows, shortcuts
+    from mjcbf.scenefile import load_scene, read_document
+    from mjcbf.vehicles import double_integrator
+    from mjcbf.world import World
+
+    kernels = [pair_kernel.group_rows, rows.violation, rows.polygon_keep,
+               shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator._pd_law]
+    qp.warm_up()
+    World(load_scene("scenes/circle2.toml"))   # a disc vehicle warms its PD kernel
+    before = [len(kf.signatures) for kf in kernels]
+    assert all(before)
+    for name in ("circle4", "doorway", "cars2", "pillars"):
+        sim.run(dataclasses.replace(load_scene(f"scenes/{name}.toml"), duration=3.0))
+    # Integers where floats are meant (as a sweep's --set params.alpha_vo=100
+    # gives) are stored as floats, so they add no signature either.
+    doc = read_document("scenes/circle2.toml")
+    doc["duration"] = 3
+    doc["params"] = {"alpha_vo": 100, "u_max": 1, "alpha_c": 10, "k_vo": 1}
+    scene = load_scene(doc)
+    assert isinstance(scene.params.alpha_vo, float)
+    sim.run(scene)
+    assert [len(kf.signatures) for kf in kernels] == before

@@ -1,4 +1,5 @@
-"""Scene parsing: the schema, formations, and one-line errors for bad input."""
+"""Scene parsing (mjcbf.scenefile.parse and .checks): the schema, formations,
+and one-line errors for bad input."""
 
 import math
 
@@ -6,7 +7,8 @@ import numpy as np
 import pytest
 
 from mjcbf import SceneError, load_scene
-from mjcbf.scene import apply_overrides
+from mjcbf.scenefile import with_agents
+from mjcbf.spec import AgentSpec
 
 
 def base_doc(**extra):
@@ -85,19 +87,9 @@ def test_bad_documents_raise_one_line_errors_naming_the_field(doc, field, proble
     assert field in msg and problem in msg, msg
 
 
-def test_missing_file_and_bad_toml(tmp_path):
-    with pytest.raises(SceneError, match="file not found"):
-        load_scene(tmp_path / "nope.toml")
-    bad = tmp_path / "bad.toml"
-    bad.write_text("name = \n")
-    with pytest.raises(SceneError, match="not valid TOML"):
-        load_scene(bad)
-
-
-def test_overrides_parse_toml_values():
-    doc = apply_overrides(base_doc(), ["params.alpha_vo=10", "timestep=0.01", "name=x",
-                                       "stop_at_goal=false"])
-    assert doc["params"]["alpha_vo"] == 10 and doc["timestep"] == 0.01
-    assert doc["name"] == "x" and doc["stop_at_goal"] is False
-    s = load_scene(base_doc(), overrides=["params.alpha_vo=10"])
-    assert s.params.alpha_vo == 10.0
+def test_with_agents_checks_overlaps():
+    s = load_scene(base_doc(obstacles=[{"position": [3.0, 0.0], "radius": 0.5}]))
+    moved = with_agents(s, [AgentSpec(position=(0.0, 0.0), goal=(0.0, 3.0), radius=0.5)])
+    assert moved.agents[0].position == (0.0, 0.0) and moved.obstacles == s.obstacles
+    with pytest.raises(SceneError, match=r"agents\[0\]\.position: start overlaps obstacles\[0\]"):
+        with_agents(s, [AgentSpec(position=(3.2, 0.0), goal=(0.0, 3.0), radius=0.5)])

@@ -29,8 +29,7 @@ def test_same_seed_same_trajectory_other_seed_differs(circle4):
     b = run(circle4).trajectory
     for key in a:
         np.testing.assert_array_equal(a[key], b[key])
-    c = run(load_scene(circle4.to_document() | {"seed": 1, "agents": []} if False else
-                       circle4.to_document())).trajectory
+    c = run(load_scene(circle4.to_document())).trajectory
     np.testing.assert_array_equal(a["pos"], c["pos"])  # rebuilt from the saved document
     from pathlib import Path
 

@@ -20,10 +20,10 @@ COMMANDS: Registry[Command] = Registry(
     "command", "mjcbf.commands",
     {"run": "mjcbf.cli.run:COMMAND", "render": "mjcbf.cli.render:COMMAND",
      "plot": "mjcbf.cli.plot:COMMAND", "sweep": "mjcbf.cli.sweep:COMMAND",
-     "view": "mjcbf.cli.view:COMMAND"},
+     "view": "mjcbf.cli.view:COMMAND", "scenes": "mjcbf.cli.scenes:COMMAND"},
     field="command")
 
-ORDER = ("run", "render", "plot", "sweep", "view")
+ORDER = ("run", "render", "plot", "sweep", "view", "scenes")
 
 
 def build_parser() -> Parser:

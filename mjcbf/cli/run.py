@@ -17,23 +17,33 @@ def _configure_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--video", type=Path, default=None, metavar="PATH.mp4",
                    help="also render an H.264 mp4 off-screen (MUJOCO_GL, default egl)")
-    p.add_argument("--size", default="640x480", metavar="WxH",
+    p.add_argument("--size", default=None, metavar="WxH",
                    help="video frame size in pixels, both even (default 640x480)")
-    p.add_argument("--fps", type=float, default=30.0,
+    p.add_argument("--fps", type=float, default=None,
                    help="video frames per second of simulation time (default 30)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing file at --video")
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..rundir import check_run_dir
+    from ..errors import MjcbfError
+    from ..rundir import check_run_dir, default_run_dir
     from ..sim import run, write_run
 
+    if args.video is None:  # video options without a video would be silently ignored
+        for flag, value in (("--size", args.size), ("--fps", args.fps),
+                            ("--overwrite", args.overwrite or None)):
+            if value is not None:
+                raise MjcbfError(f"{flag}: applies to the video only; add --video PATH.mp4")
     job = None
     if args.video is not None:  # validate backend, size, fps and path before simulating
-        from ..render import VideoJob, video_options
+        from ..viz.render import VideoJob
+        from .render import video_options
 
-        job = VideoJob(args.video, video_options(args))
+        job = VideoJob(args.video, video_options(args), overwrite=args.overwrite)
     scene = load_cli_scene(args)
-    out = args.out or Path("runs") / f"{scene.name}-{scene.method}-s{scene.seed}"
+    out = args.out or default_run_dir(scene.name, scene.method, scene.seed, agents=args.agents,
+                                      overrides=args.overrides)
     check_run_dir(out)
     if job is None:
         result = run(scene, use_callback=args.callback, progress=not args.quiet)
@@ -48,7 +58,7 @@ def _run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(summary(result.metrics, out))
         if job is not None:
-            from ..render import video_summary
+            from ..viz.render import video_summary
 
             print(video_summary(job.path, job.options, stats))
     return 0

@@ -8,7 +8,7 @@ from .common import Command, add_scene_arguments, load_cli_scene
 
 
 def _handle(args: argparse.Namespace) -> int:
-    from ..viewer import view
+    from ..viz.viewer import view
 
     return view(load_cli_scene(args))
 

@@ -67,54 +67,14 @@ can use these methods: the sampled velocity change must be the input.
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
 
 import numpy as np
 
 from .. import barriers
 from ..errors import MjcbfError
-from ..scene import Fields, register_table
+from ..tables.sampling import SamplingConfig
 from ..world import World
 from .base import Controller, require_point_mass
-
-
-@dataclass(frozen=True)
-class SamplingConfig:
-    """Parameters of the sampling baselines (scene table ``[sampling]``).
-
-    Attributes:
-        samples: Admissible velocities sampled per agent and step.
-        k_tp: OVVO weight of the clearance/pass-time term (dimensionless).
-        k_vd: OVVO weight of the desired-velocity term, in [s/m].
-        c1: OVVO exponent of the clearance ``d_v``.
-        c2: OVVO exponent of the pass time ``t_p``.
-        min_clearance: Lower clamp of ``d_v``, in [m].
-        min_pass_time: Lower clamp of ``t_p``, in [s].
-    """
-
-    samples: int = 250
-    k_tp: float = 2.0
-    k_vd: float = 1.0
-    c1: float = 1.0
-    c2: float = 1.0
-    min_clearance: float = 0.01
-    min_pass_time: float = 1e-3
-
-
-@register_table("sampling")
-def _sampling_table(f: Fields) -> SamplingConfig:
-    d = SamplingConfig()
-    cfg = SamplingConfig(
-        samples=f.integer("samples", d.samples, minimum=1, maximum=100_000),
-        k_tp=f.number("k_tp", d.k_tp, minimum=0.0),
-        k_vd=f.number("k_vd", d.k_vd, minimum=0.0),
-        c1=f.number("c1", d.c1, minimum=0.0),
-        c2=f.number("c2", d.c2, minimum=0.0),
-        min_clearance=f.number("min_clearance", d.min_clearance, positive=True),
-        min_pass_time=f.number("min_pass_time", d.min_pass_time, positive=True),
-    )
-    f.finish()
-    return cfg
 
 
 # ---------------------------------------------------------------------------
@@ -256,7 +216,7 @@ class SamplingController(Controller):
             raise MjcbfError(f"method: unknown sampling penalty {penalty!r} (valid: ovvo, rvo, vo)")
         self.name = penalty
         self.penalty = penalty
-        self.config = config or world.scene.extra.get("sampling") or SamplingConfig()
+        self.config = config or world.scene.table("sampling")
         self.dt = world.scene.timestep
         self.seed = int(world.scene.seed)
         self.salt = zlib.crc32(penalty.encode())

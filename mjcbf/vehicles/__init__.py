@@ -2,14 +2,15 @@
 
 Scene files choose a vehicle with ``dynamics = "<name>"``. A new vehicle is one
 module with a :class:`~mjcbf.vehicles.base.Vehicle` subclass plus one MJCF file
-(in ``models/`` or beside the module), registered in :data:`VEHICLES` or
-through the ``mjcbf.vehicles`` entry-point group (``docs/architecture.md``).
+(in ``models/`` or beside the module, :meth:`Vehicle.model_path`), registered
+in :data:`VEHICLES` (:func:`register_vehicle`) or through the
+``mjcbf.vehicles`` entry-point group (``docs/architecture.md``).
 """
 
 from __future__ import annotations
 
 from ..registry import Registry
-from .base import Vehicle, model_path, polygon_rows
+from .base import InputRows, PointDynamics, Vehicle, model_path, params_array, polygon_rows
 
 VEHICLES: Registry[type[Vehicle]] = Registry(
     "vehicle", "mjcbf.vehicles",
@@ -25,6 +26,7 @@ def get_vehicle(name: str) -> type[Vehicle]:
 
 
 def vehicle_names() -> list[str]:
+    """Names of every registered vehicle (built-ins and entry points)."""
     return VEHICLES.names()
 
 
@@ -34,5 +36,5 @@ def register_vehicle(cls: type[Vehicle]) -> type[Vehicle]:
     return cls
 
 
-__all__ = ["VEHICLES", "Vehicle", "get_vehicle", "vehicle_names", "register_vehicle",
-           "model_path", "polygon_rows"]
+__all__ = ["VEHICLES", "Vehicle", "PointDynamics", "InputRows", "get_vehicle", "vehicle_names",
+           "register_vehicle", "model_path", "params_array", "polygon_rows"]

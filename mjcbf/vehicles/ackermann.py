@@ -44,7 +44,7 @@ from dm_control import mjcf
 
 from ..params import Params
 from ..spec import AgentSpec
-from .base import Vehicle, model_path
+from .base import InputRows, Vehicle
 from .bicycle import BicycleCar, car_params, heading_of
 
 DESIGN_RADIUS = 1.0
@@ -64,11 +64,11 @@ class AckermannCar(BicycleCar):
     """Wheeled cars planned with the bicycle model (see the module docstring)."""
 
     name = "ackermann"
-    nx = 4
     nu = 2
     model_file = "ackermann_car.xml"
     collision_geoms = ("collision",)
     needs_gravity = True
+    forward_only = False    # its measured speed may be slightly negative (rolling back)
 
     def __init__(self, model: mujoco.MjModel, prefixes: Sequence[str],
                  params: Sequence[Params]):
@@ -111,7 +111,7 @@ class AckermannCar(BicycleCar):
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
                    z: float) -> mjcf.RootElement:
-        root = mjcf.from_path(str(model_path(cls.model_file)))
+        root = mjcf.from_path(str(cls.model_path()))
         s = spec.radius / DESIGN_RADIUS
         for body in root.find_all("body"):
             if body.pos is not None:
@@ -166,7 +166,7 @@ class AckermannCar(BicycleCar):
             data.qvel[self.drot[n]:self.drot[n] + 3] = 0.0
             for dof in self.spin:
                 data.qvel[dof[n]] = v0 / self.r_wheel[n]
-        self.write_ctrl(data, np.zeros((self.k, 2)))
+        self.write_ctrl(data, np.zeros((self.k, 2)), np.arange(self.k))
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
         q = data.qpos[self.qrot[:, None] + np.arange(4)[None, :]]    # (k, 4)
@@ -181,7 +181,7 @@ class AckermannCar(BicycleCar):
         X[:, 3] = data.qvel[self.dx] * np.cos(th) + data.qvel[self.dy] * np.sin(th)
         return X
 
-    def input_rows(self, X: np.ndarray, dt: float):
+    def input_rows(self, X: np.ndarray, dt: float) -> InputRows:
         # A car rolling back slightly (v < 0) may still be asked for a >= 0.
         Xc = X.copy()
         Xc[:, 3] = np.maximum(X[:, 3], 0.0)
@@ -189,11 +189,11 @@ class AckermannCar(BicycleCar):
 
     # -- commands ---------------------------------------------------------------------
 
-    def steering_angles(self, tan_phi: np.ndarray, rows: np.ndarray | None = None
+    def steering_angles(self, tan_phi: np.ndarray, rows: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
-        """Front-left and front-right wheel angles, in [rad], for ``tan(phi)`` (k',)."""
-        sel = slice(None) if rows is None else rows
-        L, w2 = self.L[sel], self.half_track[sel]
+        """Front-left and front-right wheel angles (k',) each, in [rad], for
+        ``tan(phi)`` (k',) of the group's agents ``rows`` (k',)."""
+        L, w2 = self.L[rows], self.half_track[rows]
         # |tan_phi| < L / w2 (= 2 at the design geometry) keeps both
         # denominators positive; clip near the singularity to the joint range.
         left = np.arctan(L * tan_phi / np.maximum(L - w2 * tan_phi, 1e-6))
@@ -201,9 +201,10 @@ class AckermannCar(BicycleCar):
         return (np.clip(left, -MAX_WHEEL_ANGLE, MAX_WHEEL_ANGLE),
                 np.clip(right, -MAX_WHEEL_ANGLE, MAX_WHEEL_ANGLE))
 
-    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray | None = None
-                   ) -> None:
-        sel = np.arange(self.k) if rows is None else np.asarray(rows)
+    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
+        """``U`` (k', 2) = ``(tan phi, a)`` becomes the two front-wheel angles
+        and the rear motors' torque (see the module docstring)."""
+        sel = np.asarray(rows)
         tan_phi = np.clip(U[:, 0], -self.steer_max[sel], self.steer_max[sel])
         a = np.clip(U[:, 1], -self.u_max[sel], self.u_max[sel])
         left, right = self.steering_angles(tan_phi, sel)
@@ -213,6 +214,8 @@ class AckermannCar(BicycleCar):
         data.ctrl[self.a_rr[sel]] = a
 
     def brake(self, X: np.ndarray) -> np.ndarray:
+        """Straight wheels, full braking torque while rolling forward."""
+        self._check_group(X)
         a = -np.where(X[:, 3] > 0.0, self.u_max, 0.0)
         return np.stack([np.zeros(X.shape[0]), a], axis=1)
 

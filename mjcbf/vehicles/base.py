@@ -1,7 +1,8 @@
 """The vehicle interface: what a new vehicle must provide.
 
 A vehicle is one Python class (subclass of :class:`Vehicle`, registered with
-:data:`mjcbf.vehicles.VEHICLES`) plus one MJCF file in ``models/``.
+:data:`mjcbf.vehicles.VEHICLES`) plus one MJCF file, in ``models/`` or beside
+the vehicle's own module (:meth:`Vehicle.model_path`).
 One instance drives a *group* of agents of that kind, so every method works on
 arrays with a leading agent axis ``k``; ``X`` is always the state of the whole
 group (passive agents included, in group order), and controllers select the
@@ -10,26 +11,31 @@ rows they control from the results:
 1. **MJCF** (:meth:`Vehicle.build_mjcf`): a fresh ``mjcf.RootElement`` per agent
    (dm_control attaches a model once), with the agent's true collision geoms
    named in :attr:`Vehicle.collision_geoms`, its actuators, radius and colour.
-2. **State from MjData** (:meth:`Vehicle.read_state`): ``X`` of shape (k, nx).
-3. **Control-affine form** (:meth:`Vehicle.f_g`): the paper's ``f(x)``, ``g(x)``,
-   and, what the barrier rows need, the dynamics of the *reference point*
-   (:meth:`Vehicle.point_dynamics`): its position ``p`` (k, 2), velocity ``v``
-   (k, 2) and ``dv/dt = a + B u`` with ``a`` (k, 2) and ``B`` (k, 2, nu). Every
-   CBF-VO row is linear in ``u`` through ``B``.
+2. **State from MjData** (:meth:`Vehicle.read_state`): ``X`` of shape (k, n),
+   ``n`` being the vehicle's own state size.
+3. **Reference-point dynamics** (:meth:`Vehicle.point_dynamics`), what the
+   barrier rows need: the position ``p`` (k, 2), velocity ``v`` (k, 2) and
+   ``dv/dt = a + B u`` with ``a`` (k, 2) and ``B`` (k, 2, nu) of the agent's
+   reference point, as a :class:`PointDynamics`. Every CBF-VO row is linear
+   in ``u`` through ``B``.
 4. **Input bounds** (:meth:`Vehicle.input_rows`): linear rows ``G u <= h``,
    shapes (k, r, nu) and (k, r), that stay hard in every QP (input set), and
-   speed rows that the fallback QP may relax.
+   speed rows that the fallback QP may relax, as an :class:`InputRows`.
 5. **Commands to ctrl** (:meth:`Vehicle.write_ctrl`), a reference law
    (:meth:`Vehicle.reference`) and a braking input for the last-resort
    fallback (:meth:`Vehicle.brake`).
+6. **Measurement noise** (:meth:`Vehicle.with_velocity_noise`): the state whose
+   reference-point velocity is offset by a given ``dv``, so that velocity
+   noise means the same for every vehicle.
 """
 
 from __future__ import annotations
 
 import abc
+import inspect
 from importlib import resources
 from pathlib import Path
-from typing import ClassVar, Sequence
+from typing import ClassVar, NamedTuple, Sequence
 
 import mujoco
 import numpy as np
@@ -53,14 +59,60 @@ def model_path(filename: str) -> Path:
         return Path(__file__).resolve().parents[2] / "models" / filename
 
 
+def params_array(params: Sequence[Params], name: str) -> np.ndarray:
+    """The parameter ``name`` of each agent, shape (k,).
+
+    The dtype is numpy's for the values: float64 for the float fields,
+    int64 for ``input_sides``, bool for ``discrete_guard``. A fresh, writable
+    array on every call.
+    """
+    return np.array([getattr(p, name) for p in params])
+
+
+class PointDynamics(NamedTuple):
+    """Dynamics of each agent's reference point: ``dv/dt = a + B u``.
+
+    Attributes:
+        p: Positions (k, 2), in [m].
+        v: Velocities (k, 2), in [m/s].
+        a: Drift of the acceleration (k, 2), in [m/s^2].
+        B: Input map of the acceleration (k, 2, nu), in [m/s^2] per unit of input.
+    """
+
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    B: np.ndarray
+
+
+class InputRows(NamedTuple):
+    """Linear input rows ``G u <= h`` of each agent.
+
+    Attributes:
+        G_in: Input set (hard in every QP) (k, r1, nu).
+        h_in: Its offsets (k, r1).
+        G_spd: Speed limit on the next-step velocity (hard in the QP, relaxed
+            by the fallback) (k, r2, nu).
+        h_spd: Its offsets (k, r2).
+    """
+
+    G_in: np.ndarray
+    h_in: np.ndarray
+    G_spd: np.ndarray
+    h_spd: np.ndarray
+
+
 class Vehicle(abc.ABC):
     """A vehicle model driving a group of ``k`` agents of one kind.
 
     Class attributes:
         name: Registry name used in scene files (``dynamics = "..."``).
-        nx: State dimension.
         nu: Input dimension.
-        model_file: MJCF file in ``models/``.
+        model_file: The vehicle's MJCF file: an absolute path, or a file name
+            looked up as :meth:`model_path` says.
+        model_dir: Directory of ``model_file`` (``None``: beside the module
+            that defines the class if the file is there, else mjcbf's
+            ``models/``).
         collision_geoms: Names (inside the agent's namescope) of the geoms
             that count for collisions.
         needs_gravity: The scene gets gravity (0, 0, -9.81) when any of its
@@ -74,9 +126,9 @@ class Vehicle(abc.ABC):
     """
 
     name: ClassVar[str]
-    nx: ClassVar[int]
     nu: ClassVar[int]
     model_file: ClassVar[str]
+    model_dir: ClassVar[str | Path | None] = None
     collision_geoms: ClassVar[tuple[str, ...]] = ("collision",)
     needs_gravity: ClassVar[bool] = False
 
@@ -93,6 +145,29 @@ class Vehicle(abc.ABC):
     def default_params(cls) -> Params:
         """Parameters this vehicle runs with unless a scene overrides them."""
         return Params()
+
+    @classmethod
+    def model_path(cls) -> Path:
+        """Path of this vehicle's MJCF file.
+
+        In this order: ``model_file`` itself when absolute; ``model_dir /
+        model_file`` when ``model_dir`` is set; the file beside the module
+        that defines the class, when it exists there (a vehicle from another
+        package ships its own XML); else mjcbf's ``models/``
+        (:func:`model_path`).
+        """
+        path = Path(cls.model_file)
+        if path.is_absolute():
+            return path
+        if cls.model_dir is not None:
+            return Path(cls.model_dir) / path
+        try:
+            beside = Path(inspect.getfile(cls)).resolve().parent / path
+        except (TypeError, OSError):  # a class defined interactively has no module file
+            beside = None
+        if beside is not None and beside.is_file():
+            return beside
+        return model_path(cls.model_file)
 
     @classmethod
     @abc.abstractmethod
@@ -116,13 +191,21 @@ class Vehicle(abc.ABC):
             raise KeyError(f"{self.name}: model has no {objtype.name} named {name!r}")
         return np.asarray(ids, dtype=np.int64)
 
+    def _check_group(self, X: np.ndarray) -> None:
+        """``ValueError`` (one line) unless ``X`` holds the whole group (k rows)."""
+        if X.shape[0] != self.k:
+            raise ValueError(f"X has {X.shape[0]} rows; the group has {self.k} agents")
+
     def joint_qpos(self, name: str) -> np.ndarray:
+        """``qpos`` address of joint ``name`` of each agent (k,)."""
         return self.model.jnt_qposadr[self._ids(mujoco.mjtObj.mjOBJ_JOINT, name)]
 
     def joint_qvel(self, name: str) -> np.ndarray:
+        """``qvel`` address of joint ``name`` of each agent (k,)."""
         return self.model.jnt_dofadr[self._ids(mujoco.mjtObj.mjOBJ_JOINT, name)]
 
     def actuator(self, name: str) -> np.ndarray:
+        """Id of actuator ``name`` of each agent (k,)."""
         return self._ids(mujoco.mjtObj.mjOBJ_ACTUATOR, name)
 
     def geom_ids(self) -> list[np.ndarray]:
@@ -138,22 +221,19 @@ class Vehicle(abc.ABC):
 
     @abc.abstractmethod
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
-        """State of every agent of the group, shape (k, nx)."""
+        """State ``X`` of every agent of the group, shape (k, n)."""
 
     @abc.abstractmethod
-    def f_g(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Control-affine form ``xdot = f(x) + g(x) u``: f (k, nx), g (k, nx, nu)."""
+    def point_dynamics(self, X: np.ndarray) -> PointDynamics:
+        """Reference point of each agent for the group's state ``X`` (k, n):
+        ``p`` (k, 2) in [m], ``v`` (k, 2) in [m/s], and ``dv/dt = a + B u`` with
+        ``a`` (k, 2), ``B`` (k, 2, nu). The arrays may be shared and read-only;
+        copy before writing."""
 
     @abc.abstractmethod
-    def point_dynamics(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                      np.ndarray]:
-        """Reference point of each agent: ``p`` (k, 2) in [m], ``v`` (k, 2) in
-        [m/s], and ``dv/dt = a + B u`` with ``a`` (k, 2), ``B`` (k, 2, nu)."""
-
-    @abc.abstractmethod
-    def input_rows(self, X: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray,
-                                                           np.ndarray, np.ndarray]:
-        """Linear input rows ``G u <= h`` per agent.
+    def input_rows(self, X: np.ndarray, dt: float) -> InputRows:
+        """Linear input rows ``G u <= h`` per agent, for the group's state ``X``
+        (k, n) and the control step ``dt`` in [s].
 
         Returns:
             ``(G_in, h_in, G_spd, h_spd)``: the input set (always hard), shapes
@@ -161,8 +241,20 @@ class Vehicle(abc.ABC):
             (hard in the QP, relaxed by the fallback), (k, r2, nu) and (k, r2).
         """
 
+    @abc.abstractmethod
+    def with_velocity_noise(self, X: np.ndarray, dv: np.ndarray) -> np.ndarray:
+        """The state (k, n) whose reference-point velocity is ``v + dv``.
+
+        ``v`` is :meth:`point_dynamics`'s velocity of ``X`` (k, n) and ``dv``
+        (k, 2), in [m/s], the offset (measurement noise). A vehicle that cannot
+        represent every velocity returns the closest state it can, and
+        documents which. ``X`` is not modified; a row with ``dv == 0`` comes
+        back with the same values.
+        """
+
     def input_vertices(self, X: np.ndarray) -> np.ndarray | None:
-        """Vertices (k, nv, nu) of each agent's input set, or ``None``.
+        """Vertices (k, nv, nu) of each agent's input set for the group's state
+        ``X`` (k, n), or ``None``.
 
         Used only to drop rows that no admissible input can violate (an exact
         simplification: the QP's solution does not change).
@@ -171,7 +263,8 @@ class Vehicle(abc.ABC):
 
     @abc.abstractmethod
     def reference(self, X: np.ndarray, goals: np.ndarray, dt: float) -> np.ndarray:
-        """Reference input ``u_ref`` (k, nu) steering each agent to its goal (k, 2).
+        """Reference input ``u_ref`` (k, nu) steering each agent of the group
+        (state ``X`` (k, n)) to its goal (k, 2) in [m]; ``dt`` in [s].
 
         May keep memory between calls (e.g. the previous error of a PD law);
         call once per control step.
@@ -179,13 +272,13 @@ class Vehicle(abc.ABC):
 
     @abc.abstractmethod
     def brake(self, X: np.ndarray) -> np.ndarray:
-        """Last-resort input (k, nu): strongest deceleration inside the input set."""
+        """Last-resort input (k, nu) for the group's state ``X`` (k, n): the
+        strongest deceleration inside the input set."""
 
     @abc.abstractmethod
-    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray | None = None
-                   ) -> None:
-        """Turn inputs ``U`` (k', nu) into ``data.ctrl`` for the agents ``rows``
-        of the group (all when ``None``)."""
+    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
+        """Turn inputs ``U`` (k', nu) into ``data.ctrl`` for the group's agents
+        ``rows`` (k',), given as positions in the group."""
 
 
 def polygon_rows(n_sides: int, radius: float) -> tuple[np.ndarray, np.ndarray]:

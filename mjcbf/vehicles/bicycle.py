@@ -57,7 +57,7 @@ from dm_control import mjcf
 
 from ..params import Params
 from ..spec import AgentSpec
-from .base import Vehicle, model_path
+from .base import InputRows, PointDynamics, Vehicle, params_array
 
 MASS = 1.0
 """Mass of a bicycle car body, in [kg] (irrelevant to its motion: the servos
@@ -117,9 +117,10 @@ class BicycleCar(Vehicle):
     """Kinematic bicycle cars (see the module docstring)."""
 
     name = "bicycle"
-    nx = 4
     nu = 2
     model_file = "bicycle_car.xml"
+    forward_only: bool = True
+    """Speeds are >= 0 (:meth:`with_velocity_noise` keeps them so)."""
 
     def __init__(self, model: mujoco.MjModel, prefixes: Sequence[str],
                  params: Sequence[Params]):
@@ -146,14 +147,14 @@ class BicycleCar(Vehicle):
 
     def _init_params(self) -> None:
         """Per-agent parameter arrays (k,) of the car laws."""
-        self.u_max = np.array([p.u_max for p in self.params])
-        self.v_max = np.array([p.v_max for p in self.params])
-        self.v_pref = np.array([p.v_pref for p in self.params])
-        self.steer_max = np.array([p.steer_max for p in self.params])
-        self.L = np.array([p.wheelbase for p in self.params])
-        self.p_steer = np.array([p.p_steer for p in self.params])
-        self.p_speed = np.array([p.p_speed for p in self.params])
-        self.d_speed = np.array([p.d_speed for p in self.params])
+        self.u_max = params_array(self.params, "u_max")
+        self.v_max = params_array(self.params, "v_max")
+        self.v_pref = params_array(self.params, "v_pref")
+        self.steer_max = params_array(self.params, "steer_max")
+        self.L = params_array(self.params, "wheelbase")
+        self.p_steer = params_array(self.params, "p_steer")
+        self.p_speed = params_array(self.params, "p_speed")
+        self.d_speed = params_array(self.params, "d_speed")
         self._prev_dist: np.ndarray | None = None
 
     @classmethod
@@ -163,7 +164,7 @@ class BicycleCar(Vehicle):
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
                    z: float) -> mjcf.RootElement:
-        root = mjcf.from_path(str(model_path(cls.model_file)))
+        root = mjcf.from_path(str(cls.model_path()))
         body = root.find("body", "body")
         body.pos = [0.0, 0.0, z]
         body.inertial.mass = MASS
@@ -193,7 +194,7 @@ class BicycleCar(Vehicle):
         data.qvel[self.dth] = 0.0
         data.act[self.act_speed] = v0
         # A passive car has no controller: zero input holds its speed and heading.
-        self.write_ctrl(data, np.zeros((self.k, 2)))
+        self.write_ctrl(data, np.zeros((self.k, 2)), np.arange(self.k))
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
         X = np.empty((self.k, 4))
@@ -203,64 +204,65 @@ class BicycleCar(Vehicle):
         X[:, 3] = data.act[self.act_speed]
         return X
 
-    def f_g(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        k = X.shape[0]
-        f = np.zeros((k, 4))
-        f[:, 0] = X[:, 3] * np.cos(X[:, 2])
-        f[:, 1] = X[:, 3] * np.sin(X[:, 2])
-        g = np.zeros((k, 4, 2))
-        g[:, 2, 0] = X[:, 3] / self._per_agent(self.L, k)
-        g[:, 3, 1] = 1.0
-        return f, g
-
-    def point_dynamics(self, X: np.ndarray):
+    def point_dynamics(self, X: np.ndarray) -> PointDynamics:
+        self._check_group(X)
         k = X.shape[0]
         th, v = X[:, 2], X[:, 3]
         c, s = np.cos(th), np.sin(th)
-        lat = v * v / self._per_agent(self.L, k)
+        lat = v * v / self.L
         B = np.empty((k, 2, 2))
         B[:, 0, 0] = -lat * s
         B[:, 1, 0] = lat * c
         B[:, 0, 1] = c
         B[:, 1, 1] = s
         V = np.stack([v * c, v * s], axis=1)
-        return X[:, 0:2].copy(), V, np.zeros((k, 2)), B
+        return PointDynamics(X[:, 0:2].copy(), V, np.zeros((k, 2)), B)
+
+    def with_velocity_noise(self, X: np.ndarray, dv: np.ndarray) -> np.ndarray:
+        """Heading and speed of the velocity ``w = v (cos, sin) + dv``.
+
+        A car has no side slip, so its velocity fixes its heading: the state
+        gets ``theta' = atan2(w)`` (unwrapped next to ``theta``) and speed
+        ``|w|``, i.e. exactly ``w``. A forward-only car (:attr:`forward_only`)
+        always takes ``|w| >= 0``; otherwise the pair ``(theta', +-|w|)``
+        closer to ``theta`` (a car rolling back keeps facing forward). For
+        ``w = 0`` the heading stays. Rows with ``dv = 0`` are returned as given.
+        """
+        X = np.asarray(X, dtype=float)
+        th, v = X[:, 2], X[:, 3]
+        w = np.stack([v * np.cos(th), v * np.sin(th)], axis=1) + dv
+        norm = np.hypot(w[:, 0], w[:, 1])
+        phi = np.arctan2(w[:, 1], w[:, 0])
+        speed = norm
+        if not self.forward_only:
+            back = w[:, 0] * np.cos(th) + w[:, 1] * np.sin(th) < 0.0
+            phi = np.where(back, phi + np.pi, phi)
+            speed = np.where(back, -norm, norm)
+        turn = np.angle(np.exp(1j * (phi - th)))                 # in (-pi, pi]
+        Y = X.copy()
+        moved = np.any(np.broadcast_to(dv, w.shape) != 0.0, axis=1)
+        Y[:, 2] = np.where(moved & (norm > 0.0), th + turn, th)
+        Y[:, 3] = np.where(moved, speed, v)
+        return Y
 
     # -- inputs ---------------------------------------------------------------------
 
-    def _per_agent(self, values: np.ndarray, k: int) -> np.ndarray:
-        """Per-agent parameter for a state array of ``k`` rows.
-
-        The controller passes the rows of the group's controlled agents only;
-        that is unambiguous when the group's agents share the parameter.
-        """
-        if k == self.k:
-            return values
-        if np.all(values == values[0]):
-            return np.full(k, values[0])
-        raise ValueError(f"{self.name}: per-agent parameters differ inside the group; "
-                         f"cannot match {k} state rows to {self.k} agents")
-
-    def _bounds(self, k: int):
-        return (self._per_agent(self.steer_max, k), self._per_agent(self.u_max, k),
-                self._per_agent(self.v_max, k))
-
-    def input_rows(self, X: np.ndarray, dt: float):
+    def input_rows(self, X: np.ndarray, dt: float) -> InputRows:
+        self._check_group(X)
         k = X.shape[0]
-        steer, umax, vmax = self._bounds(k)
+        steer, umax, vmax = self.steer_max, self.u_max, self.v_max
         box = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
         G_in = np.broadcast_to(box, (k, 4, 2))
-        h_in = np.stack([steer, steer, umax, umax], axis=1) * np.ones((k, 1))
+        h_in = np.stack([steer, steer, umax, umax], axis=1)
         # 0 <= v + a dt <= v_max on the next-step speed.
         G_spd = np.broadcast_to(np.array([[0.0, dt], [0.0, -dt]]), (k, 2, 2))
         h_spd = np.stack([vmax - X[:, 3], X[:, 3]], axis=1)
-        return G_in, h_in, G_spd, h_spd
+        return InputRows(G_in, h_in, G_spd, h_spd)
 
     def input_vertices(self, X: np.ndarray) -> np.ndarray:
-        k = X.shape[0]
-        steer, umax, _ = self._bounds(k)
+        self._check_group(X)
         signs = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
-        scale = np.stack([steer, umax], axis=1) * np.ones((k, 1))
+        scale = np.stack([self.steer_max, self.u_max], axis=1)
         return signs[None, :, :] * scale[:, None, :]
 
     def reference(self, X: np.ndarray, goals: np.ndarray, dt: float) -> np.ndarray:
@@ -276,8 +278,8 @@ class BicycleCar(Vehicle):
           at the goal) damps, so the cruise speed settles near
           ``v_pref / (1 + d_speed)``. The first step has no D kick.
         """
-        k = X.shape[0]
-        steer, umax, _ = self._bounds(k)
+        self._check_group(X)
+        steer, umax = self.steer_max, self.u_max
         err = goals - X[:, 0:2]
         dist = np.linalg.norm(err, axis=1)
         goal_dir = np.arctan2(err[:, 1], err[:, 0])
@@ -285,26 +287,26 @@ class BicycleCar(Vehicle):
         behind = np.abs(angle) >= 0.5 * np.pi - 1e-9
         safe = np.where(behind, 0.0, angle)
         full_lock = np.where(angle >= 0.0, steer, -steer)
-        tan_ref = np.where(behind, full_lock, self._per_agent(self.p_steer, k) * np.tan(safe))
+        tan_ref = np.where(behind, full_lock, self.p_steer * np.tan(safe))
         tan_ref = np.where(dist > 1e-9, tan_ref, 0.0)
         tan_ref = np.clip(tan_ref, -steer, steer)
         prev = dist if self._prev_dist is None or self._prev_dist.shape != dist.shape \
             else self._prev_dist
         self._prev_dist = dist.copy()
-        v_t = np.minimum(self._per_agent(self.v_pref, k), self._per_agent(self.p_speed, k) * dist)
-        a_ref = (v_t - X[:, 3]) + self._per_agent(self.d_speed, k) * (dist - prev) / dt
+        v_t = np.minimum(self.v_pref, self.p_speed * dist)
+        a_ref = (v_t - X[:, 3]) + self.d_speed * (dist - prev) / dt
         return np.stack([tan_ref, np.clip(a_ref, -umax, umax)], axis=1)
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         """Straight wheels, strongest deceleration that stops at ``v = 0``."""
-        k = X.shape[0]
-        _, umax, _ = self._bounds(k)
-        a = -np.minimum(umax, np.maximum(X[:, 3], 0.0) / self.dt)
-        return np.stack([np.zeros(k), a], axis=1)
+        self._check_group(X)
+        a = -np.minimum(self.u_max, np.maximum(X[:, 3], 0.0) / self.dt)
+        return np.stack([np.zeros(self.k), a], axis=1)
 
-    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray | None = None
-                   ) -> None:
-        sel = np.arange(self.k) if rows is None else np.asarray(rows)
+    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
+        """``U`` (k', 2) = ``(tan phi, a)`` becomes the speed actuator's ``a`` and
+        the step-average velocity commands of the pose servos."""
+        sel = np.asarray(rows)
         th = data.qpos[self.qth[sel]]
         v = data.act[self.act_speed[sel]]
         # The acceleration MuJoCo will apply once act is clamped to [0, v_max].

@@ -18,7 +18,7 @@ from dm_control import mjcf
 
 from ..params import Params
 from ..spec import AgentSpec
-from .base import Vehicle, model_path, polygon_rows
+from .base import InputRows, PointDynamics, Vehicle, params_array, polygon_rows
 
 MASS = 1.0
 """Mass of a disc agent, in [kg]."""
@@ -67,8 +67,9 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 class DoubleIntegrator(Vehicle):
+    """Planar double integrators (see the module docstring)."""
+
     name = "double_integrator"
-    nx = 4
     nu = 2
     model_file = "disc_agent.xml"
 
@@ -81,11 +82,11 @@ class DoubleIntegrator(Vehicle):
         self.dy = self.joint_qvel("y")
         self.ax = self.actuator("ax")
         self.ay = self.actuator("ay")
-        self.u_max = np.array([p.u_max for p in self.params])
-        self.v_max = np.array([p.v_max for p in self.params])
-        self.v_pref = np.array([p.v_pref for p in self.params])
-        self.p_gain = np.array([p.p_gain for p in self.params])
-        self.d_gain = np.array([p.d_gain for p in self.params])
+        self.u_max = params_array(self.params, "u_max")
+        self.v_max = params_array(self.params, "v_max")
+        self.v_pref = params_array(self.params, "v_pref")
+        self.p_gain = params_array(self.params, "p_gain")
+        self.d_gain = params_array(self.params, "d_gain")
         sides = {p.input_sides for p in self.params}
         if len(sides) != 1:
             raise ValueError("agents of one vehicle group must share input_sides")
@@ -112,7 +113,7 @@ class DoubleIntegrator(Vehicle):
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
                    z: float) -> mjcf.RootElement:
-        root = mjcf.from_path(str(model_path(cls.model_file)))
+        root = mjcf.from_path(str(cls.model_path()))
         body = root.find("body", "body")
         body.pos = [0.0, 0.0, z]
         geom = root.find("geom", "collision")
@@ -140,30 +141,28 @@ class DoubleIntegrator(Vehicle):
         X[:, 3] = data.qvel[self.dy]
         return X
 
-    def f_g(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        f = np.zeros_like(X)
-        f[:, 0:2] = X[:, 2:4]
-        g = np.zeros((X.shape[0], 4, 2))
-        g[:, 2, 0] = 1.0
-        g[:, 3, 1] = 1.0
-        return f, g
+    def point_dynamics(self, X: np.ndarray) -> PointDynamics:
+        """``p = X[:, 0:2]``, ``v = X[:, 2:4]`` (views of ``X``), ``a = 0`` and
+        ``B = I`` (shared, read-only)."""
+        self._check_group(X)
+        return PointDynamics(X[:, 0:2], X[:, 2:4], self._a, self._B)
 
-    def point_dynamics(self, X: np.ndarray):
-        if X.shape[0] != self.k:
-            k = X.shape[0]
-            return X[:, 0:2], X[:, 2:4], np.zeros((k, 2)), np.broadcast_to(np.eye(2), (k, 2, 2))
-        return X[:, 0:2], X[:, 2:4], self._a, self._B
+    def with_velocity_noise(self, X: np.ndarray, dv: np.ndarray) -> np.ndarray:
+        """``X`` with ``v + dv`` in its velocity entries (every velocity is
+        representable)."""
+        Y = X.copy()
+        Y[:, 2:4] += dv
+        return Y
 
-    def input_rows(self, X: np.ndarray, dt: float):
-        if X.shape[0] != self.k:  # the interface passes the whole group
-            raise ValueError(f"X has {X.shape[0]} rows; the group has {self.k} agents")
+    def input_rows(self, X: np.ndarray, dt: float) -> InputRows:
+        self._check_group(X)
         G_spd = self._G_spd.get(dt)
         if G_spd is None:
             G_spd = self._G_spd[dt] = _frozen(np.broadcast_to(self._normals * dt,
                                                               self._G_in.shape))
         # Speed limit on the next-step velocity: n . (v + u dt) <= v_max cos(pi/r).
         h_spd = self.v_max[:, None] * self._unit_b[None, :] - X[:, 2:4] @ self._normals.T
-        return self._G_in, self._h_in, G_spd, h_spd
+        return InputRows(self._G_in, self._h_in, G_spd, h_spd)
 
     def input_vertices(self, X: np.ndarray) -> np.ndarray:
         return self._verts
@@ -191,8 +190,7 @@ class DoubleIntegrator(Vehicle):
         decel = (self.u_max * self._unit_b[0])[:, None]
         return -np.divide(v, speed, out=np.zeros_like(v), where=speed > 1e-12) * decel
 
-    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray | None = None
-                   ) -> None:
-        sel = slice(None) if rows is None else rows
-        data.ctrl[self.ax[sel]] = U[:, 0]
-        data.ctrl[self.ay[sel]] = U[:, 1]
+    def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
+        """``ctrl`` is the acceleration ``U`` (k', 2) in [m/s^2] (gear = mass)."""
+        data.ctrl[self.ax[rows]] = U[:, 0]
+        data.ctrl[self.ay[rows]] = U[:, 1]

@@ -1,0 +1,309 @@
+"""The CBF-VO controller (the paper's method) and its QP variants.
+
+For each controlled agent ``i`` and every other object ``j`` (agents, passive
+agents, disc obstacles, closest points of boxes and capsules) from one
+snapshot of ``MjData``:
+
+* **VO guidance row** (soft): ``dh_vo/dt + alpha_vo h_vo >= -lambda_j`` with
+  slack weight ``k_vo / T_col``; only where a collision is predicted (finite
+  time to collision within ``tcol_horizon``) and the inflated discs do not
+  overlap. The paper prints ``>= lambda``; ``>= -lambda`` with
+  ``lambda >= 0`` is what makes the row soft (reference notes, 7.2).
+* **Braking CBF row** (hard): ``dh_c/dt + alpha_c h_c >= 0``, while
+  approaching, with ``delta`` = the sum of inflated radii.
+* **Discrete-time guard row** (hard, ``params.discrete_guard``, an addition to
+  the paper; :func:`mjcbf.barriers.guard_row`): the braking CBF is a
+  continuous-time condition, and with a zero-order hold over ``dt`` a pair
+  can end a step with ``h_c`` slightly below zero, where the braking row's
+  input coefficient vanishes with the approach speed and the QP becomes
+  infeasible. The guard keeps the next-step centre distance along ``p_hat``
+  at least ``true sum of radii + guard_fraction * inflation margin``, each of
+  two controlled agents taking half. Linear in ``u``; it never binds while
+  the braking row holds.
+* **Input set** (hard): the regular polygon inscribed in ``|u| <= u_max``
+  (vehicle-defined), and the speed limit on the next-step velocity.
+
+Rows that no admissible input can violate are dropped (exact: a hard row
+that holds on the whole input polygon never binds; a soft row that holds
+there never gets a non-zero slack). Candidate pairs: :mod:`.neighbours`;
+obstacles: :mod:`.static`; rows of all pairs of a group in one compiled pass:
+:mod:`mjcbf.qp.pair_kernel`; the exact shortcuts past the solver:
+:mod:`mjcbf.qp.shortcuts`; the rest get one small QP each, solved with PIQP
+(:mod:`mjcbf.qp.solver`).
+
+**Fallback** when PIQP does not report solved: :mod:`.fallback`. Both the
+failure and the fallback are counted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ... import qp
+from ...qp import pair_kernel, shortcuts
+from ...qp.rows import RowBlock, polygon_keep
+from ...world import World
+from ..base import Controller
+from .config import CBFVO, CbfVoConfig
+from .fallback import relaxed_solve
+from .neighbours import Neighbours
+from .static import StaticRows
+
+ROW_TOL = 1e-6
+"""Tolerance of the "can bind on the input set" tests and of the hard-row
+audit (relative to ``1 + max |h|``)."""
+_EMPTY = np.empty(0)
+
+
+@dataclass(frozen=True)
+class GroupStep:
+    """The rows and answers of one vehicle group at the last step (diagnostics).
+
+    Attributes:
+        index: Scene indices of the group's controlled agents (k,).
+        u_ref: Reference inputs (k, nu). u: Applied inputs (k, nu).
+        soft: VO rows with their slack weights. hard: Braking and guard rows.
+        speed: Kept speed rows. inputs: Input-set rows.
+        answer: Per agent (k,): 0 ``u_ref``, 1 slack-eliminated minimiser,
+            2 PIQP, 3 relaxed fallback, 4 braking fallback.
+    """
+
+    index: np.ndarray
+    u_ref: np.ndarray
+    u: np.ndarray
+    soft: RowBlock
+    hard: RowBlock
+    speed: RowBlock
+    inputs: RowBlock
+    answer: np.ndarray
+
+
+class CbfVoController(Controller):
+    """CBF-VO and its variants.
+
+    Args:
+        world: The compiled scene.
+        config: Which rows to build (:mod:`.config`: ``CBFVO``, ``HVO``, ``CBF``).
+
+    Attributes:
+        closed_form_solves: Exact QPs answered without PIQP (``u = u_ref`` or
+            the slack-eliminated minimiser; ``stats.qp_solves`` counts PIQP's
+            exact solves, so the two add up to the controlled agent-steps).
+        pairs_considered: Candidate agent-object pairs over the run (culling).
+        last: One :class:`GroupStep` per vehicle group of the last step.
+    """
+
+    name = "cbfvo"
+
+    def __init__(self, world: World, config: CbfVoConfig = CBFVO):
+        super().__init__(world)
+        self.config = config
+        self.dt = world.scene.timestep
+        self.pool = qp.SolverPool()
+        self.stats.setup_seconds += qp.warm_up()
+        n = world.n
+        p = world.params
+        infl = np.array([1.0 + q.inflation for q in p])
+        obstacles = world.scene.obstacles
+        self.static = StaticRows(world)
+        disc = self.static.as_disc
+        self.obs_pos = np.array([o.position for o in obstacles], dtype=float).reshape(-1, 2)[disc]
+        obs_r = self.static.disc_radius[disc]
+        base_infl = p[0].inflation if n else 0.0
+        self.R = np.concatenate([world.radius * infl, obs_r * (1.0 + base_infl)])
+        # Guard distance per object: true radius + guard_fraction of its margin.
+        gf = np.array([q.guard_fraction for q in p])
+        true_r = np.concatenate([world.radius, obs_r])
+        self.R_guard = true_r + np.concatenate([gf, np.full(len(obs_r), gf.min(initial=0.5))]) \
+            * (self.R - true_r)
+        # c = 2 for controlled neighbours (reciprocal halves), 1 otherwise.
+        self.guard_share = np.concatenate([np.where(world.passive, 1.0, 2.0),
+                                           np.ones(len(obs_r))])
+        self.use_guard = np.array([q.discrete_guard for q in p])
+        self.M = n + int(disc.sum())
+        self.alpha_vo = np.array([q.alpha_vo for q in p])
+        self.alpha_c = np.array([q.alpha_c for q in p])
+        self.k_u = np.array([q.k_u for q in p])
+        self.k_vo = np.array([q.k_vo for q in p])
+        self.u_max = np.array([q.u_max for q in p])
+        self.horizon = np.array([q.tcol_horizon for q in p])
+        self.slack_w = np.array([q.hard_slack_weight for q in p])
+        self.sensing = np.array([q.sensing_radius for q in p])
+        self.goal = world.goal
+        self.neighbours = Neighbours(self.R, self.u_max, self.alpha_c, self.sensing,
+                                     config.use_vo, config.use_brake)
+        self.closed_form_solves = 0
+        self.pairs_considered = 0
+        self.last: list[GroupStep] = []
+
+    # ------------------------------------------------------------------------------
+
+    def compute(self, data) -> list[np.ndarray]:
+        world = self.world
+        states, P, V = world.read(data)
+        allP = np.concatenate([P, self.obs_pos], axis=0)
+        allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
+        self.neighbours.start_step(allV)
+        commands = []
+        self.last = []
+        step_min_h = np.inf
+        for g, X_all, rows in zip(world.groups, states, self._ctrl_rows):
+            if len(rows) == 0:
+                commands.append(np.zeros((0, g.vehicle.nu)))
+                continue
+            U, hmin = self._group(g.vehicle, X_all, rows, g.index, allP, allV)
+            step_min_h = min(step_min_h, hmin)
+            commands.append(U)
+        st = self.stats
+        st.min_h_c = min(st.min_h_c, step_min_h)
+        if step_min_h < 0:
+            st.negative_h_c_steps += 1
+        return commands
+
+    # -- rows ------------------------------------------------------------------------
+
+    def _group(self, veh, X_all, rows, gidx, allP, allV):
+        # Vehicle methods always see the whole group (passive agents included),
+        # then the controlled rows are selected.
+        cfg = self.config
+        idx = gidx[rows]
+        k = len(idx)
+        nu = veh.nu
+        dt = self.dt
+        p_i, v_i, a, B = (q[rows] for q in veh.point_dynamics(X_all))
+        G_in, h_in, G_spd, h_spd = (q[rows] for q in veh.input_rows(X_all, dt))
+        verts = veh.input_vertices(X_all)
+        verts = None if verts is None else verts[rows]
+        U_ref = veh.reference(X_all, self.goal[gidx], dt)[rows]
+        nb = self.neighbours
+        n_, j_, dist = nb.pairs(idx, p_i, allP, nb.query_radius(idx, v_i, a, B, verts))
+        self.pairs_considered += len(n_)
+        # Same input polygon for every agent (the usual case).
+        uniform = verts is not None and (k == 1 or bool(np.all(verts == verts[:1])))
+        c_ = np.ascontiguousarray
+        use_vo = cfg.use_vo and bool(self.k_vo[idx].max() > 0 or cfg.vo_hard)
+        hmin, Gc, bc, nc, Gv, bv, nv, wv, bad, soft_bad = pair_kernel.group_rows(
+            c_(n_), c_(j_), _EMPTY, idx, allP, allV, c_(p_i), c_(v_i), c_(a), c_(B),
+            c_(U_ref), self.R, self.R_guard, self.guard_share, self.use_guard, self.u_max[idx],
+            self.alpha_c[idx], self.alpha_vo[idx], self.horizon[idx], self.sensing[idx],
+            self.k_vo[idx], _EMPTY if dist is None else c_(dist),
+            np.empty((k, 0, nu)) if verts is None else c_(verts), uniform,
+            cfg.use_brake, bool(self.use_guard[idx].any()), use_vo, dt, ROW_TOL)
+        hard = RowBlock(Gc, bc, nc, k)
+        soft = RowBlock(Gv, bv, nv, k, wv)
+        G_spd, h_spd = c_(G_spd), c_(h_spd)
+        spd_keep = polygon_keep(G_spd, h_spd, c_(verts), ROW_TOL) if verts is not None \
+            else None
+        speed = RowBlock.per_agent(G_spd, h_spd, spd_keep)
+        inputs = RowBlock.per_agent(c_(G_in), c_(h_in))
+        static = self._static_rows(idx, p_i, v_i, a, B)
+        U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static)
+        for n in np.nonzero(answer < 0)[0].tolist():
+            sr, ss = (static[0][n], static[1][n]) if static is not None else (None, None)
+            U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
+                                          speed, inputs, sr, ss)
+        self.closed_form_solves += int(np.count_nonzero(answer <= 1))
+        # Hard-row audit of the applied inputs: violation > tol * (1 + max |h|)
+        # over the agent's braking and guard rows (pairwise and static).
+        viol, hmax = hard.violation(U)
+        if static is not None:
+            for n, (Gs, hs) in enumerate(static[0]):
+                if len(hs):
+                    viol[n] = max(viol[n], _violation(Gs, hs, U[n]))
+                    hmax[n] = max(hmax[n], float(np.max(np.abs(hs))))
+        self.stats.hard_row_violations += int(np.count_nonzero(viol > ROW_TOL * (1.0 + hmax)))
+        self.last.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
+        return U, hmin
+
+    # -- answers ---------------------------------------------------------------------
+
+    def _static_rows(self, idx, p_i, v_i, a, B):
+        """Rows of the non-disc obstacles per agent, ``(hard, soft)`` lists
+        (:class:`.static.StaticRows`), or ``None`` when the scene has none."""
+        if not self.static.active:
+            return None
+        cfg = self.config
+        data = self.world.data
+        nu = B.shape[-1]
+        hard = self.static.rows(data, idx, p_i, v_i, a, B) if cfg.use_brake else None
+        soft = self.static.soft_rows(data, idx, p_i, v_i, a, B) if cfg.use_vo else None
+        k = len(idx)
+        e = (np.zeros((0, nu)), np.zeros(0))
+        return (hard if hard is not None else [e] * k,
+                soft if soft is not None else [e + (np.zeros(0),)] * k)
+
+    def _shortcuts(self, U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static):
+        """Inputs of the agents an exact shortcut answers; ``answer`` (k,) is -1
+        for the others (see :class:`GroupStep`)."""
+        bad = bad | speed.violated(U_ref) | inputs.violated(U_ref)
+        U = U_ref.copy()
+        answer = np.zeros(len(idx), dtype=np.int64)
+        if static is not None:
+            # Static rows: u_ref is the answer where it violates no row at all.
+            for n, ((Gs, hs), (Gf, hf, _)) in enumerate(zip(*static)):
+                if _violation(Gs, hs, U_ref[n]) > 0.0 or _violation(Gf, hf, U_ref[n]) > 0.0:
+                    bad[n] = True
+            answer[bad | soft_bad] = -1
+            return U, answer
+        # Tried only where u_ref violates nothing but soft rows (a point that
+        # moves away from u_ref rarely repairs a hard row it violates).
+        try_soft = soft_bad & ~bad
+        bad = bad | soft_bad
+        if not self.config.vo_hard and U_ref.shape[1] == 2 and try_soft.any():
+            U_s, ok = shortcuts.soft_minimiser_2d(U_ref, self.k_u[idx], soft.G, soft.h, soft.w,
+                                                  soft.owner, 4)
+            ok &= try_soft & ~inputs.violated(U_s)
+            ok &= ~speed.violated(U_s)
+            ok &= ~hard.violated(U_s)
+            U[ok] = U_s[ok]
+            answer[ok] = 1
+            bad &= ~ok
+        answer[bad] = -1
+        return U, answer
+
+    def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss):
+        """One agent's exact QP with PIQP; the fallback if it fails. ``sr``,
+        ``ss``: its static hard ``(G, h)`` and soft ``(G, h, w)`` rows, or ``None``."""
+        st = self.stats
+        gc, hc, _ = hard.rows_of(n)
+        gv, hv, wv = soft.rows_of(n)
+        gs, hs, _ = speed.rows_of(n)
+        gi, hi, _ = inputs.rows_of(n)
+        E2, E1 = np.zeros((0, gi.shape[1])), np.zeros(0)
+        sr = (E2, E1) if sr is None else sr
+        ss = (E2, E1, E1) if ss is None else ss
+        if self.config.vo_hard:
+            prob = qp.build(u_ref, self.k_u[i], [],
+                            [(gc, hc), sr, (gv, hv), ss[:2], (gs, hs), (gi, hi)])
+        else:
+            prob = qp.build(u_ref, self.k_u[i], [(gv, hv, wv), ss],
+                            [(gc, hc), sr, (E2, E1), (E2, E1), (gs, hs), (gi, hi)])
+        sol = self.pool.solve(prob)
+        st.qp_solves += 1
+        st.solve_seconds.append(sol.seconds)
+        if sol.ok:
+            return sol.x[:veh.nu], 2
+        st.qp_failures += 1
+        if self.config.stop_on_infeasible:
+            st.infeasible_stop = True
+        # Every row but the input set is relaxable (VO rows too, if hard).
+        vo = (np.concatenate([gv, ss[0]]), np.concatenate([hv, ss[1]]),
+              np.concatenate([wv, ss[2]]))
+        relax = [(gc, hc), sr] + ([vo[:2]] if self.config.vo_hard else []) + [(gs, hs)]
+        soft_rows = (E2, E1, E1) if self.config.vo_hard else vo
+        u = relaxed_solve(self.pool, u_ref, self.k_u[i], soft_rows, relax, (gi, hi),
+                          self.slack_w[i])
+        if u is not None:
+            st.fallback_relaxed += 1
+            return u, 3
+        st.fallback_brake += 1
+        return veh.brake(X_all)[row], 4
+
+
+def _violation(G: np.ndarray, h: np.ndarray, u: np.ndarray) -> float:
+    """Largest amount by which ``u`` violates a row of ``G u <= h`` (0 if none)."""
+    if h.shape[0] == 0:
+        return 0.0
+    return float(max(0.0, np.max(G @ u - h)))

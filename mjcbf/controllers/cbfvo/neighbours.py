@@ -1,0 +1,166 @@
+"""Candidate pairs of the CBF-VO controller: which objects can give an agent a row.
+
+Candidate pairs come from a k-d tree (:class:`scipy.spatial.cKDTree`) over
+all objects, or from a dense distance matrix for small scenes, within a
+per-step query radius:
+
+* Braking rows are never culled where they could matter. A pair can have a
+  violable braking row only if
+  ``d < delta + V^2 / (2 u_max) + V (1 + A / u_max) / alpha_c``
+  (:func:`brake_radius`), with ``V`` the largest relative speed of the step
+  and ``A`` the largest ``|a + B u|`` over the input set, so pairs beyond that
+  are provably row-free and culling them changes nothing.
+* VO rows are kept only for objects within ``params.sensing_radius``
+  (centre distance). ``inf`` (the default) keeps every object, as the paper
+  (``tcol_horizon = inf`` keeps every predicted conflict), so the VO term
+  alone makes the pair count grow with N^2. Large scenes set a finite radius,
+  e.g. :func:`default_sensing_radius` (10.1 m with the authors' parameters);
+  this *truncates* the VO term: a VO row then needs both
+  ``d <= sensing_radius`` and ``T_col <= tcol_horizon``. A finite sensing
+  radius never culls a braking row that could be violated.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...params import Params
+
+DENSE_PAIRS = 40000
+"""Use a dense (k, M) distance matrix up to this many agent-object pairs, a
+k-d tree above (the tree's fixed cost is larger than the matrix's for small
+scenes)."""
+
+
+def brake_radius(delta: float, speed: float, accel: float, u_max: float,
+                 alpha_c: float) -> float:
+    """Centre distance beyond which no braking-CBF row can be violated, in [m].
+
+    For an approaching pair (approach speed ``s <= speed``) the braking
+    barrier ``h = d - delta - s^2 / (2 u_max)`` has
+    ``dh/dt >= -s (1 + accel / u_max)`` for every admissible input, where
+    ``accel`` bounds ``|a + B u|`` (the other object moves at constant
+    velocity; the rotation of ``p_hat`` only helps). The row
+    ``dh/dt + alpha_c h >= 0`` can therefore fail only if
+    ``alpha_c h < s (1 + accel / u_max)``, i.e. below the returned distance.
+
+    Args:
+        delta: Largest sum of inflated radii, in [m].
+        speed: Bound on the relative speed, in [m/s].
+        accel: Bound on ``|a + B u|`` over the input set, in [m/s^2].
+        u_max: Smallest braking deceleration of the agents, in [m/s^2].
+        alpha_c: Smallest braking class-K gain, in [1/s].
+    """
+    return (delta + speed * speed / (2.0 * u_max)
+            + speed * (1.0 + accel / u_max) / alpha_c)
+
+
+def default_sensing_radius(params: Params, dt: float, radius_i: float,
+                           radius_max: float) -> float:
+    """Suggested sensing radius for large scenes, in [m].
+
+    ``r_sense = r_i' + r_max' + (2 v_max)^2 / (2 u_max) + 2 v_max (2 / alpha_c + dt)``
+    (primes: inflated radii): the distance within which two agents both at
+    the speed limit, approaching head-on, can need a braking row now or after
+    one more control step (:func:`brake_radius` with ``V = 2 v_max`` and
+    ``|a + B u| <= u_max``, plus ``V dt``). With the authors' parameters
+    (v_max 2 m/s, u_max 1 m/s^2, alpha_c 10/s, dt 0.05 s, r = 0.5 m) it is
+    10.1 m.
+    """
+    infl = 1.0 + params.inflation
+    speed = 2.0 * params.v_max
+    return (brake_radius((radius_i + radius_max) * infl, speed, params.u_max, params.u_max,
+                         params.alpha_c) + speed * dt)
+
+
+class Neighbours:
+    """Candidate pairs of one step, for every group of a world.
+
+    Args:
+        R: Inflated radius of every object (M,), agents first, in [m].
+        u_max, alpha_c, sensing: Per agent (N,): braking deceleration
+            [m/s^2], braking gain [1/s], sensing radius [m].
+        use_vo, use_brake: Which rows the method builds.
+
+    Attributes:
+        speed_max: Largest object speed of the current step, in [m/s]
+            (:meth:`start_step` sets it).
+    """
+
+    def __init__(self, R: np.ndarray, u_max: np.ndarray, alpha_c: np.ndarray,
+                 sensing: np.ndarray, use_vo: bool, use_brake: bool):
+        self.R = R
+        self.M = int(R.shape[0])
+        self.u_max = u_max
+        self.alpha_c = alpha_c
+        self.sensing = sensing
+        self.use_vo = use_vo
+        self.use_brake = use_brake
+        self.speed_max = 0.0
+        self._tree_step = None
+        self._all_pairs: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def start_step(self, allV: np.ndarray) -> None:
+        """Forget the previous step's k-d tree; note this step's top speed."""
+        self._tree_step = None
+        self.speed_max = float(np.sqrt(np.max(np.einsum("mi,mi->m", allV, allV))))
+
+    def query_radius(self, idx: np.ndarray, v_i: np.ndarray, a: np.ndarray, B: np.ndarray,
+                     verts: np.ndarray | None) -> float:
+        """Radius within which an object can give agent rows (see module doc)."""
+        r_vo = float(self.sensing[idx].max()) if self.use_vo else 0.0
+        if not self.use_brake or not math.isfinite(r_vo):
+            return r_vo  # (inf: every pair is a candidate anyway)
+        if verts is None:
+            return math.inf  # no bound on |a + B u|: keep every pair
+        speed = float(np.sqrt(np.max(np.einsum("ki,ki->k", v_i, v_i)))) + self.speed_max
+        acc = a[:, None, :] + np.matmul(verts, np.swapaxes(B, 1, 2))    # (k, nv, 2)
+        accel = float(np.sqrt(np.max(np.sum(acc * acc, axis=2))))
+        delta = float(self.R[idx].max() + self.R.max())
+        r_c = brake_radius(delta, speed, accel, float(self.u_max[idx].min()),
+                           float(self.alpha_c[idx].min()))
+        # A small margin covers the row tolerance of the support test.
+        return max(r_vo, 1.01 * r_c + 1e-3)
+
+    def pairs(self, idx: np.ndarray, p_i: np.ndarray, allP: np.ndarray, radius: float):
+        """Candidate pairs ``(n, j)`` (local agent, object), sorted by n then j,
+        with centre distance <= ``radius``, and that distance (``None`` for an
+        infinite radius: then every pair, cached per group)."""
+        k, M = len(idx), self.M
+        if not math.isfinite(radius):
+            # Every pair: no distances needed (the VO sensing test is void too).
+            key = idx.tobytes()
+            if key not in self._all_pairs:
+                near = np.ones((k, M), dtype=bool)
+                near[np.arange(k), idx] = False
+                self._all_pairs[key] = np.nonzero(near)
+            n, j = self._all_pairs[key]
+            return n, j, None
+        if k * M <= DENSE_PAIRS:
+            d = allP[None, :, :] - p_i[:, None, :]
+            dist = np.sqrt(np.einsum("kmi,kmi->km", d, d))
+            near = dist <= radius
+            near[np.arange(k), idx] = False
+            n, j = np.nonzero(near)
+            return n, j, dist[n, j]
+        if self._tree_step is None or self._tree_step[0] < radius:
+            from scipy.spatial import cKDTree
+
+            tree = cKDTree(allP)
+            ab = tree.query_pairs(radius, output_type="ndarray")
+            self._tree_step = (radius, np.concatenate([ab[:, 0], ab[:, 1]]),
+                               np.concatenate([ab[:, 1], ab[:, 0]]))
+        _, src, dst = self._tree_step
+        local = np.full(M, -1, dtype=np.int64)
+        local[idx] = np.arange(k)
+        n = local[src]
+        keep = n >= 0
+        n, j = n[keep], dst[keep]
+        d = allP[j] - p_i[n]
+        dist = np.sqrt(np.einsum("pi,pi->p", d, d))
+        keep = dist <= radius
+        n, j, dist = n[keep], j[keep], dist[keep]
+        order = np.lexsort((j, n))
+        return n[order], j[order], dist[order]

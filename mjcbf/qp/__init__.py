@@ -1,0 +1,30 @@
+"""The per-agent QP of CBF-VO as data: compiled barrier rows
+(:mod:`~mjcbf.qp.pair_kernel`), owner-sorted row blocks
+(:mod:`~mjcbf.qp.rows`), one problem builder (:mod:`~mjcbf.qp.problem`),
+the exact shortcuts (:mod:`~mjcbf.qp.shortcuts`) and the PIQP solver pool
+(:mod:`~mjcbf.qp.solver`)."""
+
+from __future__ import annotations
+
+import time
+
+from .problem import Problem, build, build_problem, variable_bounds
+from .rows import RowBlock
+from .solver import Solution, SolverPool
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) every kernel of the package, so no
+    control step pays for it; returns the time it took, in [s]."""
+    from . import pair_kernel, problem, rows, shortcuts
+
+    t0 = time.perf_counter()
+    pair_kernel.warm_up()
+    rows.warm_up()
+    shortcuts.warm_up()
+    problem.warm_up()
+    return time.perf_counter() - t0
+
+
+__all__ = ["Problem", "RowBlock", "Solution", "SolverPool", "build", "build_problem",
+           "variable_bounds", "warm_up"]

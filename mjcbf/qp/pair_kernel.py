@@ -1,0 +1,250 @@
+"""All barrier rows of one vehicle group in one compiled pass (numba).
+
+:mod:`mjcbf.barriers` is the specification: each barrier and its row as a
+pure, vectorised numpy function, tested against finite differences. This
+kernel is the only runtime implementation: it evaluates the same expressions,
+in the same floating-point order, for every candidate pair of a step inside
+one ``numba.njit`` loop (at N = 12 the fused loop takes a few microseconds,
+where ~150 small numpy calls took most of the controller time).
+``tests/test_pair_kernel.py`` checks it against the :mod:`mjcbf.barriers`
+functions.
+
+An "object" ``j`` is another agent, a disc obstacle, or the closest point of
+a box or capsule to the agent (radius 0, velocity 0, with the boundary's
+curvature term ``kappa`` of :func:`mjcbf.barriers.h_brake`); every kind gets
+the same three rows.
+
+Per candidate pair ``q`` (agent ``i = idx[n_q]``, object ``j_q``), with
+``p = p_j - p_i``, ``v = v_j - v_i``, ``r = R_j + R_i``:
+
+* braking CBF row (:func:`mjcbf.barriers.h_brake`, :func:`~mjcbf.barriers.cbf_row`
+  with ``alpha_c``), kept while approaching and where it can bind on the
+  input polygon;
+* discrete-time guard row (:func:`mjcbf.barriers.guard_row`), kept where it
+  can bind;
+* VO row (:func:`~mjcbf.barriers.time_to_collision` with ``t_overlap = 0``,
+  :func:`~mjcbf.barriers.h_vo`, ``cbf_row`` with ``alpha_vo``), kept where a
+  collision is predicted within the horizon and the sensing radius and where
+  it can bind.
+
+Hard rows come out grouped by agent: that agent's braking rows in pair order,
+then its guard rows in pair order (the order the QP sees them).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_EPS = 1e-12  # = mjcbf.barriers._EPS
+
+
+@numba.njit(cache=True, inline="always")
+def _dot(G, q, V, v, nu):
+    s = 0.0
+    for c in range(nu):
+        s += G[q, c] * V[v, c]
+    return s
+
+
+@numba.njit(cache=True)
+def _support(G, q, verts, m, nu):
+    """``max_v G_q . verts[m, v]``."""
+    best = -math.inf
+    for v in range(verts.shape[1]):
+        s = 0.0
+        for c in range(nu):
+            s += G[q, c] * verts[m, v, c]
+        if s > best:
+            best = s
+    return best
+
+
+@numba.njit(cache=True)
+def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_guard, share,
+               use_guard, u_max, alpha_c, alpha_vo, horizon, sensing, k_vo, dist, verts,
+               uniform, use_brake, with_guard, use_vo, dt, tol):
+    """Rows of every candidate pair of a group.
+
+    Args:
+        n_, j_: Pairs (Q,): local agent (sorted) and object index.
+        kappa: Curvature term per pair (Q,), in [1/m]; negative for a disc
+            (then ``1/|p|``, computed as a division, as for agents), or an
+            empty array (every pair a disc).
+        idx: Global index of each local agent (k,).
+        P_all, V_all: Object positions and velocities (M, 2), [m], [m/s];
+            agents first (object ``i`` is agent ``i``).
+        p_i, v_i, a: Agents' reference point, velocity, drift (k, 2).
+        B: Input maps (k, 2, nu). U_ref: Reference inputs (k, nu).
+        R, R_guard, share: Per object (M,): inflated radius [m], guard radius
+            [m], guard share ``c`` (2 controlled, 1 otherwise).
+        use_guard: Per object (M,): the agent's ``discrete_guard``.
+        u_max, alpha_c, alpha_vo, horizon, sensing, k_vo: Per local agent (k,).
+        dist: Centre distance per pair (Q,), or empty (no sensing test).
+        verts: Input polygon vertices (k, nv, nu), or (k, 0, nu) (no
+            support test). uniform: every agent has ``verts[0]``.
+        use_brake, with_guard, use_vo: Which rows to build.
+        dt: Control period [s]. tol: Support tolerance of the "can bind" test.
+
+    Returns:
+        ``(hmin, Gc, bc, nc, Gv, bv, nv, wv, bad, soft_bad)``: the smallest
+        ``h_c`` over all pairs; hard rows (Qc, nu), (Qc,), owners (Qc,); VO
+        rows (Qv, nu), (Qv,), owners, slack weights ``k_vo / T_col``; agents
+        whose ``u_ref`` violates a hard row / a VO row (k,).
+    """
+    Q = n_.shape[0]
+    k = idx.shape[0]
+    nu = U_ref.shape[1]
+    have_verts = verts.shape[1] > 0
+    have_dist = dist.shape[0] == Q and Q > 0
+    have_kappa = kappa.shape[0] == Q and Q > 0
+    # Per pair: braking row (kept?), guard row (kept?).
+    Gb = np.empty((Q, nu))
+    bb = np.empty(Q)
+    keep_b = np.zeros(Q, dtype=np.bool_)
+    Gg = np.empty((Q, nu))
+    bg = np.empty(Q)
+    keep_g = np.zeros(Q, dtype=np.bool_)
+    Gv = np.empty((Q, nu))
+    bv = np.empty(Q)
+    nv = np.empty(Q, dtype=np.int64)
+    wv = np.empty(Q)
+    bad = np.zeros(k, dtype=np.bool_)
+    soft_bad = np.zeros(k, dtype=np.bool_)
+    hmin = math.inf
+    qv = 0
+    for q in range(Q):
+        n = n_[q]
+        j = j_[q]
+        i = idx[n]
+        m = 0 if uniform else n
+        p0 = P_all[j, 0] - p_i[n, 0]
+        p1 = P_all[j, 1] - p_i[n, 1]
+        w0 = V_all[j, 0] - v_i[n, 0]
+        w1 = V_all[j, 1] - v_i[n, 1]
+        r = R[j] + R[i]
+        pp = p0 * p0 + p1 * p1
+        pw = p0 * w0 + p1 * w1
+        ww = w0 * w0 + w1 * w1
+        # -- braking CBF (barriers.h_brake; disc: kappa = 1/|p|) --------------
+        d = math.sqrt(pp)
+        ds = max(d, _EPS)
+        ph0 = p0 / ds
+        ph1 = p1 / ds
+        proj = w0 * ph0 + w1 * ph1
+        nuv = min(proj, 0.0)
+        um = u_max[n]
+        h = d - r - nuv * nuv / (2.0 * um)
+        if h < hmin:
+            hmin = h
+        if use_brake:
+            kk = nuv / um
+            if have_kappa and kappa[q] >= 0.0:
+                dp0 = ph0 - kk * ((w0 - proj * ph0) * kappa[q])
+                dp1 = ph1 - kk * ((w1 - proj * ph1) * kappa[q])
+            else:
+                dp0 = ph0 - kk * ((w0 - proj * ph0) / ds)
+                dp1 = ph1 - kk * ((w1 - proj * ph1) / ds)
+            dv0 = -kk * ph0
+            dv1 = -kk * ph1
+            for c in range(nu):
+                Gb[q, c] = dv0 * B[n, 0, c] + dv1 * B[n, 1, c]
+            bb[q] = (dp0 * w0 + dp1 * w1) - (dv0 * a[n, 0] + dv1 * a[n, 1]) + alpha_c[n] * h
+            keep = proj < 0.0
+            if keep and have_verts:
+                keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
+            keep_b[q] = keep
+            # -- discrete-time guard --------------------------------------------
+            if with_guard and use_guard[i] and d > _EPS:
+                cg = share[j] * dt * dt
+                for c in range(nu):
+                    Gg[q, c] = cg * (ph0 * B[n, 0, c] + ph1 * B[n, 1, c])
+                bg[q] = (d + dt * (ph0 * w0 + ph1 * w1) - (R_guard[j] + R_guard[i])
+                         - cg * (ph0 * a[n, 0] + ph1 * a[n, 1]))
+                keep = True
+                if have_verts:
+                    keep = _support(Gg, q, verts, m, nu) > bg[q] - tol
+                keep_g[q] = keep
+        # -- velocity obstacle (barriers.time_to_collision, h_vo) ---------------
+        if use_vo:
+            if have_dist and not dist[q] <= sensing[n]:
+                continue
+            bq = 2.0 * pw
+            cq = pp - r * r
+            disc = bq * bq - 4.0 * ww * cq
+            if cq <= 0.0 or not (ww > _EPS and disc >= 0.0 and bq < 0.0):
+                continue  # overlapping (T_col = 0) or no collision predicted
+            tcol = (-bq - math.sqrt(disc)) / (2.0 * ww)
+            if not (tcol > 0.0 and tcol <= horizon[n]):
+                continue
+            s2 = pp - r * r
+            speed = math.sqrt(ww)
+            if not (s2 > _EPS and speed > _EPS):
+                continue
+            s = math.sqrt(max(s2, _EPS))
+            hv = pw + speed * s
+            gs = speed / s
+            dp0 = w0 + gs * p0
+            dp1 = w1 + gs * p1
+            dv0 = p0 + s * (w0 / speed)
+            dv1 = p1 + s * (w1 / speed)
+            for c in range(nu):
+                Gv[qv, c] = dv0 * B[n, 0, c] + dv1 * B[n, 1, c]
+            bv[qv] = (dp0 * w0 + dp1 * w1) - (dv0 * a[n, 0] + dv1 * a[n, 1]) + alpha_vo[n] * hv
+            if have_verts and not _support(Gv, qv, verts, m, nu) > bv[qv] - tol:
+                continue  # holds on the whole input set: never gets a slack
+            if _dot(Gv, qv, U_ref, n, nu) > bv[qv]:
+                soft_bad[n] = True
+            nv[qv] = n
+            wv[qv] = k_vo[n] / tcol
+            qv += 1
+    # Hard rows grouped by agent: braking rows, then guard rows (pairs are
+    # sorted by agent, so one sweep per agent's pair range).
+    nh = 0
+    for q in range(Q):
+        nh += int(keep_b[q]) + int(keep_g[q])
+    Gc = np.empty((nh, nu))
+    bc = np.empty(nh)
+    nc = np.empty(nh, dtype=np.int64)
+    t = 0
+    q0 = 0
+    while q0 < Q:
+        n = n_[q0]
+        q1 = q0
+        while q1 < Q and n_[q1] == n:
+            q1 += 1
+        for src in range(2):
+            for q in range(q0, q1):
+                if src == 0 and keep_b[q]:
+                    for c in range(nu):
+                        Gc[t, c] = Gb[q, c]
+                    bc[t] = bb[q]
+                elif src == 1 and keep_g[q]:
+                    for c in range(nu):
+                        Gc[t, c] = Gg[q, c]
+                    bc[t] = bg[q]
+                else:
+                    continue
+                nc[t] = n
+                if _dot(Gc, t, U_ref, n, nu) > bc[t]:
+                    bad[n] = True
+                t += 1
+        q0 = q1
+    return hmin, Gc, bc, nc, Gv[:qv], bv[:qv], nv[:qv], wv[:qv], bad, soft_bad
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel with the argument types
+    the controller passes."""
+    f, i, b = np.float64, np.int64, np.bool_
+    one_i = np.zeros(1, dtype=i)
+    P = np.array([[0.0, 0.0], [3.0, 0.0]])
+    ones, pair = np.ones(2, dtype=f), np.ones(1, dtype=f)
+    X2, B = np.zeros((1, 2)), np.eye(2)[None].copy()
+    verts = np.array([[[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]])
+    group_rows(one_i, one_i + 1, pair.copy(), one_i.copy(), P, P.copy(), X2, X2.copy(),
+               X2.copy(), B, X2.copy(), ones, ones.copy(), ones.copy(), np.ones(2, dtype=b),
+               pair, pair.copy(), pair.copy(), pair.copy(), pair.copy(), pair.copy(),
+               pair.copy(), verts, True, True, True, True, 0.05, 1e-6)

@@ -1,0 +1,126 @@
+"""Linear rows ``G u <= h`` of a vehicle group, as one owner-sorted block type.
+
+Every row mjcbf builds (braking, guard, VO, speed limit, input set) belongs
+to one agent of a group. A :class:`RowBlock` holds the rows of all agents of
+the group, sorted by agent, so that one agent's rows are the slice
+``block.range(n)`` and a whole step's checks run in one compiled loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+_EMPTY_W = np.zeros(0)
+
+
+@dataclass(frozen=True)
+class RowBlock:
+    """Rows ``G[t] u <= h[t]`` owned by agent ``owner[t]`` (sorted).
+
+    Attributes:
+        G: (Q, nu). h: (Q,). owner: (Q,) int64, non-decreasing.
+        w: Slack weight of each row (Q,) for soft rows, or empty (hard rows).
+        k: Number of agents of the group.
+    """
+
+    G: np.ndarray
+    h: np.ndarray
+    owner: np.ndarray
+    k: int
+    w: np.ndarray = field(default_factory=lambda: _EMPTY_W)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_offsets", np.searchsorted(self.owner, np.arange(self.k + 1))
+                           .tolist())
+
+    def __len__(self) -> int:
+        return int(self.h.shape[0])
+
+    @staticmethod
+    def empty(nu: int, k: int) -> "RowBlock":
+        return RowBlock(np.zeros((0, nu)), np.zeros(0), np.zeros(0, dtype=np.int64), k)
+
+    @staticmethod
+    def per_agent(G: np.ndarray, h: np.ndarray, keep: np.ndarray | None = None) -> "RowBlock":
+        """A block from rows given per agent: ``G`` (k, r, nu), ``h`` (k, r),
+        ``keep`` (k, r) (rows to keep; all by default)."""
+        k, r, nu = G.shape
+        owner = np.repeat(np.arange(k, dtype=np.int64), r)
+        G2, h2 = G.reshape(k * r, nu), h.reshape(k * r)
+        if keep is not None:
+            mask = keep.reshape(k * r)
+            G2, h2, owner = G2[mask], h2[mask], owner[mask]
+        return RowBlock(np.ascontiguousarray(G2), np.ascontiguousarray(h2), owner, k)
+
+    def range(self, n: int) -> tuple[int, int]:
+        """Row range ``[t0, t1)`` of agent ``n``."""
+        off = self._offsets  # type: ignore[attr-defined]
+        return off[n], off[n + 1]
+
+    def rows_of(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(G, h, w)`` of agent ``n`` (C-contiguous; ``w`` empty for hard rows)."""
+        t0, t1 = self.range(n)
+        w = self.w[t0:t1] if self.w.shape[0] else _EMPTY_W
+        return (np.ascontiguousarray(self.G[t0:t1]), np.ascontiguousarray(self.h[t0:t1]),
+                np.ascontiguousarray(w))
+
+    def violation(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Worst violation ``max_t (G_t u_n - h_t)^+`` of each agent's rows by
+        ``U`` (k, nu), and ``max_t |h_t|`` over them; both (k,)."""
+        return violation(self.owner, self.G, self.h, U, self.k)
+
+    def violated(self, U: np.ndarray) -> np.ndarray:
+        """(k,) true where ``U[n]`` violates one of agent ``n``'s rows."""
+        return self.violation(U)[0] > 0.0
+
+
+@numba.njit(cache=True)
+def violation(owner, G, h, U, k):
+    """:meth:`RowBlock.violation` on plain arrays (compiled)."""
+    viol = np.zeros(k)
+    hmax = np.zeros(k)
+    nu = U.shape[1]
+    for t in range(owner.shape[0]):
+        n = owner[t]
+        s = 0.0
+        for c in range(nu):
+            s += G[t, c] * U[n, c]
+        e = s - h[t]  # > 0 exactly when s > h[t]
+        if e > viol[n]:
+            viol[n] = e
+        ab = abs(h[t])
+        if ab > hmax[n]:
+            hmax[n] = ab
+    return viol, hmax
+
+
+@numba.njit(cache=True)
+def polygon_keep(G, h, verts, tol):
+    """Rows (k, r) of ``G u <= h`` (G (k, r, nu)) that some vertex of the
+    agent's input polygon (k, nv, nu) violates by more than ``-tol``: the
+    others hold on the whole input set and can never bind."""
+    k, r, nu = G.shape
+    keep = np.empty((k, r), dtype=np.bool_)
+    for n in range(k):
+        for t in range(r):
+            best = -math.inf
+            for v in range(verts.shape[1]):
+                s = 0.0
+                for c in range(nu):
+                    s += G[n, t, c] * verts[n, v, c]
+                if s > best:
+                    best = s
+            keep[n, t] = best > h[n, t] - tol
+    return keep
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernels of this module."""
+    X2 = np.zeros((1, 2))
+    verts = np.array([[[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]])
+    violation(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1)
+    polygon_keep(np.ones((1, 4, 2)), np.ones((1, 4)), verts, 1e-6)

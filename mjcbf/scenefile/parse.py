@@ -1,0 +1,170 @@
+"""Scene files: TOML documents parsed into frozen dataclasses.
+
+A scene says which agents exist (explicitly under ``[[agents]]`` and/or made by
+a ``[formation]`` generator), which static obstacles stand in the world, which
+vehicle and controller the agents use, and how long to simulate. Parsing is
+strict: an unknown key, a wrong type, a non-finite number, an impossible value
+or overlapping starts raise :class:`~mjcbf.errors.SceneError` whose message is
+one line naming the field.
+
+Example::
+
+    name = "circle12"
+    dynamics = "double_integrator"
+    method = "cbfvo"
+    timestep = 0.05
+    duration = 60.0
+    seed = 0
+    [formation]
+    kind = "circle"
+    agents = 12
+    radius = 5.0
+    agent_radius = 0.5
+    noise_std = 0.005
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ParameterError, SceneError
+from ..fields import Fields, kind_of as _kind
+from ..formations import FORMATIONS, get_formation
+from ..params import Params
+from ..shapes import SHAPES
+from ..spec import MAX_AGENTS, AgentSpec, ObstacleSpec, Scene
+from ..tables import TABLES
+from .checks import check_names, check_overlaps
+from .overrides import apply_overrides, read_document
+
+_TOP_KEYS = {"name", "dynamics", "method", "timestep", "duration", "seed", "stop_at_goal",
+             "formation", "agents", "obstacles", "params", "description"}
+
+
+def load_scene(source: str | Path | Mapping[str, Any], *, overrides: Sequence[str] = (),
+               seed: int | None = None, method: str | None = None) -> Scene:
+    """Load and validate a scene.
+
+    Args:
+        source: A path to a ``.toml`` (or ``.json``) file, or a scene document.
+        overrides: ``key=value`` assignments applied before validation.
+        seed: Replaces the scene's seed.
+        method: Replaces the scene's method.
+
+    Raises:
+        SceneError: On any malformed or impossible field (one-line message).
+    """
+    if isinstance(source, Mapping):
+        doc, origin = dict(source), "<scene>"
+    else:
+        doc, origin = read_document(source), str(source)
+    if overrides:
+        doc = apply_overrides(doc, overrides)
+    if seed is not None:
+        doc["seed"] = seed
+    if method is not None:
+        doc["method"] = method
+    try:
+        return _parse(doc, origin)
+    except ParameterError as exc:
+        raise SceneError(str(exc).split(":", 1)[0], str(exc).split(":", 1)[1].strip(), origin)
+    except RecursionError:
+        raise SceneError("scene", "is nested too deeply", origin)
+
+
+def _parse(doc: Mapping[str, Any], source: str) -> Scene:
+    from ..controllers import method_names
+    from ..vehicles import get_vehicle as get_dynamics, vehicle_names as dynamics_names
+
+    top = Fields(doc, "", source)
+    for key in doc:
+        if key not in _TOP_KEYS and key not in TABLES:
+            raise top.error(key, "unknown key")
+    name = top.string("name", "scene")
+    description = top.string("description", "")
+    dynamics = top.string("dynamics", "double_integrator", choices=dynamics_names())
+    method = top.string("method", "cbfvo", choices=method_names())
+    timestep = top.number("timestep", 0.05, positive=True, maximum=1.0)
+    duration = top.number("duration", 60.0, positive=True, maximum=1.0e6)
+    if duration < timestep:
+        raise top.error("duration", f"must be at least one timestep ({timestep:g}), got "
+                                    f"{duration:g}")
+    seed = top.integer("seed", 0, minimum=0, maximum=2**32 - 1)
+    stop_at_goal = top.boolean("stop_at_goal", True)
+    rng = np.random.default_rng(seed)
+
+    agents: list[AgentSpec] = []
+    formation = None
+    if top.has("formation"):
+        ff = Fields(top.raw("formation"), "formation", source)
+        kind = ff.string("kind", choices=FORMATIONS.names())
+        agents.extend(get_formation(kind).generate(ff, rng, dynamics))
+        ff.finish()
+        formation = copy.deepcopy(dict(doc["formation"]))
+    for i, entry in enumerate(top.table_list("agents")):
+        agents.append(_parse_agent(Fields(entry, f"agents[{i}]", source), dynamics,
+                                   dynamics_names()))
+    obstacles = []
+    for i, entry in enumerate(top.table_list("obstacles")):
+        obstacles.append(_parse_obstacle(Fields(entry, f"obstacles[{i}]", source)))
+    if not agents:
+        raise top.error("agents", "the scene has no agents (add [[agents]] or a [formation])")
+    if len(agents) > MAX_AGENTS:
+        raise top.error("agents", f"at most {MAX_AGENTS} agents, got {len(agents)}")
+
+    raw_params = top.raw("params", {})
+    if not isinstance(raw_params, Mapping):
+        raise top.error("params", f"must be a table, got {_kind(raw_params)}")
+    base = get_dynamics(dynamics).default_params()
+    params = Params.from_mapping(base, raw_params)
+
+    tables = {}
+    for key in doc:
+        if key in TABLES:
+            tables[key] = TABLES.get(key).from_fields(Fields(top.raw(key), key, source))
+    top.finish()
+
+    check_names(agents, source)
+    check_overlaps(agents, obstacles, source)
+    return Scene(name=name, dynamics=dynamics, method=method, timestep=timestep,
+                 duration=duration, seed=seed, stop_at_goal=stop_at_goal,
+                 agents=tuple(agents), obstacles=tuple(obstacles), params=params,
+                 param_overrides=dict(raw_params), formation=formation, tables=tables,
+                 description=description, source=source)
+
+
+def _parse_agent(f: Fields, default_dynamics: str, valid_dynamics: list[str]) -> AgentSpec:
+    heading = None
+    if f.has("heading"):
+        heading = f.number("heading")
+    name = f.string("name") if f.has("name") else None
+    spec = AgentSpec(position=f.vec2("position"), goal=f.vec2("goal"),
+                     radius=f.number("radius", 0.5, positive=True, maximum=1.0e3),
+                     velocity=f.vec2("velocity", (0.0, 0.0)),
+                     passive=f.boolean("passive", False),
+                     dynamics=f.string("dynamics", default_dynamics, choices=valid_dynamics),
+                     heading=heading, name=name)
+    f.finish()
+    return spec
+
+
+def _parse_obstacle(f: Fields) -> ObstacleSpec:
+    shape = f.string("shape", "disc", choices=SHAPES.names())
+    position = f.vec2("position")
+    spec = ObstacleSpec(position=position, shape=shape, **SHAPES.get(shape)().parse(f))
+    f.finish()
+    return spec
+
+
+def with_agents(scene: Scene, agents: Sequence[AgentSpec]) -> Scene:
+    """A copy of ``scene`` with other agents (validated for overlaps)."""
+    check_overlaps(agents, scene.obstacles, scene.source)
+    return replace(scene, agents=tuple(agents))
+
+
+__all__ = ["load_scene", "with_agents"]

@@ -1,0 +1,171 @@
+"""The compiled barrier rows of a group (mjcbf.qp.pair_kernel) against the
+numpy specification in mjcbf.barriers."""
+
+import numpy as np
+import pytest
+
+from mjcbf import barriers
+from mjcbf.qp import pair_kernel
+
+RNG = np.random.default_rng(7)
+TOL = 1e-6
+
+
+def _support(G, verts_n):
+    return np.max(np.einsum("qj,qvj->qv", G, verts_n), axis=1)
+
+
+def _random_group(k=9, M=14, nu=2, seed=0):
+    rng = np.random.default_rng(seed)
+    idx = np.sort(rng.choice(M, size=k, replace=False)).astype(np.int64)
+    P = rng.uniform(-6, 6, size=(M, 2))
+    V = rng.uniform(-2, 2, size=(M, 2))
+    V[rng.integers(0, M)] = 0.0              # a resting object: zero relative velocity
+    P[idx[1]] = P[idx[0]] + [0.3, 0.0]       # two agents overlapping
+    near = np.ones((k, M), dtype=bool)
+    near[np.arange(k), idx] = False
+    n_, j_ = (np.ascontiguousarray(x) for x in np.nonzero(near))
+    a = rng.normal(scale=0.3, size=(k, 2))
+    B = rng.normal(size=(k, 2, nu)) + np.eye(2, nu)[None]
+    ang = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    verts = np.repeat(np.stack([np.cos(ang), np.sin(ang), *([np.zeros(12)] * (nu - 2))],
+                               axis=1)[None], k, axis=0) * rng.uniform(0.5, 1.5, size=(k, 1, 1))
+    return dict(
+        n_=n_, j_=j_, idx=idx, P=P, V=V, p_i=P[idx].copy(), v_i=V[idx].copy(), a=a, B=B,
+        U_ref=rng.uniform(-1, 1, size=(k, nu)), R=rng.uniform(0.3, 0.8, size=M),
+        R_guard=rng.uniform(0.2, 0.5, size=M), share=rng.choice([1.0, 2.0], size=M),
+        use_guard=rng.random(M) < 0.8, u_max=rng.uniform(0.5, 2.0, size=k),
+        alpha_c=rng.uniform(1, 10, size=k), alpha_vo=rng.uniform(1, 100, size=k),
+        horizon=rng.choice([np.inf, 3.0], size=k), sensing=rng.uniform(5, 15, size=k),
+        k_vo=rng.uniform(1, 10, size=k), verts=verts)
+
+
+def _spec(g, dt, with_dist, kappa=None):
+    """The rows as the numpy barriers functions define them; ``kappa`` (Q,):
+    curvature term per pair, negative for a disc (``None``: every pair a disc)."""
+    n_, j_, idx = g["n_"], g["j_"], g["idx"]
+    pos = g["P"][j_] - g["p_i"][n_]
+    vel = g["V"][j_] - g["v_i"][n_]
+    r = g["R"][j_] + g["R"][idx][n_]
+    aa, BB, vq = g["a"][n_], g["B"][n_], g["verts"][n_]
+    hc, dp, dv, approaching = barriers.h_brake(pos, vel, r, g["u_max"][n_])
+    if kappa is not None:
+        _, dp_k, _, _ = barriers.h_brake(pos, vel, r, g["u_max"][n_], np.maximum(kappa, 0.0))
+        dp = np.where((kappa >= 0.0)[:, None], dp_k, dp)
+    Gc, bc = barriers.cbf_row(hc, dp, dv, vel, aa, BB, g["alpha_c"][n_])
+    c_mask = approaching & (_support(Gc, vq) > bc - TOL)
+    d = np.linalg.norm(pos, axis=1)
+    Gg, bg = barriers.guard_row(pos, vel, aa, BB, g["R_guard"][j_] + g["R_guard"][idx[n_]],
+                                g["share"][j_], dt)
+    g_mask = g["use_guard"][idx[n_]] & (d > 1e-12) & (_support(Gg, vq) > bg - TOL)
+    tcol = barriers.time_to_collision(pos, vel, r, 0.0)
+    hv, dp, dv, valid = barriers.h_vo(pos, vel, r)
+    Gv, bv = barriers.cbf_row(hv, dp, dv, vel, aa, BB, g["alpha_vo"][n_])
+    vo_mask = (valid & np.isfinite(tcol) & (tcol > 0) & (tcol <= g["horizon"][n_])
+               & (_support(Gv, vq) > bv - TOL))
+    if with_dist:
+        vo_mask &= d <= g["sensing"][n_]
+    # Hard rows per agent: braking rows, then guard rows.
+    order = np.argsort(np.concatenate([n_[c_mask], n_[g_mask]]), kind="stable")
+    G_h = np.concatenate([Gc[c_mask], Gg[g_mask]])[order]
+    b_h = np.concatenate([bc[c_mask], bg[g_mask]])[order]
+    n_h = np.concatenate([n_[c_mask], n_[g_mask]])[order]
+    return dict(hmin=hc.min(), Gc=G_h, bc=b_h, nc=n_h, Gv=Gv[vo_mask], bv=bv[vo_mask],
+                nv=n_[vo_mask], wv=g["k_vo"][n_[vo_mask]] / tcol[vo_mask], dist=d)
+
+
+_ARGS = ("idx", "P", "V", "p_i", "v_i", "a", "B", "U_ref", "R", "R_guard", "share",
+         "use_guard", "u_max", "alpha_c", "alpha_vo", "horizon", "sensing", "k_vo")
+
+
+def _kernel(g, kappa, dist, verts, use_brake=True, with_guard=True, use_vo=True, dt=0.05):
+    return pair_kernel.group_rows(g["n_"], g["j_"], kappa, *(g[x] for x in _ARGS), dist, verts,
+                                  False, use_brake, with_guard, use_vo, dt, TOL)
+
+
+def _check_against_spec(g, with_dist, kappa=None):
+    dt = 0.05
+    ref = _spec(g, dt, with_dist, kappa)
+    dist = ref["dist"] if with_dist else np.empty(0)
+    hmin, Gc, bc, nc, Gv, bv, nv, wv, bad, soft_bad = _kernel(
+        g, np.empty(0) if kappa is None else kappa, dist, g["verts"], dt=dt)
+    assert hmin == pytest.approx(ref["hmin"], rel=1e-13)
+    np.testing.assert_array_equal(nc, ref["nc"])
+    np.testing.assert_allclose(Gc, ref["Gc"], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(bc, ref["bc"], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(nv, ref["nv"])
+    np.testing.assert_allclose(Gv, ref["Gv"], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(bv, ref["bv"], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(wv, ref["wv"], rtol=1e-12)
+    U = g["U_ref"]
+    k = len(g["idx"])
+    exp_bad = np.zeros(k, dtype=bool)
+    exp_bad[ref["nc"][np.einsum("qj,qj->q", ref["Gc"], U[ref["nc"]]) > ref["bc"]]] = True
+    exp_soft = np.zeros(k, dtype=bool)
+    exp_soft[ref["nv"][np.einsum("qj,qj->q", ref["Gv"], U[ref["nv"]]) > ref["bv"]]] = True
+    np.testing.assert_array_equal(bad, exp_bad)
+    np.testing.assert_array_equal(soft_bad, exp_soft)
+    assert len(nc) > 0 and len(nv) > 0       # the random scenes exercise both kinds
+    return Gc, bc
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("nu", [2, 3])
+@pytest.mark.parametrize("with_dist", [False, True])
+def test_group_rows_match_the_barrier_functions(seed, nu, with_dist):
+    _check_against_spec(_random_group(nu=nu, seed=seed), with_dist)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_curvature_term_per_pair_matches_h_brake_with_kappa(seed):
+    # A mix of disc pairs (kappa < 0: 1/|p|), flat faces (kappa = 0) and
+    # curved boundaries (kappa > 0), as mjcbf.barriers.h_brake(..., kappa).
+    g = _random_group(seed=seed)
+    rng = np.random.default_rng(100 + seed)
+    Q = len(g["n_"])
+    kind = rng.integers(0, 3, size=Q)
+    kappa = np.where(kind == 0, -1.0, np.where(kind == 1, 0.0, rng.uniform(0.05, 2.0, size=Q)))
+    Gc, bc = _check_against_spec(g, True, kappa)
+    # The curvature term changes the braking rows (so the check above has teeth).
+    Gd, bd = _kernel(g, np.empty(0), np.empty(0), g["verts"])[1:3]
+    assert Gc.shape != Gd.shape or not np.allclose(bc, bd)
+
+
+def test_all_disc_kappa_equals_no_kappa():
+    g = _random_group(seed=2)
+    a = _kernel(g, np.empty(0), np.empty(0), g["verts"])
+    b = _kernel(g, np.full(len(g["n_"]), -1.0), np.empty(0), g["verts"])
+    assert a[0] == b[0]
+    for x, y in zip(a[1:], b[1:]):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_group_rows_switches():
+    g = _random_group(seed=3)
+    k = len(g["idx"])
+    e = np.empty(0)
+    # No brake, no VO: no rows (h_c is still reported).
+    out = _kernel(g, e, e, g["verts"], use_brake=False, with_guard=False, use_vo=False)
+    assert np.isfinite(out[0]) and len(out[3]) == 0 and len(out[6]) == 0
+    # No input polygon (verts with 0 vertices): no support test, so at least
+    # as many rows are kept.
+    full = _kernel(g, e, e, g["verts"])
+    free = _kernel(g, e, e, np.empty((k, 0, 2)))
+    assert len(free[3]) >= len(full[3]) and len(free[6]) >= len(full[6])
+
+
+def test_zero_relative_velocity_and_overlap_give_no_vo_row():
+    # Agent 0 at rest next to a resting object (zero relative velocity) and
+    # overlapping agent 1: neither pair is a predicted collision.
+    P = np.array([[0.0, 0.0], [0.5, 0.0], [3.0, 0.0]])
+    V = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
+    one = np.ones(1)
+    out = pair_kernel.group_rows(
+        np.array([0, 0]), np.array([1, 2]), np.empty(0), np.array([0]), P, V, P[:1].copy(),
+        V[:1].copy(), np.zeros((1, 2)), np.eye(2)[None].copy(), np.zeros((1, 2)),
+        np.full(3, 0.5), np.full(3, 0.45), np.ones(3), np.ones(3, dtype=bool), one, one * 10,
+        one * 100, one * np.inf, one * np.inf, one, np.empty(0), np.empty((1, 0, 2)), True,
+        True, True, True, 0.05, TOL)
+    hmin, nv = out[0], out[6]
+    assert len(nv) == 0
+    assert hmin == pytest.approx(0.5 - 1.0)   # overlapping pair: d - delta
