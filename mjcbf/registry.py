@@ -65,6 +65,12 @@ class Registry(Generic[T]):
         for ep in metadata.entry_points(group=self.group):
             self._refs.setdefault(ep.name, ep.value)
 
+    def refresh(self) -> None:
+        """Read the entry-point group again (a package installed after the
+        first look-up, e.g. in a test)."""
+        self._plugins_read = False
+        self._read_plugins()
+
     def register(self, name: str, obj: T | None = None, *, replace: bool = False
                  ) -> Callable[[T], T] | T:
         """Add ``obj`` as ``name``; without ``obj``, a decorator that does.

@@ -176,6 +176,19 @@ def publish(tmp: Path | str, final: Path | str, *, directory: bool = False) -> N
     os.replace(tmp, final)
 
 
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by the string ``"inf"``,
+    ``"-inf"`` or ``"nan"`` (strict JSON has no such numbers)."""
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else str(value)
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def json_default(value: Any) -> Any:
     """``json.dumps`` hook for numpy scalars and non-finite floats (as strings)."""
     if isinstance(value, float) and not math.isfinite(value):

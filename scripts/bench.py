@@ -18,11 +18,18 @@ runs for ``--steps`` control steps (or to the goal). Reported per N:
 Also: one block-diagonal sparse PIQP problem per step versus the per-agent
 dense solves, on the QPs of a few captured steps (``--block-steps``).
 
+``--against REV`` runs only a comparison with another git revision instead
+(nothing is written): circle12 (full episode) and crossing1000 (``--against-steps``
+steps) in subprocesses importing this tree or a temporary worktree of REV,
+alternating, and the ratio of the median controller times
+(``scripts/compare_revisions.py``).
+
 Usage::
 
     python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 3]
                             [--out results/bench.md]
-                            [--reference FILE_OR_GIT_REV ...]
+    python scripts/bench.py --against REV [--current REV] [--against-repeats 5]
+                            [--against-steps 200] [--max-ratio 1.05]
 
 Timings depend on the machine and its load; the file records the CPU model.
 """
@@ -36,14 +43,10 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
-from mjcbf.contacts import ContactMonitor
-from mjcbf.controllers import make_controller
-from mjcbf.scenefile import load_scene, read_document
-from mjcbf.world import World
-
+# mjcbf and mujoco are imported where used: --help and --against (which runs
+# each tree in its own subprocess) do not import this tree's package.
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -57,26 +60,9 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def reference_file(spec: str) -> str:
-    """``spec`` if it is a file, else ``git show spec:mjcbf/controllers/cbfvo.py``
-    written to a temporary file."""
-    import subprocess
-    import tempfile
-
-    if Path(spec).is_file():
-        return spec
-    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{spec}:mjcbf/controllers/cbfvo.py"],
-                         capture_output=True, text=True)
-    if src.returncode != 0:
-        sys.exit(f"bench.py: --reference {spec}: neither a file nor a git revision "
-                 f"({src.stderr.strip()})")
-    tmp = tempfile.NamedTemporaryFile("w", suffix="_cbfvo.py", delete=False)
-    tmp.write(src.stdout)
-    tmp.close()
-    return tmp.name
-
-
 def scene_for(n: int, steps: int):
+    from mjcbf.scenefile import load_scene, read_document
+
     if n == 12:
         return load_scene(ROOT / "scenes" / "circle12.toml")
     doc = read_document(ROOT / "scenes" / "crossing1000.toml")
@@ -85,10 +71,16 @@ def scene_for(n: int, steps: int):
     return load_scene(doc)
 
 
-def run_cbfvo(scene, steps: int, capture: set[int] | None = None, factory=None):
+def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
+    import mujoco
+
+    from mjcbf.controllers import make_controller
+    from mjcbf.sim.contacts import ContactMonitor
+    from mjcbf.world import World
+
     world = World(scene)
     model, data = world.model, world.data
-    ctrl = factory(world) if factory is not None else make_controller(scene.method, world)
+    ctrl = make_controller(scene.method, world)
     monitor = ContactMonitor(model, world.agent_geoms, world.obstacle_geoms)
     captured: dict[int, list] = {}
     if capture:
@@ -212,6 +204,15 @@ def block_sparse_vs_dense(problems_by_step: dict[int, list]) -> dict:
             "max_dx": max(diff, default=0.0)}
 
 
+def block_missing(block_steps: list[int], ran: int, n: int) -> str:
+    """Why no QP was captured at ``block_steps`` in a run of ``ran`` steps of N = ``n``."""
+    if ran <= min(block_steps):
+        return (f"the N = {n} run stopped after {ran} steps, before the captured steps "
+                f"{block_steps} (--steps, or every agent arrived; see --block-steps)")
+    return (f"no agent of the N = {n} run needed PIQP at steps {block_steps} (every QP had a "
+            f"closed-form answer)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[12, 50, 100, 500, 1000])
@@ -222,25 +223,33 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3,
                     help="runs per N (CBF-VO and ORCA); the median run is reported")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
-    ap.add_argument("--reference", action="append", default=[], metavar="FILE|REV",
-                    help="a reference cbfvo.py, or a git revision whose "
-                         "mjcbf/controllers/cbfvo.py is used, timed on circle12 in the same "
-                         "process for a load-independent speed-up ratio (repeatable)")
+    cmp = ap.add_argument_group("comparison with another revision (replaces the benchmark)")
+    cmp.add_argument("--against", metavar="REV",
+                     help="time this tree's controller against git revision REV on circle12 "
+                          "and crossing1000, alternating subprocesses; print the ratios and "
+                          "write nothing")
+    cmp.add_argument("--current", metavar="REV",
+                     help="compare revision REV instead of the working tree")
+    cmp.add_argument("--against-repeats", type=int, default=5,
+                     help="timed runs per scene and tree (at least 3)")
+    cmp.add_argument("--against-steps", type=int, default=200,
+                     help="control steps of the crossing1000 runs")
+    cmp.add_argument("--max-ratio", type=float, default=1.05,
+                     help="exit status 1 if a ratio (current / REV) is above this")
     args = ap.parse_args()
-    rows, block, refs = [], {}, []
-    for spec in args.reference:
+    if args.against:
         sys.path.insert(0, str(ROOT / "scripts"))
-        from replay_check import load_reference
+        from compare_revisions import compare
 
-        Reference = load_reference(reference_file(spec))
-        circle = scene_for(12, args.steps)
-        ref = []
-        for _ in range(3):  # interleaved, median: the machine's load drifts
-            old = run_cbfvo(circle, args.steps, factory=Reference)
-            new = run_cbfvo(circle, args.steps)
-            ref.append((old["ctrl_mean"], new["ctrl_mean"], old["ctrl_cpu"], new["ctrl_cpu"]))
-        refs.append((spec, ref))
-        print(f"reference {spec}: {ref}", file=sys.stderr, flush=True)
+        try:
+            ok = compare(args.against, args.current, args.against_repeats, args.against_steps,
+                         args.max_ratio)
+        except KeyboardInterrupt:
+            sys.exit("bench.py: interrupted (temporary worktrees removed)")
+        except RuntimeError as exc:
+            sys.exit(f"bench.py: --against {args.against}: {exc}")
+        sys.exit(0 if ok else 1)
+    rows, block = [], {}
     for n in args.sizes:
         scene = scene_for(n, args.steps)
         cap = set(args.block_steps) if n == max(args.sizes) else None
@@ -258,14 +267,19 @@ def main() -> None:
         o = sorted((o for _, o in runs), key=lambda o: o["step_us"])[len(runs) // 2]
         if cap:
             block = block_sparse_vs_dense(c["captured"])
+            block["why"] = block_missing(args.block_steps, runs[0][0]["steps"], n)
         rows.append((n, scene.name, c, o, rss_mb))
         print(f"N={n}: ctrl {c['ctrl_mean']:.1f} us (p95 {c['ctrl_p95']:.1f}), qp "
               f"{c['qp_mean']:.1f} us, orca {o['step_us']:.2f} us, mj_step {c['mj_ms']:.2f} ms,"
               f" rss {rss_mb:.0f} MB", file=sys.stderr, flush=True)
-    write_md(args, rows, block, refs)
+        if cap and not block["steps"]:
+            print(f"block-QP comparison skipped: {block['why']}", file=sys.stderr)
+    write_md(args, rows, block)
 
 
-def write_md(args, rows, block, refs=()) -> None:
+def write_md(args, rows, block) -> None:
+    import mujoco
+
     cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
     lines = [
         "# CBF-VO speed and scale benchmark", "",
@@ -309,20 +323,10 @@ def write_md(args, rows, block, refs=()) -> None:
         gc = by_n[1000]["ctrl_cpu"] / by_n[100]["ctrl_cpu"]
         lines += ["", f"Growth of the controller time per agent-step from N = 100 to "
                       f"N = 1000: {g:.2f}x wall, {gc:.2f}x CPU."]
-    for spec, ref in refs:
-        old = float(np.median([r[0] for r in ref]))
-        new = float(np.median([r[1] for r in ref]))
-        old_c = float(np.median([r[2] for r in ref]))
-        new_c = float(np.median([r[3] for r in ref]))
-        lines += ["", f"## Same-process comparison with `{spec}` on circle12", "",
-                  f"The controller module `mjcbf/controllers/cbfvo.py` of `{spec}` (run on "
-                  "this version's vehicles, QP builder and solver pool) against this version. "
-                  "Three interleaved runs each (controller time per agent-step, us, wall / "
-                  "CPU): reference "
-                  + ", ".join(f"{r[0]:.1f} / {r[2]:.1f}" for r in ref) + "; this version "
-                  + ", ".join(f"{r[1]:.1f} / {r[3]:.1f}" for r in ref)
-                  + f". Median speed-up: {old / new:.2f}x wall, {old_c / new_c:.2f}x CPU."]
-    if block:
+    if block and not block["steps"]:
+        lines += ["", f"One block-diagonal sparse QP per step vs per-agent dense QPs: not "
+                      f"measured, {block['why']}."]
+    elif block:
         lines += ["", "## One block-diagonal sparse QP per step vs per-agent dense QPs", "",
                   f"The {block['qps']} QPs PIQP solved at steps {args.block_steps} of the "
                   f"N = {max(args.sizes)} run, solved again per agent (`SolverPool`, dense, "

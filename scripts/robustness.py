@@ -3,7 +3,7 @@ method tolerates before its first MuJoCo contact.
 
 For every method (CBF-VO, and RVO and ORCA when registered), scene (the
 12-agent circle swap and a 20-agent random scene) and perturbation of
-:mod:`mjcbf.perturbation`, runs increasing levels over several seeds and
+:mod:`mjcbf.sim.perturbation`, runs increasing levels over several seeds and
 records collisions (MuJoCo contact onsets, agent-agent plus agent-obstacle),
 min clearance, success and QP failures. The seed changes the circle's start
 noise and the random scene's layout, and seeds the perturbation.

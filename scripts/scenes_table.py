@@ -6,7 +6,7 @@ list their agents explicitly, so a seed changes nothing by itself; seed ``s``
 therefore jitters every start position by N(0, ``--jitter``^2) per axis, drawn
 from ``numpy.random.default_rng(s)`` (goals unchanged), and sets the scene seed
 (which seeds the sampling baselines and the deadlock option). Contacts are
-MuJoCo's (ContactMonitor); ``deadlock`` is the metric of mjcbf.metrics (some
+MuJoCo's (ContactMonitor); ``deadlock`` is the metric of mjcbf.sim.metrics (some
 controlled agent slower than 0.05 m/s for 5 s outside its goal).
 
 Methods: ``cbfvo``, ``cbfvo+deadlock`` (the ``[deadlock]`` option on, defaults),
@@ -139,7 +139,7 @@ def main(argv=None) -> int:
             "(ContactMonitor), agent-agent and agent-obstacle counted separately; "
             "'(runs)' = runs with at least one. Episode time over successful runs. "
             "Deadlock: some controlled agent slower than 0.05 m/s for 5 s outside its "
-            "goal (mjcbf.metrics). Clearances on true geometry (negative = overlap).", "",
+            "goal (mjcbf.sim.metrics). Clearances on true geometry (negative = overlap).", "",
             table(rows, args.seeds), "",
             f"Total wall time {wall:.0f} s with {args.jobs} worker(s) on a shared 2-core "
             f"machine."]

@@ -20,7 +20,7 @@ LAYERS = {
     "world": 2,
     "controllers": 3,
     "formations": 4, "scenefile": 4,
-    "contacts": 5, "metrics": 5, "deadlock": 5, "perturbation": 5, "sim": 5, "rundir": 5,
+    "sim": 5, "rundir": 5,
     "viz": 6, "experiments": 6,
     "cli": 7,
     "__init__": 8, "__main__": 9,

@@ -69,7 +69,8 @@ def test_run_writes_metrics_and_trajectory(tmp_path, capsys):
     code = main(["run", "circle", "--agents", "3", "--seed", "2", "--out", str(out)])
     assert code == 0
     printed = capsys.readouterr().out
-    assert "collisions" in printed and "controller time" in printed
+    assert "contacts" in printed and "controller time" in printed
+    assert printed.splitlines()[0].endswith(")") and ": success (" in printed.splitlines()[0]
     m = json.loads((out / "metrics.json").read_text())
     for key in ("success", "episode_time", "collisions", "min_clearance", "agents", "steps",
                 "qp_failures", "hard_row_violations", "controller_time_us", "qp_time_us",

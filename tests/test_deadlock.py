@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mjcbf.controllers import make_controller
-from mjcbf.deadlock import DeadlockConfig, config_of, install
+from mjcbf.sim.deadlock import DeadlockConfig, config_of, install
 from mjcbf.errors import SceneError
 from mjcbf.scenefile import load_scene
 from mjcbf.world import World
@@ -54,8 +54,9 @@ def test_stalled_agent_gets_rotated_reference_and_agent_at_goal_does_not():
     X = veh.read_state(world.data)            # both agents at rest
     goals = world.goal
     dt = scene.timestep
-    base = brk._reference
-    outs = [veh.reference(X, goals, dt) for _ in range(int(0.5 / dt) + 1)]
+    base = veh.reference
+    assert ctrl.reference_filters[0] is brk
+    outs = [ctrl.reference(0, X, goals, dt) for _ in range(int(0.5 / dt) + 1)]
     raw = base(X, goals, dt)
     assert brk.triggers == 1                  # agent 0 only: agent 1 sits on its goal
     assert np.allclose(outs[0], raw)          # not yet stalled long enough
@@ -63,7 +64,7 @@ def test_stalled_agent_gets_rotated_reference_and_agent_at_goal_does_not():
     assert np.allclose(outs[-1][1], raw[1])
     # The rotation ends after hold_time; the next trigger turns the other way.
     for _ in range(int(1.0 / dt) + int(0.5 / dt) + 2):
-        out = veh.reference(X, goals, dt)
+        out = ctrl.reference(0, X, goals, dt)
     assert brk.triggers == 2
     assert np.allclose(out[0], rotation(0.4) @ base(X, goals, dt)[0])
 

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjcbf.metrics import deadlocked, jerk
+from mjcbf.sim.metrics import deadlocked, jerk
 from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 

@@ -12,7 +12,7 @@ import pytest
 import mjcbf  # noqa: F401
 from mjcbf.controllers import Controller
 from mjcbf.errors import SceneError
-from mjcbf.perturbation import Perturbation, PerturbedController, apply, from_scene
+from mjcbf.sim.perturbation import Perturbation, Perturbed, apply, from_scene
 from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
 from mjcbf.world import World
@@ -32,7 +32,7 @@ class Probe(Controller):
         self.seen_V: list[np.ndarray] = []
 
     def compute(self, data):
-        _, P, V = self.world.read(data)
+        _, P, V = self.observe(data)
         self.seen_P.append(P.copy())
         self.seen_V.append(V.copy())
         out = []
@@ -94,7 +94,7 @@ def test_observation_noise_reaches_the_controller_not_the_physics(key, std):
     world = World(scene)
     probe = Probe(world)
     ctrl = apply(scene, world, probe)
-    assert isinstance(ctrl, PerturbedController)
+    assert isinstance(ctrl, Perturbed)
     errors = []
     for _ in range(200):
         qpos, qvel = world.data.qpos.copy(), world.data.qvel.copy()

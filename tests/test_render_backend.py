@@ -3,8 +3,6 @@ install) and ffmpeg (mp4s that mediapy, as installed, reads back)."""
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 import pytest
 
@@ -122,29 +120,53 @@ def test_ffmpeg_path_is_mediapys_ffmpeg():
     assert mediapy._get_ffmpeg_path() == exe
 
 
-def test_vsync_is_written_as_fps_mode():
-    assert backend.vsync_as_fps_mode(["-i", "x.mp4", "-vsync", "0", "-f", "null", "-"]) == \
-        ["-i", "x.mp4", "-fps_mode", "passthrough", "-f", "null", "-"]
-    assert backend.vsync_as_fps_mode(("-vsync", "vfr", "-vsync", "2", "-vsync", "1",
-                                      "-vsync", "-1")) == \
-        ["-fps_mode", "vfr", "-fps_mode", "vfr", "-fps_mode", "cfr", "-fps_mode", "auto"]
-    assert backend.vsync_as_fps_mode(["-y", "out.mp4"]) == ["-y", "out.mp4"]
+def test_the_pinned_imageio_ffmpeg_accepts_vsync():
+    """pyproject pins imageio-ffmpeg < 0.8: its ffmpeg (7.x) still takes the
+    ``-vsync`` that mediapy.read_video passes (0.8 bundles ffmpeg 9, which does not)."""
+    import imageio_ffmpeg
+
+    assert backend.accepts_vsync(imageio_ffmpeg.get_ffmpeg_exe())
 
 
-@pytest.mark.parametrize("accepts", [True, False])
-def test_mediapy_arguments_change_only_for_an_ffmpeg_without_vsync(accepts, monkeypatch):
-    seen = []
-    fake = types.SimpleNamespace(_run_ffmpeg=lambda args, *a, **k: seen.append(list(args)),
-                                 _get_ffmpeg_path=lambda: "/opt/ffmpeg")
-    monkeypatch.setattr(backend, "accepts_vsync", lambda exe: accepts)
-    backend._fps_mode_for_mediapy(fake)
-    wrapped = fake._run_ffmpeg
-    backend._fps_mode_for_mediapy(fake)  # once per process: no second wrapper
-    assert fake._run_ffmpeg is wrapped
-    fake._run_ffmpeg(["-i", "v.mp4", "-vsync", "vfr", "-"])
-    fake._run_ffmpeg(["-y", "out.mp4"])
-    vsync = ["-vsync", "vfr"] if accepts else ["-fps_mode", "vfr"]
-    assert seen == [["-i", "v.mp4", *vsync, "-"], ["-y", "out.mp4"]]
+@pytest.mark.parametrize("on_path,path_ok,bundled,bundled_ok,expected", [
+    ("/usr/bin/ffmpeg", True, "/iio/ffmpeg", True, "/usr/bin/ffmpeg"),   # PATH first
+    ("/usr/bin/ffmpeg", False, "/iio/ffmpeg", True, "/iio/ffmpeg"),      # PATH lacks -vsync
+    ("/usr/bin/ffmpeg", False, "/iio/ffmpeg", False, "/usr/bin/ffmpeg"),  # neither: user's
+    ("/usr/bin/ffmpeg", False, None, None, "/usr/bin/ffmpeg"),           # no bundled binary
+    (None, None, "/iio/ffmpeg", False, "/iio/ffmpeg"),                   # the only one
+])
+def test_ffmpeg_path_prefers_an_ffmpeg_mediapy_can_read_with(
+        on_path, path_ok, bundled, bundled_ok, expected, monkeypatch):
+    import imageio_ffmpeg
+    import mediapy
+
+    def get_exe():
+        if bundled is None:
+            raise RuntimeError("no ffmpeg exe could be found")
+        return bundled
+
+    chosen = []
+    monkeypatch.setattr(backend.shutil, "which", lambda name: on_path)
+    monkeypatch.setattr(backend, "accepts_vsync",
+                        lambda exe: {on_path: path_ok, bundled: bundled_ok}[exe])
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", get_exe)
+    monkeypatch.setattr(mediapy, "set_ffmpeg", chosen.append)
+    assert ffmpeg_path() == expected
+    assert chosen == [expected]
+
+
+def test_no_ffmpeg_at_all_is_one_line(monkeypatch):
+    import imageio_ffmpeg
+
+    def get_exe():
+        raise RuntimeError("no ffmpeg exe could be found")
+
+    monkeypatch.setattr(backend.shutil, "which", lambda name: None)
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", get_exe)
+    with pytest.raises(RenderError) as exc:
+        ffmpeg_path()
+    assert str(exc.value) == ("ffmpeg: not on PATH and imageio-ffmpeg has none "
+                              "(no ffmpeg exe could be found)")
 
 
 def test_the_installed_ffmpeg_is_probed_for_vsync():

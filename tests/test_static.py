@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mjcbf import barriers
-from mjcbf.contacts import ContactMonitor
+from mjcbf.sim.contacts import ContactMonitor
 from mjcbf.controllers.cbfvo import CbfVoConfig, CbfVoController
 from mjcbf.controllers.cbfvo.static import StaticRows
 from mjcbf.scenefile import load_scene

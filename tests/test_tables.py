@@ -83,5 +83,6 @@ def test_a_run_of_a_scene_with_every_table_writes_and_reloads(tmp_path):
     for name, table in EVERY_TABLE.items():
         assert doc[name] == table
     again = load_scene(out / "scene.json")
-    assert again.tables == scene.tables
+    assert doc["provenance"]["mjcbf"] == mjcbf.__version__
+    assert {k: v for k, v in again.tables.items() if k != "provenance"} == scene.tables
     assert again.agents == scene.agents and again.params == scene.params

@@ -55,6 +55,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mjcbf: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into e.g. `head`, which closed it
+        sys.stderr.close()
+        return 0
 
 
 __all__ = ["COMMANDS", "Command", "main", "build_parser"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from .common import Command, add_scene_arguments, load_cli_scene
@@ -23,6 +24,10 @@ def _configure_run(p: argparse.ArgumentParser) -> None:
                    help="video frames per second of simulation time (default 30)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing file at --video")
+    p.add_argument("--check", action="store_true",
+                   help="exit with status 1 unless the run is a collision-free success "
+                        "(every agent at its goal, no MuJoCo contact): a physics-checked "
+                        "collision test for CI")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -45,6 +50,12 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or default_run_dir(scene.name, scene.method, scene.seed, agents=args.agents,
                                       overrides=args.overrides)
     check_run_dir(out)
+    if not args.quiet:
+        from ..qp import kernels_cached
+
+        if scene.method in ("cbfvo", "hvo", "cbf") and not kernels_cached():
+            print("mjcbf: compiling the controller's numba kernels (first run only; "
+                  "cached for later runs)", file=sys.stderr, flush=True)
     if job is None:
         result = run(scene, use_callback=args.callback, progress=not args.quiet)
         write_run(result, scene, out)
@@ -55,45 +66,88 @@ def _run(args: argparse.Namespace) -> int:
             stats = job.commit()
         finally:
             job.abort()
+    m = result.metrics
     if not args.quiet:
-        print(summary(result.metrics, out))
+        print(summary(m, out))
         if job is not None:
             from ..viz.render import video_summary
 
             print(video_summary(job.path, job.options, stats))
+    if m["outcome"] == "interrupted":
+        return 130
+    if args.check and not passed(m):
+        print(f"mjcbf: check failed: outcome {m['outcome']},"
+              f" {_n(m['collisions'], 'agent-agent contact')},"
+              f" {_n(m['obstacle_collisions'], 'agent-obstacle contact')}", file=sys.stderr)
+        return 1
     return 0
 
 
+def passed(m: dict) -> bool:
+    """A collision-free success: every controlled agent at its goal and no
+    MuJoCo contact (``--check``)."""
+    return m["outcome"] == "success" and m["collisions"] == 0 and m["obstacle_collisions"] == 0
+
+
+def _n(count: int, word: str) -> str:
+    """``"1 contact"``, ``"2 contacts"``."""
+    return f"{count} {word}" + ("" if count == 1 else "s")
+
+
+def safety_claim(m: dict) -> str:
+    """Whether the braking barrier held by construction or only by margin."""
+    if m["min_h_c"] is None:
+        return "no pair came near (no braking barrier evaluated)"
+    by_construction = (m["qp_failures"] == 0 and m["fallback_relaxed"] == 0
+                       and m["fallback_brake"] == 0 and m["hard_row_violations"] == 0
+                       and m["min_h_c"] >= 0.0)
+    if by_construction:
+        return (f"by construction: every exact QP solved, no fallback, "
+                f"min h_c {m['min_h_c']:.3f} m >= 0")
+    return (f"by margin only: min h_c {m['min_h_c']:.3f} m"
+            + (" < 0" if m["min_h_c"] < 0 else "")
+            + (f", {_n(m['qp_failures'], 'QP failure')}" if m["qp_failures"] else "")
+            + "; zero contacts then rest on the 10 % inflation of the radii")
+
+
 def summary(m: dict, out: Path | None = None) -> str:
-    """A one-screen text summary of a run's metrics."""
-    ep = f"{m['episode_time']:.2f} s" if m["episode_time"] is not None else "not reached"
+    """A one-screen text summary of a run's metrics; the first line states the
+    outcome with its reason."""
     lines = [
-        f"scene {m['scene']}  method {m['method']}  seed {m['seed']}  agents {m['agents']}"
-        f"  dt {m['timestep']} s",
-        f"  success            {m['success']}   (episode time {ep}, simulated {m['sim_time']:.2f} s,"
-        f" {m['steps']} steps)",
-        f"  collisions         {m['collisions']} agent-agent, {m['obstacle_collisions']}"
-        f" agent-obstacle   (MuJoCo contacts, true radii)",
-        f"  min clearance      {_fmt(m['min_clearance'])} m agents,"
-        f" {_fmt(m['min_obstacle_clearance'])} m obstacles",
-        f"  QP                 {m['qp_solves']} PIQP solves"
-        f" (+{m.get('closed_form_solves', 0)} exact closed-form), {m['qp_failures']} failed"
-        f" ({m['fallback_relaxed']} relaxed, {m['fallback_brake']} braked),"
-        f" {m['hard_row_violations']} hard-row violations",
-        f"  controller time    {m['controller_time_us']['mean']:.1f} us mean,"
-        f" {m['controller_time_us']['p95']:.1f} us p95 per agent-step;"
-        f" QP {m['qp_time_us']['mean']:.1f} us mean per solve",
-        f"  wall time          {m['wall_time_s']:.2f} s"
-        + (f" (+{m['controller_setup_s']:.1f} s controller setup: numba kernels compiled,"
-           f" cached for later runs)" if m.get("controller_setup_s", 0.0) > 1.0 else ""),
+        f"{m['scene']} [{m['method']}] seed {m['seed']}, {m['agents']} agents, dt {m['timestep']} s:"
+        f" {m['outcome']} ({m['outcome_reason']})",
+        f"  contacts         {_n(m['collisions'], 'agent-agent contact')},"
+        f" {_n(m['obstacle_collisions'], 'agent-obstacle contact')} (MuJoCo, true geometry);"
+        f" min clearance {_fmt(m['min_clearance'])} to agents,"
+        f" {_fmt(m['min_obstacle_clearance'])} to obstacles",
+        f"  simulated        {m['sim_time']:.2f} s in {_n(m['steps'], 'step')}",
     ]
+    qp = m["qp_solves"] + m.get("closed_form_solves", 0) > 0
+    if qp:
+        lines += [
+            f"  QP               {_n(m['qp_solves'], 'PIQP solve')},"
+            f" {m.get('closed_form_solves', 0)} answered exactly without PIQP;"
+            f" {m['qp_failures']} failed ({m['fallback_relaxed']} relaxed,"
+            f" {m['fallback_brake']} braked); {_n(m['hard_row_violations'], 'hard-row violation')}",
+            f"  safety           {safety_claim(m)}",
+            f"  controller time  {m['controller_time_us']['mean']:.1f} us mean,"
+            f" {m['controller_time_us']['p95']:.1f} us p95 per agent-step;"
+            f" PIQP {m['qp_time_us']['mean']:.1f} us mean per solve",
+        ]
+    else:
+        lines.append(f"  controller time  {m['controller_time_us']['mean']:.1f} us mean,"
+                     f" {m['controller_time_us']['p95']:.1f} us p95 per agent-step")
+    setup = m.get("controller_setup_s", 0.0)
+    lines.append(f"  wall time        {m['wall_time_s']:.2f} s"
+                 + (f" (+{setup:.1f} s controller setup: numba kernels compiled, cached for "
+                    f"later runs)" if setup > 1.0 else ""))
     if out is not None:
-        lines.append(f"  wrote              {out}/metrics.json, {out}/trajectory.npz")
+        lines.append(f"  wrote            {out}/ (metrics.json, trajectory.npz, scene.json)")
     return "\n".join(lines)
 
 
 def _fmt(x) -> str:
-    return "n/a" if x is None else f"{x:.3f}"
+    return "n/a" if x is None else f"{x:.3f} m"
 
 
 COMMAND = Command(

@@ -14,6 +14,7 @@ from __future__ import annotations
 import abc
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import mujoco
 import numpy as np
@@ -41,6 +42,8 @@ class ControllerStats:
         step_seconds: Wall time of each control step, in [s].
         solve_seconds: Wall time of each exact QP solve, in [s].
         infeasible_stop: Set when a method ends the run on infeasibility.
+        infeasible_agents: Scene indices of the agents whose exact QP was
+            infeasible at the step that ended the run.
         setup_seconds: One-off controller setup not in ``step_seconds``
             (CBF-VO: compiling or loading its numba kernels), in [s].
     """
@@ -58,6 +61,7 @@ class ControllerStats:
     solve_seconds: list[float] = field(default_factory=list)
     infeasible_stop: bool = False
     setup_seconds: float = 0.0
+    infeasible_agents: list[int] = field(default_factory=list)
 
     def per_agent_step_us(self) -> np.ndarray:
         """Controller time per agent-step of each step, in [us]."""
@@ -80,11 +84,26 @@ def require_point_mass(world: World, method: str) -> None:
                              f"{g.vehicle.name!r} is not")
 
 
+ObservationFilter = Callable[[list[np.ndarray], np.ndarray, np.ndarray],
+                             tuple[list[np.ndarray], np.ndarray, np.ndarray]]
+"""``f(states, P, V) -> (states, P, V)``: changes what the controller observes."""
+ReferenceFilter = Callable[[np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
+"""``f(X, goals, dt, U_ref) -> U_ref``: changes one group's reference inputs."""
+
+
 class Controller(abc.ABC):
     """Base class: caching by ``data.time`` and timing around :meth:`compute`.
 
     Subclasses implement :meth:`compute`, which returns one input array per
-    vehicle group (rows = that group's controlled agents).
+    vehicle group (rows = that group's controlled agents). They read the
+    state through :meth:`observe` and the reference inputs through
+    :meth:`reference`, so that wrappers (perturbations, deadlock handling,
+    :mod:`mjcbf.sim`) change what every controller observes and tracks
+    through two explicit hooks.
+
+    Attributes:
+        observation_filters: Applied in order to each step's observation.
+        reference_filters: Group index -> filter of that group's ``u_ref``.
     """
 
     name = "controller"
@@ -96,6 +115,23 @@ class Controller(abc.ABC):
         self._last: list[np.ndarray] | None = None
         self._ctrl_rows = [np.nonzero(~world.passive[g.index])[0] for g in world.groups]
         self.n_controlled = int(len(world.controlled))
+        self.observation_filters: list[ObservationFilter] = []
+        self.reference_filters: dict[int, ReferenceFilter] = {}
+
+    def observe(self, data: mujoco.MjData) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+        """``(states, P, V)`` of the snapshot ``data`` as the controller sees it
+        (:meth:`mjcbf.world.World.read`, then :attr:`observation_filters`)."""
+        states, P, V = self.world.read(data)
+        for f in self.observation_filters:
+            states, P, V = f(states, P, V)
+        return states, P, V
+
+    def reference(self, group: int, X: np.ndarray, goals: np.ndarray, dt: float) -> np.ndarray:
+        """Reference inputs (k, nu) of group ``group`` (state ``X`` of the whole
+        group, goals (k, 2)), after its reference filter if it has one."""
+        U = self.world.groups[group].vehicle.reference(X, goals, dt)
+        f = self.reference_filters.get(group)
+        return U if f is None else f(X, goals, dt, U)
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self._last is not None and data.time == self._last_time:

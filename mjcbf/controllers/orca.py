@@ -126,7 +126,7 @@ class OrcaController(Controller):
 
     def compute(self, data) -> list[np.ndarray]:
         world = self.world
-        _, P, V = world.read(data)
+        _, P, V = self.observe(data)
         pref = self.preferred(P)
         sim = self.sim
         for i in range(world.n):

@@ -241,12 +241,12 @@ class SamplingController(Controller):
 
     def compute(self, data) -> list[np.ndarray]:
         world = self.world
-        states, P, V = world.read(data)
+        states, P, V = self.observe(data)
         allP = np.concatenate([P, self.obs_pos], axis=0)
         allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
         rng = self.step_rng(int(round(data.time / self.dt)))
         commands = []
-        for g, X_all, rows in zip(world.groups, states, self._ctrl_rows):
+        for gi, (g, X_all, rows) in enumerate(zip(world.groups, states, self._ctrl_rows)):
             veh = g.vehicle
             if len(rows) == 0:
                 commands.append(np.zeros((0, veh.nu)))
@@ -254,7 +254,7 @@ class SamplingController(Controller):
             idx = g.index[rows]
             # Vehicle methods take the whole group (passive agents included).
             p_i, v_i, _, _ = (q[rows] for q in veh.point_dynamics(X_all))
-            u_ref = veh.reference(X_all, world.goal[g.index], self.dt)[rows]
+            u_ref = self.reference(gi, X_all, world.goal[g.index], self.dt)[rows]
             v_des = v_i + self.dt * u_ref
             cand = sample_velocities(rng, v_i, self.u_max[idx] * self.dt, self.v_max[idx],
                                      self.config.samples)

@@ -15,6 +15,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from ..sim.metrics import METRICS
 from .paper import paper_names, paper_table2
 from .spec import RunSpec
 
@@ -70,6 +71,11 @@ def aggregate(records: Sequence[tuple[RunSpec, dict[str, Any]]]) -> list[dict[st
             "qp_failures": int(sum(m["qp_failures"] for m in ms)),
             "hard_row_violations": int(sum(m["hard_row_violations"] for m in ms)),
         }
+        for name in METRICS.names():  # plug-in metrics: a mean column each
+            values = [m.get(name) for m in ms]
+            if values and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                              for v in values):
+                row[f"{name}_mean"] = float(np.mean(values))
         paper = paper_rows.get((n, method))
         row["paper_success_rate"] = paper[0] if paper else None
         row["paper_collisions"] = paper[1] if paper else None
@@ -87,16 +93,23 @@ CSV_COLUMNS = ("tag", "N", "method", "runs", "timestep", "alpha_vo", "success_ra
                "paper_sim_time", "paper_compute_ms")
 
 
+def extra_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Columns of registered plug-in metrics (``<name>_mean``) present in ``rows``."""
+    names = [f"{n}_mean" for n in METRICS.names()]
+    return [c for c in names if any(c in r for r in rows)]
+
+
 def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    columns = list(CSV_COLUMNS) + extra_columns(rows)
     with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(CSV_COLUMNS), extrasaction="ignore")
+        w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({k: ("" if r.get(k) is None else
                             (f"{r[k]:.6g}" if isinstance(r[k], float) else r[k]))
-                        for k in CSV_COLUMNS})
+                        for k in columns})
 
 
 def _pm(m: float, s: float, digits: int = 2) -> str:
@@ -114,6 +127,7 @@ def format_markdown(rows: Sequence[dict[str, Any]], *, title: str = "",
         lines += ["Produced by:", "", "```", command, "```", ""]
     if notes:
         lines += [notes.rstrip(), ""]
+    extra = extra_columns(rows)
     for tag in dict.fromkeys(r["tag"] for r in rows):
         sel = [r for r in rows if r["tag"] == tag]
         lines += [f"## Setting `{tag}` (dt = {sel[0]['timestep']} s, "
@@ -121,8 +135,8 @@ def format_markdown(rows: Sequence[dict[str, Any]], *, title: str = "",
                   "| N | method | runs | S.R. | collisions | sim time (s) | compute (µs/agent-step)"
                   " | jerk² (m²/s⁶) | path ratio | min clearance (m) | deadlocks | infeasible stops"
                   " | QP fail | paper S.R. | paper collisions | paper sim time (s)"
-                  " | paper compute (ms) |",
-                  "|" + "---|" * 17]
+                  " | paper compute (ms) |" + "".join(f" {c} |" for c in extra),
+                  "|" + "---|" * (17 + len(extra))]
         for r in sel:
             name = names.get(r["method"], r["method"])
             label = r["method"] if name == r["method"] else f"{r['method']} ({name})"
@@ -138,6 +152,6 @@ def format_markdown(rows: Sequence[dict[str, Any]], *, title: str = "",
                                                        else str(r[k]))
                              for k in ("paper_success_rate", "paper_collisions",
                                        "paper_sim_time", "paper_compute_ms"))
-                + " |")
+                + " |" + "".join(f" {r[c]:.4g} |" if c in r else " – |" for c in extra))
         lines.append("")
     return "\n".join(lines)

@@ -26,5 +26,23 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
-__all__ = ["Problem", "RowBlock", "Solution", "SolverPool", "build", "build_problem",
+def kernels_cached() -> bool:
+    """Whether numba's cache holds every kernel of the controller already (else
+    the first controller compiles them, which takes seconds)."""
+    import os
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem")]
+    stems.append((here.parent / "vehicles", "double_integrator"))
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    for folder, stem in stems:
+        where = Path(root) if root else folder / "__pycache__"
+        pattern = f"**/{stem}.*.nbi" if root else f"{stem}.*.nbi"
+        if not any(where.glob(pattern)):
+            return False
+    return True
+
+
+__all__ = ["kernels_cached", "Problem", "RowBlock", "Solution", "SolverPool", "build", "build_problem",
            "variable_bounds", "warm_up"]

@@ -162,6 +162,37 @@ def _bounds(nu: int, m: int) -> tuple[np.ndarray, np.ndarray]:
     return lb, ub
 
 
+@numba.njit(cache=True)
+def agent_arrays(u_ref, k_u, vo_hard, Gv, hv, wv, v0, v1, Gss, hss, wss, Gc, hc, c0, c1,
+                 Gsr, hsr, Gs, hs, s0, s1, Gi, hi, i0, i1):
+    """One agent's QP arrays ``(P, c, G, h)`` straight from its group's
+    owner-sorted row blocks (the agent's rows are ``[t0, t1)`` of each), with
+    no Python-level slicing: :func:`build` for the controller's hot path.
+
+    Soft rows: the VO rows ``Gv[v0:v1]`` (weights ``wv``), then the static
+    soft rows ``Gss``. Hard rows: braking/guard ``Gc[c0:c1]``, static hard
+    ``Gsr``, (the soft rows, if ``vo_hard``), speed ``Gs[s0:s1]``, input set
+    ``Gi[i0:i1]``.
+    """
+    nu = Gi.shape[1]
+    E2 = np.zeros((0, nu))
+    E1 = np.zeros(0)
+    C = np.ascontiguousarray
+    gv, bv, w = C(Gv[v0:v1]), C(hv[v0:v1]), C(wv[v0:v1])
+    gc, bc = C(Gc[c0:c1]), C(hc[c0:c1])
+    gs, bs = C(Gs[s0:s1]), C(hs[s0:s1])
+    gi, bi = C(Gi[i0:i1]), C(hi[i0:i1])
+    if vo_hard:
+        return _problem_arrays(u_ref, k_u, (E2, E2, E2), (E1, E1, E1), (E1, E1, E1),
+                               (gc, Gsr, gv, Gss, gs, gi), (bc, hsr, bv, hss, bs, bi))
+    return _problem_arrays(u_ref, k_u, (gv, Gss, E2), (bv, hss, E1), (w, wss, E1),
+                           (gc, Gsr, E2, E2, gs, gi), (bc, hsr, E1, E1, bs, bi))
+
+
 def warm_up() -> None:
-    """Compile (or load from numba's cache) the assembly kernel."""
+    """Compile (or load from numba's cache) the assembly kernels."""
     build(np.zeros(2), 1.0, [], [(np.ones((1, 2)), np.ones(1))])
+    G, h, E2, E1 = np.ones((1, 2)), np.ones(1), np.zeros((0, 2)), np.zeros(0)
+    for vo_hard in (False, True):
+        agent_arrays(np.zeros(2), 1.0, vo_hard, G, h, h, 0, 1, E2, E1, E1, G, h, 0, 1,
+                     E2, E1, G, h, 0, 1, G, h, 0, 1)

@@ -33,9 +33,12 @@ class RowBlock:
     k: int
     w: np.ndarray = field(default_factory=lambda: _EMPTY_W)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_offsets", np.searchsorted(self.owner, np.arange(self.k + 1))
-                           .tolist())
+    def _offsets(self) -> list[int]:
+        off = self.__dict__.get("_off")
+        if off is None:  # computed on first use: most steps never need one agent's rows
+            off = np.searchsorted(self.owner, np.arange(self.k + 1)).tolist()
+            object.__setattr__(self, "_off", off)
+        return off
 
     def __len__(self) -> int:
         return int(self.h.shape[0])
@@ -58,7 +61,7 @@ class RowBlock:
 
     def range(self, n: int) -> tuple[int, int]:
         """Row range ``[t0, t1)`` of agent ``n``."""
-        off = self._offsets  # type: ignore[attr-defined]
+        off = self._offsets()
         return off[n], off[n + 1]
 
     def rows_of(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

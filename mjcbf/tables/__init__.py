@@ -19,6 +19,7 @@ TABLES: Registry[type[Table]] = Registry(
     "scene table", "mjcbf.tables",
     {"deadlock": "mjcbf.tables.deadlock:DeadlockConfig",
      "perturbation": "mjcbf.tables.perturbation:Perturbation",
+     "provenance": "mjcbf.tables.provenance:Provenance",
      "record": "mjcbf.tables.record:RecordConfig",
      "sampling": "mjcbf.tables.sampling:SamplingConfig"},
     field="table")

@@ -1,5 +1,5 @@
 """The ``[deadlock]`` table: settings of the symmetry breaking of stalled
-agents (the behaviour is :mod:`mjcbf.deadlock`).
+agents (the behaviour is :mod:`mjcbf.sim.deadlock`).
 
 Example::
 

@@ -1,5 +1,5 @@
 """The ``[perturbation]`` table: levels of the perturbations of a run (the
-behaviour is :mod:`mjcbf.perturbation`); every level defaults to "off".
+behaviour is :mod:`mjcbf.sim.perturbation`); every level defaults to "off".
 
 Example::
 

@@ -43,6 +43,7 @@ import numpy as np
 
 from ... import qp
 from ...qp import pair_kernel, shortcuts
+from ...qp.problem import agent_arrays
 from ...qp.rows import RowBlock, polygon_keep
 from ...world import World
 from ..base import Controller
@@ -55,6 +56,7 @@ ROW_TOL = 1e-6
 """Tolerance of the "can bind on the input set" tests and of the hard-row
 audit (relative to ``1 + max |h|``)."""
 _EMPTY = np.empty(0)
+_EMPTY2 = np.empty((0, 2))
 
 
 @dataclass(frozen=True)
@@ -142,18 +144,18 @@ class CbfVoController(Controller):
 
     def compute(self, data) -> list[np.ndarray]:
         world = self.world
-        states, P, V = world.read(data)
+        states, P, V = self.observe(data)
         allP = np.concatenate([P, self.obs_pos], axis=0)
         allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
         self.neighbours.start_step(allV)
         commands = []
         self.last = []
         step_min_h = np.inf
-        for g, X_all, rows in zip(world.groups, states, self._ctrl_rows):
+        for gi, (g, X_all, rows) in enumerate(zip(world.groups, states, self._ctrl_rows)):
             if len(rows) == 0:
                 commands.append(np.zeros((0, g.vehicle.nu)))
                 continue
-            U, hmin = self._group(g.vehicle, X_all, rows, g.index, allP, allV)
+            U, hmin = self._group(gi, g.vehicle, X_all, rows, g.index, allP, allV)
             step_min_h = min(step_min_h, hmin)
             commands.append(U)
         st = self.stats
@@ -164,7 +166,7 @@ class CbfVoController(Controller):
 
     # -- rows ------------------------------------------------------------------------
 
-    def _group(self, veh, X_all, rows, gidx, allP, allV):
+    def _group(self, gi, veh, X_all, rows, gidx, allP, allV):
         # Vehicle methods always see the whole group (passive agents included),
         # then the controlled rows are selected.
         cfg = self.config
@@ -176,7 +178,7 @@ class CbfVoController(Controller):
         G_in, h_in, G_spd, h_spd = (q[rows] for q in veh.input_rows(X_all, dt))
         verts = veh.input_vertices(X_all)
         verts = None if verts is None else verts[rows]
-        U_ref = veh.reference(X_all, self.goal[gidx], dt)[rows]
+        U_ref = self.reference(gi, X_all, self.goal[gidx], dt)[rows]
         nb = self.neighbours
         n_, j_, dist = nb.pairs(idx, p_i, allP, nb.query_radius(idx, v_i, a, B, verts))
         self.pairs_considered += len(n_)
@@ -267,19 +269,22 @@ class CbfVoController(Controller):
         """One agent's exact QP with PIQP; the fallback if it fails. ``sr``,
         ``ss``: its static hard ``(G, h)`` and soft ``(G, h, w)`` rows, or ``None``."""
         st = self.stats
-        gc, hc, _ = hard.rows_of(n)
-        gv, hv, wv = soft.rows_of(n)
-        gs, hs, _ = speed.rows_of(n)
-        gi, hi, _ = inputs.rows_of(n)
-        E2, E1 = np.zeros((0, gi.shape[1])), np.zeros(0)
-        sr = (E2, E1) if sr is None else sr
-        ss = (E2, E1, E1) if ss is None else ss
-        if self.config.vo_hard:
-            prob = qp.build(u_ref, self.k_u[i], [],
-                            [(gc, hc), sr, (gv, hv), ss[:2], (gs, hs), (gi, hi)])
-        else:
-            prob = qp.build(u_ref, self.k_u[i], [(gv, hv, wv), ss],
-                            [(gc, hc), sr, (E2, E1), (E2, E1), (gs, hs), (gi, hi)])
+        nu = veh.nu
+        E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
+        gsr, hsr = (E2, E1) if sr is None else (np.ascontiguousarray(sr[0]),
+                                                np.ascontiguousarray(sr[1]))
+        gss, hss, wss = (E2, E1, E1) if ss is None else tuple(np.ascontiguousarray(a)
+                                                              for a in ss)
+        v0, v1 = soft.range(n)
+        c0, c1 = hard.range(n)
+        s0, s1 = speed.range(n)
+        i0, i1 = inputs.range(n)
+        P, c, G, h = agent_arrays(u_ref, float(self.k_u[i]), self.config.vo_hard,
+                                  soft.G, soft.h, soft.w, v0, v1, gss, hss, wss,
+                                  hard.G, hard.h, c0, c1, gsr, hsr, speed.G, speed.h, s0, s1,
+                                  inputs.G, inputs.h, i0, i1)
+        m = 0 if self.config.vo_hard else v1 - v0 + len(hss)
+        prob = qp.Problem(P, c, G, h, *qp.variable_bounds(nu, m), nu)
         sol = self.pool.solve(prob)
         st.qp_solves += 1
         st.solve_seconds.append(sol.seconds)
@@ -288,10 +293,14 @@ class CbfVoController(Controller):
         st.qp_failures += 1
         if self.config.stop_on_infeasible:
             st.infeasible_stop = True
+            st.infeasible_agents.append(int(i))
         # Every row but the input set is relaxable (VO rows too, if hard).
-        vo = (np.concatenate([gv, ss[0]]), np.concatenate([hv, ss[1]]),
-              np.concatenate([wv, ss[2]]))
-        relax = [(gc, hc), sr] + ([vo[:2]] if self.config.vo_hard else []) + [(gs, hs)]
+        gv, hv, wv = soft.rows_of(n)
+        gc, hc, _ = hard.rows_of(n)
+        gs, hs, _ = speed.rows_of(n)
+        gi, hi, _ = inputs.rows_of(n)
+        vo = (np.concatenate([gv, gss]), np.concatenate([hv, hss]), np.concatenate([wv, wss]))
+        relax = [(gc, hc), (gsr, hsr)] + ([vo[:2]] if self.config.vo_hard else []) + [(gs, hs)]
         soft_rows = (E2, E1, E1) if self.config.vo_hard else vo
         u = relaxed_solve(self.pool, u_ref, self.k_u[i], soft_rows, relax, (gi, hi),
                           self.slack_w[i])

@@ -8,7 +8,6 @@ import functools
 import os
 import shutil
 import subprocess
-import sys
 
 import mujoco
 
@@ -49,29 +48,31 @@ def check_backend() -> str:
 
 
 def ffmpeg_path() -> str:
-    """The ffmpeg that mediapy uses: one on ``PATH``, else imageio-ffmpeg's binary.
+    """The ffmpeg that mediapy uses, set as mediapy's (``mediapy.set_ffmpeg``) so that
+    mediapy's writer and reader use the same program.
 
-    Sets it as mediapy's ffmpeg (``mediapy.set_ffmpeg``) so that mediapy's
-    writer and reader use the same program, and lets ``mediapy.read_video``
-    read with an ffmpeg that no longer accepts ``-vsync`` (ffmpeg >= 9).
+    One on ``PATH`` if it accepts ``-vsync``, else imageio-ffmpeg's binary (if it
+    has none, the one on ``PATH`` all the same). ``mediapy.read_video`` (<= 1.2.7)
+    passes ``-vsync``, which ffmpeg 9 removed; the imageio-ffmpeg releases the
+    project pins (< 0.8) ship an ffmpeg that still accepts it.
     """
     import mediapy
 
-    exe = shutil.which("ffmpeg")
-    if exe is None:
+    on_path = shutil.which("ffmpeg")
+    exe = on_path
+    if on_path is None or not accepts_vsync(on_path):
         try:
             import imageio_ffmpeg
-            exe = imageio_ffmpeg.get_ffmpeg_exe()
+            bundled = imageio_ffmpeg.get_ffmpeg_exe()
         except Exception as exc:  # ImportError or its own RuntimeError
-            raise RenderError(f"ffmpeg: not on PATH and imageio-ffmpeg has none ({exc})")
+            if on_path is None:
+                raise RenderError(f"ffmpeg: not on PATH and imageio-ffmpeg has none ({exc})")
+            bundled = None
+        # If neither can serve mediapy.read_video, the user's own ffmpeg is kept.
+        if bundled is not None and (on_path is None or accepts_vsync(bundled)):
+            exe = bundled
     mediapy.set_ffmpeg(exe)
-    _fps_mode_for_mediapy(mediapy)
     return exe
-
-
-# mediapy (<= 1.2.7) reads videos with ``-vsync``, which ffmpeg 9 removed;
-# ``-fps_mode`` (ffmpeg >= 5.1) is the same setting under its new name.
-_VSYNC_TO_FPS_MODE = {"-1": "auto", "0": "passthrough", "1": "cfr", "2": "vfr"}
 
 
 @functools.lru_cache(maxsize=None)
@@ -81,50 +82,8 @@ def accepts_vsync(exe: str) -> bool:
         proc = subprocess.run([exe, "-hide_banner", "-loglevel", "quiet", "-vsync", "0",
                                "-version"], capture_output=True, timeout=30)
     except (OSError, subprocess.SubprocessError):
-        return True  # cannot tell: leave mediapy's arguments alone
+        return True  # cannot tell: no reason to prefer another ffmpeg
     return proc.returncode == 0
-
-
-def _fps_mode_for_mediapy(mediapy) -> None:
-    """Make ``mediapy.read_video`` / ``VideoReader`` work with an ffmpeg
-    without ``-vsync``: their ``-vsync`` arguments are passed as ``-fps_mode``.
-
-    mediapy starts every ffmpeg through its module function ``_run_ffmpeg``;
-    that one function is wrapped, once per process. The arguments change only
-    when the ffmpeg mediapy is set to rejects ``-vsync``.
-    """
-    run = getattr(mediapy, "_run_ffmpeg", None)
-    find = getattr(mediapy, "_get_ffmpeg_path", None)
-    if run is None or find is None or getattr(run, "_mjcbf_fps_mode", False):
-        return
-
-    @functools.wraps(run)
-    def _run_ffmpeg(ffmpeg_args, *args, **kwargs):
-        if "-vsync" in ffmpeg_args:
-            try:
-                exe = find()
-            except RuntimeError:  # no ffmpeg: let mediapy say so
-                exe = None
-            if exe is not None and not accepts_vsync(exe):
-                ffmpeg_args = vsync_as_fps_mode(ffmpeg_args)
-        return run(ffmpeg_args, *args, **kwargs)
-
-    _run_ffmpeg._mjcbf_fps_mode = True  # type: ignore[attr-defined]
-    mediapy._run_ffmpeg = _run_ffmpeg
-
-
-def vsync_as_fps_mode(argv) -> list[str]:
-    """ffmpeg arguments with every ``-vsync VALUE`` written as ``-fps_mode VALUE``
-    (numeric values by name: 0 passthrough, 1 cfr, 2 vfr, -1 auto)."""
-    out: list[str] = []
-    it = iter(list(argv))
-    for arg in it:
-        if arg == "-vsync":
-            value = str(next(it, "auto"))
-            out += ["-fps_mode", _VSYNC_TO_FPS_MODE.get(value, value)]
-        else:
-            out.append(arg)
-    return out
 
 
 def open_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
@@ -143,4 +102,4 @@ def open_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
 
 
 __all__ = ["KNOWN_GL_BACKENDS", "check_backend", "ffmpeg_path", "open_renderer",
-           "accepts_vsync", "vsync_as_fps_mode"]
+           "accepts_vsync"]

@@ -168,7 +168,7 @@ class VideoJob:
 
     def run(self, scene, *, sink=None, **run_kwargs):
         """Simulate ``scene`` (keyword arguments go to :func:`mjcbf.sim.run`)."""
-        from ...contacts import ContactMonitor
+        from ...sim.contacts import ContactMonitor
         from ...sim import run
 
         t_start = time.perf_counter()

@@ -38,8 +38,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spec import Scene
-from .tables.deadlock import DIRECTIONS, DeadlockConfig  # noqa: F401  (the [deadlock] table)
+from ..spec import Scene
+from ..tables.deadlock import DIRECTIONS, DeadlockConfig  # noqa: F401  (the [deadlock] table)
 
 
 def config_of(scene: Scene) -> DeadlockConfig:
@@ -48,10 +48,12 @@ def config_of(scene: Scene) -> DeadlockConfig:
 
 
 class SymmetryBreaker:
-    """Wraps one vehicle group's ``reference`` with the stall rotation.
+    """The stall rotation of one vehicle group's reference inputs, a
+    reference filter of the controller
+    (:attr:`mjcbf.controllers.base.Controller.reference_filters`).
 
     Args:
-        vehicle: The group's vehicle (its ``reference`` is replaced).
+        vehicle: The group's vehicle.
         index: Scene indices of the group's agents (k,).
         controlled: Positions within the group of its controlled agents.
         goal_tolerance: Per-agent goal tolerance (k,), in [m].
@@ -82,8 +84,6 @@ class SymmetryBreaker:
         self.count = np.zeros(k)
         self.triggers = 0
         self.active_steps = 0
-        self._reference = vehicle.reference
-        vehicle.reference = self.reference
 
     def _rows(self, n: int) -> np.ndarray | None:
         """Group positions of the rows a ``reference`` call was given."""
@@ -93,9 +93,10 @@ class SymmetryBreaker:
             return self.controlled
         return None
 
-    def reference(self, X: np.ndarray, goals: np.ndarray, dt: float) -> np.ndarray:
-        """The vehicle's reference, rotated for the agents that are stalled."""
-        U = self._reference(X, goals, dt)
+    def __call__(self, X: np.ndarray, goals: np.ndarray, dt: float, U: np.ndarray
+                 ) -> np.ndarray:
+        """The reference inputs ``U`` (k, nu) of the group's state ``X``, rotated
+        for the agents that are stalled."""
         rows = self._rows(X.shape[0])
         if rows is None or U.shape[1] != 2:
             return U
@@ -131,7 +132,7 @@ class SymmetryBreaker:
 
 
 def install(controller, scene: Scene) -> list[SymmetryBreaker]:
-    """Wrap every group's reference law if the scene enables the option.
+    """Filter every group's reference inputs if the scene enables the option.
 
     Sets ``controller.symmetry_breakers`` (empty when disabled) and returns it.
     The rotation only changes ``u_ref``; it does not see or change any row.
@@ -145,5 +146,6 @@ def install(controller, scene: Scene) -> list[SymmetryBreaker]:
             controlled = np.nonzero(~world.passive[g.index])[0]
             tol = np.array([world.params[i].goal_tolerance for i in g.index])
             out.append(SymmetryBreaker(g.vehicle, g.index, controlled, tol, cfg, rng))
+            controller.reference_filters[len(out) - 1] = out[-1]
     controller.symmetry_breakers = out
     return out

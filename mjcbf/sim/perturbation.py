@@ -12,13 +12,17 @@ A scene selects them with a ``[perturbation]`` table; every level defaults to
     mass_scale = 1.3          # true mass / the mass the controller assumes
     seed = 7                  # default: the scene's seed
 
-They work with any controller (:func:`apply` wraps it):
+They work with any controller (:func:`apply` wraps it in :class:`Perturbed`):
 
-* **Observation noise**: around the inner controller's computation, the
-  ``qpos``/``qvel`` entries of every agent's slide joints (positions and
-  velocities of the reference point of a disc agent; passive agents included,
-  since the controller observes them too) get fresh white Gaussian noise, and
-  are restored right after, so the physics never sees it.
+* **Observation noise**: positions: around the controller's computation, the
+  ``qpos`` entries of every agent's slide joints (the planar position of a
+  disc agent or a bicycle; passive agents included, since the controller
+  observes them too) get fresh white Gaussian noise, restored right after, so
+  the physics never sees it (the wheeled car, on a free joint, gets none).
+  Velocities: every agent's observed reference-point velocity gets noise
+  ``dv`` (N, 2) through the controller's observation hook and
+  :meth:`mjcbf.vehicles.base.Vehicle.with_velocity_noise`, so it reaches
+  every vehicle (a bicycle's speed and heading follow ``v + dv``).
 * **Control delay**: the command computed at step ``t`` is applied at step
   ``t + k``; the first ``k`` steps apply zero (the agents coast).
 * **Disturbance force**: each step, every controlled agent's root body gets a
@@ -39,8 +43,8 @@ import collections
 import mujoco
 import numpy as np
 
-from .spec import Scene
-from .tables.perturbation import Perturbation
+from ..spec import Scene
+from ..tables.perturbation import Perturbation
 
 
 def from_scene(scene: Scene) -> Perturbation:
@@ -50,18 +54,6 @@ def from_scene(scene: Scene) -> Perturbation:
 
 # ---------------------------------------------------------------------------
 # Where each perturbation acts in the compiled model.
-
-
-def _agent_bodies(model: mujoco.MjModel, n: int) -> list[np.ndarray]:
-    """Body ids of each agent (namescope ``agent<i>/``), list of N arrays."""
-    out: list[list[int]] = [[] for _ in range(n)]
-    for b in range(model.nbody):
-        name = model.body(b).name
-        if name.startswith("agent") and "/" in name:
-            head = name.split("/", 1)[0][5:]
-            if head.isdigit() and int(head) < n:
-                out[int(head)].append(b)
-    return [np.array(ids, dtype=np.int64) for ids in out]
 
 
 def _slide_dofs(model: mujoco.MjModel, bodies: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -77,24 +69,16 @@ def _slide_dofs(model: mujoco.MjModel, bodies: list[np.ndarray]) -> tuple[np.nda
 
 
 def scale_masses(world, scale: float) -> None:
-    """Multiply every agent body's mass and inertia by ``scale`` (once per world)."""
-    if scale == 1.0 or getattr(world, "_mass_scaled", False):
-        return
-    model = world.model
-    for ids in _agent_bodies(model, world.n):
-        model.body_mass[ids] *= scale
-        model.body_inertia[ids] *= scale
-    world._mass_scaled = True  # a world reused for a second run must not scale twice
-    # Derived constants (subtree masses, inverse weights) follow the new masses;
-    # a scratch MjData keeps the world's state untouched.
-    mujoco.mj_setConst(model, mujoco.MjData(model))
+    """Multiply every agent body's mass and inertia by ``scale`` (once per world;
+    :meth:`mjcbf.world.World.scale_agent_masses`)."""
+    world.scale_agent_masses(scale)
 
 
-class PerturbedController:
-    """Wraps any controller with observation noise, delay and disturbance forces.
+class Perturbed:
+    """Any controller with observation noise, delay and disturbance forces.
 
-    Callable as ``controller(model, data)`` like the controller it wraps, and
-    shares its ``stats``. Like :class:`~mjcbf.controllers.base.Controller`, a
+    Callable as ``controller(model, data)`` like the controller it wraps
+    (:attr:`controller`), and shares its ``stats``. Like :class:`~mjcbf.controllers.base.Controller`, a
     second call at the same ``data.time`` rewrites the last command without
     recomputing (and without drawing new noise).
 
@@ -106,11 +90,11 @@ class PerturbedController:
     """
 
     def __init__(self, inner, world, perturbation: Perturbation, seed: int):
-        self.inner = inner
+        self.controller = inner
         self.world = world
         self.p = perturbation
         self.rng = np.random.default_rng([int(seed), 0x9E57])
-        bodies = _agent_bodies(world.model, world.n)
+        bodies = world.agent_bodies()
         self._qpos, self._qvel = _slide_dofs(world.model, bodies)
         # The body carrying each controlled agent's (first) collision geom takes
         # the disturbance force: it is the body that moves.
@@ -121,20 +105,26 @@ class PerturbedController:
         self._last_time: float | None = None
         self._applied: np.ndarray | None = None
         self._force: np.ndarray | None = None
+        self._dv: np.ndarray | None = None
+        if perturbation.velocity_noise > 0:
+            inner.observation_filters.append(self._noisy_velocities)
 
     @property
     def stats(self):
-        return self.inner.stats
+        return self.controller.stats
 
-    @property
-    def name(self) -> str:
-        return getattr(self.inner, "name", "controller")
-
-    def __getattr__(self, item: str):
-        # Anything else (e.g. a method's own counters) comes from the inner controller.
-        if item == "inner":
-            raise AttributeError(item)
-        return getattr(self.inner, item)
+    def _noisy_velocities(self, states, P, V):
+        """Observation filter: this step's velocity noise, through each vehicle."""
+        if self._dv is None:
+            return states, P, V
+        P, V = P.copy(), V.copy()
+        out = []
+        for g, X in zip(self.world.groups, states):
+            X = g.vehicle.with_velocity_noise(X, self._dv[g.index])
+            p, v, _, _ = g.vehicle.point_dynamics(X)
+            P[g.index], V[g.index] = p, v
+            out.append(X)
+        return out, P, V
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self._applied is not None and data.time == self._last_time:
@@ -143,23 +133,21 @@ class PerturbedController:
                 data.xfrc_applied[self._push, :2] = self._force
             return
         p = self.p
-        noisy = (p.position_noise > 0 or p.velocity_noise > 0) and len(self._qpos)
+        inner = self.controller
+        n = self.world.n
+        noisy = p.position_noise > 0 and len(self._qpos)
+        dq = self.rng.normal(0.0, p.position_noise, len(self._qpos)) if noisy else None
+        self._dv = self.rng.normal(0.0, p.velocity_noise, (n, 2)) \
+            if p.velocity_noise > 0 else None
         if noisy:
             true_qpos = data.qpos[self._qpos].copy()
-            true_qvel = data.qvel[self._qvel].copy()
-            dq = self.rng.normal(0.0, p.position_noise, len(self._qpos)) \
-                if p.position_noise > 0 else 0.0
-            dv = self.rng.normal(0.0, p.velocity_noise, len(self._qvel)) \
-                if p.velocity_noise > 0 else 0.0
             data.qpos[self._qpos] = true_qpos + dq
-            data.qvel[self._qvel] = true_qvel + dv
             try:
-                self.inner(model, data)
+                inner(model, data)
             finally:
                 data.qpos[self._qpos] = true_qpos
-                data.qvel[self._qvel] = true_qvel
         else:
-            self.inner(model, data)
+            inner(model, data)
         command = data.ctrl.copy()
         if p.delay_steps > 0:
             self._queue.append(command)
@@ -188,8 +176,8 @@ def apply(scene: Scene, world, controller):
     scale_masses(world, p.mass_scale)
     if p.position_noise or p.velocity_noise or p.delay_steps or p.disturbance_force:
         seed = scene.seed if p.seed is None else p.seed
-        return PerturbedController(controller, world, p, seed)
+        return Perturbed(controller, world, p, seed)
     return controller
 
 
-__all__ = ["Perturbation", "PerturbedController", "apply", "from_scene", "scale_masses"]
+__all__ = ["Perturbation", "Perturbed", "apply", "from_scene", "scale_masses"]

@@ -1,0 +1,155 @@
+"""The simulation loop: one run of a scene.
+
+Each step reads one snapshot of every agent's state; the controller computes
+all commands from it and writes all of ``ctrl`` (simultaneous update),
+``mj_step`` integrates, the :class:`~mjcbf.sim.contacts.ContactMonitor` reads
+MuJoCo's contacts, and the recorder and the optional ``on_step`` hook (the
+video) take the same snapshot. Perturbations (:mod:`.perturbation`) and
+deadlock handling (:mod:`.deadlock`) act through the controller's explicit
+observation and reference hooks (:class:`mjcbf.controllers.base.Controller`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import mujoco
+import numpy as np
+
+from ..controllers import Controller, make_controller
+from ..spec import Scene
+from ..tables.record import RECORD_DTYPES
+from ..world import World
+from . import deadlock, perturbation
+from .contacts import ContactMonitor
+from .metrics import RunRecord, compute_metrics
+from .recorder import Recorder
+
+
+@dataclass
+class RunResult:
+    """What :func:`run` returns.
+
+    Attributes:
+        metrics: The ``metrics.json`` document.
+        trajectory: The ``trajectory.npz`` arrays.
+        world: The world that ran (for rendering).
+        controller: The method's controller (its ``stats``).
+        monitor: The contact monitor (its ``report``).
+    """
+
+    metrics: dict[str, Any]
+    trajectory: dict[str, np.ndarray]
+    world: World
+    controller: Controller
+    monitor: ContactMonitor
+
+
+_UNSTABLE = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                              mujoco.mjtWarning.mjWARN_BADQVEL)]
+
+StepHook = Callable[[World, mujoco.MjData, int], None]
+
+
+def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
+        on_step: StepHook | None = None, world: World | None = None) -> RunResult:
+    """Simulate a scene.
+
+    Args:
+        scene: The scene (see :func:`mjcbf.scenefile.load_scene`); its
+            ``[record]`` table sets what is recorded.
+        use_callback: Install the controller with ``mujoco.set_mjcb_control``
+            and let ``mj_step`` call it (the result is identical).
+        progress: Show a progress bar (only on a terminal).
+        on_step: Called after every step as ``on_step(world, data, step)``.
+        world: A world built from ``scene`` already (else one is built).
+
+    Returns:
+        A :class:`RunResult`. Ctrl-C ends the run early with outcome
+        ``interrupted`` (the result is still complete up to that step).
+    """
+    world = world if world is not None else World(scene)
+    model, data = world.model, world.data
+    controller = make_controller(scene.method, world)
+    deadlock.install(controller, scene)  # [deadlock]: rotates u_ref of stalled agents
+    # [perturbation]: scales agent masses; noise, delay and forces around the controller.
+    acting = perturbation.apply(scene, world, controller)
+    rec = scene.table("record")
+    monitor = ContactMonitor(model, world.agent_geoms, world.obstacle_geoms,
+                             clearance_every=rec.clearance_every)  # type: ignore[attr-defined]
+    recorder = Recorder(world, rec.every, RECORD_DTYPES[rec.dtype])  # type: ignore[attr-defined]
+    _, P, V = world.read(data)
+    recorder.record(data, P, V, monitor.in_contact, force=True)
+    episode_time = None
+    steps = scene.steps
+    bar = _progress(steps, progress, f"{scene.name} [{scene.method}]")
+    path_length = np.zeros(world.n)
+    diverged = interrupted = False
+    t_wall = time.perf_counter()
+    step = 0
+    sim_time = float(data.time)
+    if use_callback:
+        mujoco.set_mjcb_control(acting)
+    try:
+        for step in range(1, steps + 1):
+            if not use_callback:
+                acting(model, data)
+            mujoco.mj_step(model, data)
+            if any(data.warning[w].number > 0 for w in _UNSTABLE):
+                # MuJoCo found the simulation unstable and reset the state
+                # (time included): stop before that reset state is read.
+                diverged = True
+                sim_time += model.opt.timestep
+                break
+            sim_time = float(data.time)
+            monitor.update(data)
+            P_prev = P
+            _, P, V = world.read(data)
+            path_length += np.linalg.norm(P - P_prev, axis=1)
+            at_goal = world.at_goal(P)
+            done = bool(np.all(at_goal[world.controlled])) if len(world.controlled) else False
+            last = step == steps or (done and scene.stop_at_goal) or \
+                controller.stats.infeasible_stop
+            recorder.record(data, P, V, monitor.in_contact, force=last)
+            if on_step is not None:
+                on_step(world, data, step)
+            if bar is not None:
+                bar.update(1)
+            if not np.all(np.isfinite(P)):
+                diverged = True
+                break
+            if done and episode_time is None:
+                episode_time = float(data.time)
+                if scene.stop_at_goal:
+                    break
+            if controller.stats.infeasible_stop:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if use_callback:
+            mujoco.set_mjcb_control(None)
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t_wall
+    if interrupted and recorder.t[-1] != sim_time:
+        recorder.record(data, *world.read(data)[1:], monitor.in_contact, force=True)
+    traj = recorder.arrays()
+    record = RunRecord(scene, world, controller, monitor, traj, episode_time, step,
+                       sim_time, wall, path_length, diverged=diverged,
+                       interrupted=interrupted)
+    return RunResult(compute_metrics(record), traj, world, controller, monitor)
+
+
+def _progress(total: int, enabled: bool, desc: str):
+    if not enabled:
+        return None
+    import sys
+
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", leave=False)

@@ -1,0 +1,46 @@
+"""``[provenance]``: where a saved scene came from (written into a run's
+``scene.json`` by :func:`mjcbf.write_run`; it does not change the simulation).
+
+Keys: ``mjcbf`` (version), ``git_commit``, ``python``, ``platform`` (strings)
+and ``packages`` (a table of package name -> version string).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from ..fields import Fields
+from .base import Table
+
+
+@dataclass(frozen=True)
+class Provenance(Table):
+    """Versions recorded with a run (all optional strings)."""
+
+    mjcbf: str | None = None
+    git_commit: str | None = None
+    python: str | None = None
+    platform: str | None = None
+    packages: Mapping[str, str | None] = field(default_factory=dict)
+
+    @classmethod
+    def from_fields(cls, f: Fields) -> "Provenance":
+        def text(key: str) -> str | None:
+            return None if f.raw(key) is None else f.string(key)
+
+        values = {k: text(k) for k in ("mjcbf", "git_commit", "python", "platform")}
+        packages = f.raw("packages", {})
+        if not isinstance(packages, Mapping) or not all(
+                isinstance(k, str) and (v is None or isinstance(v, str))
+                for k, v in packages.items()):
+            raise f.error("packages", "must be a table of package name = version string")
+        f.finish()
+        return cls(packages=dict(packages), **values)
+
+    def to_document(self) -> dict[str, Any]:
+        doc = {k: v for k, v in (("mjcbf", self.mjcbf), ("git_commit", self.git_commit),
+                                  ("python", self.python), ("platform", self.platform))
+               if v is not None}
+        doc["packages"] = dict(self.packages)
+        return doc

@@ -1,0 +1,694 @@
+"""Every number the docs quote from a ``results/`` file, as data, checked against that file.
+
+:data:`FIGURES` lists, for each quoted figure: the doc file, the exact text
+snippet around it (``{}`` marks each quoted value), the results file it comes
+from and how to find each value there (a markdown-table cell, a regular
+expression, or a small computation over a table). Whitespace in a snippet
+matches any whitespace (the docs may be re-wrapped); a snippet must occur
+exactly once in its doc.
+
+Usage::
+
+    python scripts/doc_figures.py --check    # exit 1 and list every mismatch
+    python scripts/doc_figures.py --write    # rewrite the quoted values from the results files
+    python scripts/doc_figures.py --list     # every covered figure and its value
+
+Numbers the docs quote from one-off measurements (no results file), parameter
+values and definitions are not listed; ``results/README.md`` says which
+commands regenerate the results files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+ROOT = Path(__file__).resolve().parents[1]
+TOKEN = re.compile(r"-?\d+(?:\.\d+)?(?:e[+-]?\d+)?|[A-Za-z]+")
+"""A number or a word inside a cell ("0 (0)" -> "0", "0"; "0.2 m / none" -> "0.2", "m", "none")."""
+
+
+# ---------------------------------------------------------------------------
+# Reading results files.
+
+
+class Results:
+    """One results file: its text and its markdown tables (each with the last heading above it)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.text = path.read_text()
+        self.tables: list[tuple[str, list[str], list[list[str]]]] = []
+        heading, lines = "", self.text.splitlines()
+        i = 0
+        while i < len(lines):
+            line = lines[i]
+            if line.startswith("#"):
+                heading = line
+            if (line.startswith("|") and i + 1 < len(lines)
+                    and re.match(r"^\|\s*:?-{3}", lines[i + 1])):
+                header = _cells(line)
+                rows, i = [], i + 2
+                while i < len(lines) and lines[i].startswith("|"):
+                    rows.append(_cells(lines[i]))
+                    i += 1
+                self.tables.append((heading, header, rows))
+                continue
+            i += 1
+
+    def rows(self, section: str | None = None, has: tuple[str, ...] = ()) -> list[dict[str, str]]:
+        """Rows (column -> cell) of every table under a heading containing
+        ``section`` whose header has the columns ``has``."""
+        out = []
+        for heading, header, rows in self.tables:
+            if section is not None and section not in heading:
+                continue
+            if not all(c in header for c in has):
+                continue
+            out += [dict(zip(header, r)) for r in rows]
+        return out
+
+    def cell(self, col: str, where: dict[str, str], section: str | None = None) -> str:
+        """The one cell in column ``col`` of the row whose cells equal ``where``."""
+        hits = [r[col] for r in self.rows(section, (col, *where))
+                if all(_plain(r.get(k, "")) == v for k, v in where.items())]
+        if len(hits) != 1:
+            raise LookupError(f"{len(hits)} rows with {where} and a column {col!r}"
+                              + (f" under a heading with {section!r}" if section else ""))
+        return hits[0]
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
+def _plain(cell: str) -> str:
+    return cell.replace("**", "").replace("`", "").strip()
+
+
+# ---------------------------------------------------------------------------
+# Locators: how one quoted value is found in a results file.
+
+
+def fmt_value(value: str, fmt: str | None) -> str:
+    """``value`` formatted: None (as written), ``rN`` (rounded to N decimals,
+    no trailing zeros), ``sN`` (N significant digits), or a format spec (``.2f``)."""
+    if fmt is None:
+        return value
+    x = float(value)
+    if fmt[0] == "r":
+        return f"{round(x, int(fmt[1:])):g}"
+    if fmt[0] == "s":
+        digits = int(fmt[1:]) - 1 - math.floor(math.log10(abs(x))) if x else 0
+        y = round(x, digits)
+        return f"{y:.{max(digits, 0)}f}"
+    return format(x, fmt)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A markdown-table cell: column ``col`` of the row matching ``where``;
+    ``piece`` = (separator, index) splits the cell, ``part`` takes the n-th
+    number or word of it, ``fmt`` formats it (see :func:`fmt_value`)."""
+
+    col: str
+    where: dict
+    section: str | None = None
+    piece: tuple[str, int] | None = None
+    part: int | None = None
+    fmt: str | None = None
+    src: str | None = None
+
+    def find(self, res: Results) -> str:
+        value = res.cell(self.col, self.where, self.section)
+        if self.piece is not None:
+            value = value.split(self.piece[0])[self.piece[1]].strip()
+        if self.part is not None:
+            value = TOKEN.findall(value)[self.part]
+        return fmt_value(_plain(value), self.fmt)
+
+    def describe(self) -> str:
+        where = ", ".join(f"{k}={v}" for k, v in self.where.items())
+        return (f"table{f' under {self.section!r}' if self.section else ''}: row {where}, "
+                f"column {self.col!r}" + (f", piece {self.piece}" if self.piece else "")
+                + (f", token {self.part}" if self.part is not None else "")
+                + (f", format {self.fmt}" if self.fmt else ""))
+
+
+@dataclass(frozen=True)
+class Match:
+    """Group ``group`` of the first match of regular expression ``pattern``."""
+
+    pattern: str
+    group: int = 1
+    fmt: str | None = None
+    src: str | None = None
+
+    def find(self, res: Results) -> str:
+        m = re.search(self.pattern, res.text)
+        if m is None:
+            raise LookupError(f"no match of {self.pattern!r}")
+        return fmt_value(m.group(self.group), self.fmt)
+
+    def describe(self) -> str:
+        return f"regex {self.pattern!r} group {self.group}" + (f", format {self.fmt}" if self.fmt else "")
+
+
+@dataclass(frozen=True)
+class Calc:
+    """A value computed from the file (counts, ranges, ratios); ``how`` says what."""
+
+    fn: Callable[[Results], str]
+    how: str
+    src: str | None = None
+
+    def find(self, res: Results) -> str:
+        return str(self.fn(res))
+
+    def describe(self) -> str:
+        return f"computed: {self.how}"
+
+
+@dataclass(frozen=True)
+class Figure:
+    doc: str
+    text: str
+    source: str
+    values: tuple = field(default_factory=tuple)
+
+    def pattern(self) -> re.Pattern:
+        parts = self.text.split("{}")
+        if len(parts) != len(self.values) + 1:
+            raise ValueError(f"{len(parts) - 1} values in the snippet, {len(self.values)} locators")
+        if not parts[-1].strip():
+            raise ValueError("a snippet must not end with a value")
+        lit = [r"\s+".join(re.escape(w) for w in re.split(r"\s+", p)) for p in parts]
+        return re.compile(r"(\S+?)".join(lit))
+
+
+# ---------------------------------------------------------------------------
+# Helpers that keep the table below short.
+
+
+def T(setting: str, n: int, method: str, col: str, part: int | None = 0, fmt=None) -> Cell:
+    """A cell of results/table.md (Table II, extended)."""
+    label = {"cbfvo": "cbfvo (Ours)", "vo": "vo (VO)", "rvo": "rvo (RVO)", "hvo": "hvo (hVO)",
+             "ovvo": "ovvo (OVVO)"}.get(method, method)
+    return Cell(col, {"N": str(n), "method": label}, section=f"Setting `{setting}`", part=part,
+                fmt=fmt, src="results/table.md")
+
+
+def table_values(res: Results, setting: str, method: str, col: str, ns=(2, 4, 8, 12)) -> list[float]:
+    return [float(TOKEN.findall(T(setting, n, method, col).find(res))[0]) for n in ns]
+
+
+def same(values) -> str:
+    """The common value of ``values``, or a mismatch marker naming them all."""
+    values = list(values)
+    return values[0] if len(set(values)) == 1 else "differs:" + ",".join(values)
+
+
+def t_range(setting: str, method: str, col: str) -> Calc:
+    def fn(r):
+        v = table_values(r, setting, method, col)
+        return f"{min(v):g}–{max(v):g}"
+    return Calc(fn, f"min–max over N of {method} {col!r} ({setting})", src="results/table.md")
+
+
+def all_n(setting: str, method: str, col: str, fmt=None, ns=(2, 4, 8, 12)) -> Calc:
+    return Calc(lambda r: same(T(setting, n, method, col, fmt=fmt).find(r) for n in ns),
+                f"{method} {col!r} ({setting}), equal at N = {ns}", src="results/table.md")
+
+
+def jerk_ratio(setting: str, ns, lo_fmt, hi_fmt, inverse: bool) -> Calc:
+    def fn(r):
+        col = "jerk² (m²/s⁶)"
+        ours = table_values(r, setting, "cbfvo", col, ns)
+        ratios = [(o / b if not inverse else b / o) for m in ("vo", "rvo")
+                  for o, b in zip(ours, table_values(r, setting, m, col, ns))]
+        return f"{lo_fmt(min(ratios))}–{hi_fmt(max(ratios))}"
+    return Calc(fn, f"range of CBF-VO's jerk² {'/' if not inverse else 'into'} VO's and RVO's "
+                    f"({setting}, N = {ns})", src="results/table.md")
+
+
+def guarantee(kind: str, sign: str, what: str) -> Calc:
+    """Counts over a table of results/guarantee_line.md: rows with h_c(0) of ``sign``."""
+    section = "passive agent" if kind == "passive" else "static disc"
+
+    def fn(r):
+        rows = r.rows(section, ("h_c(0) [m]",))
+        if sign == "+":
+            rows = [x for x in rows if float(x["h_c(0) [m]"]) >= 0]
+        elif sign == "-":
+            rows = [x for x in rows if float(x["h_c(0) [m]"]) < 0]
+        contact = [x for x in rows if int(x["contacts"]) > 0]
+        free = len(rows) - len(contact)
+        return {"rows": len(rows), "contact": len(contact), "free": free,
+                "all_free": len(rows) if not contact else f"not-all:{free}"}[what]
+    return Calc(fn, f"{what} among rows of the {section} table with h_c(0) {sign or 'any'}")
+
+
+def soak_explained(word: str) -> Calc:
+    return Calc(lambda r: sum(word in x["explanation"] for x in r.rows(has=("explanation",))),
+                f"contacts whose explanation mentions {word!r}")
+
+
+def scene(name: str, method: str, col: str, part=None, fmt=None) -> Cell:
+    return Cell(col, {"scene": name, "method": method}, part=part, fmt=fmt)
+
+
+def rob(level_section: str, method: str, scene_: str, level: str, piece: int, part=None) -> Cell:
+    return Cell(level, {"method": method, "scene": scene_}, section=f"### {level_section}",
+                piece=(" / ", piece), part=part)
+
+
+def rob_sum(pert: str, method: str, piece: int) -> Cell:
+    return Cell(f"{method}: zero contacts up to / first contact at", {"perturbation": pert},
+                section="Largest level", piece=(" / ", piece), part=0)
+
+
+def cars_row(vehicle: str, n: int) -> tuple:
+    w = {"vehicle": vehicle, "N": str(n)}
+    return (Cell("S.R.", w), Cell("contact events / run", w), Cell("episode time (s)", w),
+            Cell("min clearance (m), min / mean", w, part=0), Cell("QP failures (total)", w))
+
+
+def library_row(name: str) -> tuple:
+    return (scene(name, "cbfvo", "success"), scene(name, "cbfvo+deadlock", "success"),
+            scene(name, "cbfvo", "agent-agent contacts (runs)", part=0),
+            scene(name, "cbfvo", "agent-obstacle contacts (runs)", part=0),
+            scene(name, "rvo", "success"))
+
+
+def bench(n: int, col: str, part=0) -> Cell:
+    return Cell(col, {"N": str(n)}, part=part, src="results/bench.md")
+
+
+def scale(scene_: str, method: str, col: str, part=0, fmt=None) -> Cell:
+    return Cell(col, {"scene": scene_, "method": method}, part=part, fmt=fmt,
+                src="results/scale_runs.md")
+
+
+# ---------------------------------------------------------------------------
+# The figures. Each entry: doc, snippet ("{}" = a quoted value), results file,
+# one locator per value.
+
+TB, TO, B = "results/table.md", "results/table_ours.md", "docs/baselines.md"
+ST, SJ = "sim time (s)", "jerk² (m²/s⁶)"
+PT, PC = "paper sim time (s)", "paper collisions"
+CO, SR, QF, CU = "collisions", "S.R.", "QP fail", "compute (µs/agent-step)"
+S, G, SK, RB = "docs/safety.md", "results/guarantee_line.md", "results/soak.md", "results/robustness.md"
+V, O, SC, RD = "docs/vehicles.md", "docs/obstacles.md", "docs/scale.md", "docs/rendering.md"
+LV = ("position_noise", "velocity_noise", "delay_steps", "disturbance_force", "mass_scale")
+QUIET = "Re-measured on a quiet machine"
+RR = "results/README.md"
+
+
+def _pct(setting: str, fn) -> Calc:
+    def calc(r):
+        v = [abs(float(TOKEN.findall(x["Δ time"])[0])) for x in r.rows(has=("Δ time",))
+             if x["setting"].startswith(setting)]
+        return fn(v)
+    return Calc(calc, f"|Δ time| of the {setting} rows", src=TO)
+
+
+def _soak(row: str, col: str, part=None, fmt=None) -> Cell:
+    return Cell(col, {"runs": row}, part=part, fmt=fmt)
+
+
+def _coop(col, part=None, fmt=None):
+    return _soak("cooperative (no passive agents)", col, part, fmt)
+
+
+def _pas(col, part=None, fmt=None):
+    return _soak("with passive agents", col, part, fmt)
+
+
+_SOAK_ROW = "| {} | {} | {} | {} ({}) | {} ({}) | {} / {} | {} / {} | {} |"
+
+
+def _soak_row(f) -> tuple:
+    return (f("count"), Match(r"\*\*Crashes: (\d+)\*\*"), f("contacts (runs)", 0),
+            f("contacts (runs)", 1), f("QP failures (runs)", 0), f("QP failures (runs)", 1),
+            f("relaxed / brake fallback steps", 0), f("relaxed / brake fallback steps", 1),
+            f("worst min clearance agents / discs [m]", 0),
+            f("worst min clearance agents / discs [m]", 1),
+            f("min h_c [m] (runs < 0)", 0, ".3f"))
+
+
+def _rob_row(label: str, levels: str, pert: str) -> Figure:
+    return Figure(S, f"| {label} | {levels} | {{}} / {{}} | {{}} / {{}} | {{}} / {{}} |", RB,
+                  tuple(rob_sum(pert, m, k) for m in ("cbfvo", "orca", "rvo") for k in (0, 1)))
+
+
+FIGURES: list[Figure] = [
+    # README.md
+    Figure("README.md", "the controller is {}x faster on circle12 than the numpy version",
+           "results/bench.md",
+           (Match(r"comparison with `c747675`[\s\S]*?Median speed-up: ([\d.]+)x wall"),)),
+    # docs/baselines.md
+    Figure(B, "position error\"; its VO/RVO times at N = 2 ({}–{} s) match", TB,
+           (Calc(lambda r: f"{min(float(T('code', 2, m, PT).find(r)) for m in ('vo', 'rvo')):.1f}",
+                 "min paper sim time of VO, RVO at N = 2", src=TB),
+            Calc(lambda r: f"{max(float(T('code', 2, m, PT).find(r)) for m in ('vo', 'rvo')):.1f}",
+                 "max paper sim time of VO, RVO at N = 2", src=TB))),
+    Figure(B, "# {} runs, 10 seeds; {} s from scratch on 2 cores", TB,
+           (Match(r"\n(\d+) runs \("), Match(r"wall time of this call (\d+) s"))),
+    Figure(B, "ran all {} runs from scratch in **{} s wall**", TB,
+           (Match(r"\n(\d+) runs \("), Match(r"wall time of this call (\d+) s"))),
+    Figure(B, "**CBF-VO**: S.R. {} and {} MuJoCo contacts in every row of both settings ({} runs).",
+           TB, (Calc(lambda r: same(x[SR] for x in r.rows(has=(SR,)) if x["method"] == "cbfvo (Ours)"),
+                     "S.R. of every cbfvo row"),
+                Calc(lambda r: same(fmt_value(TOKEN.findall(x[CO])[0], "r1") for x in r.rows(has=(CO,))
+                                    if x["method"] == "cbfvo (Ours)"), "collisions of every cbfvo row"),
+                Calc(lambda r: sum(int(x["runs"]) for x in r.rows(has=("runs",))
+                                   if x["method"] == "cbfvo (Ours)"), "runs of the cbfvo rows"))),
+    Figure(B, "Episode times, `code`: {} / {} / {} / {} s for N = 2 / 4 / 8 / 12 "
+              "(paper {} / {} / {} / {}: {}–{} % faster); `paper`: {} / {} / {} / {} s "
+              "(N = 12 is {} % slower,", TB,
+           tuple(T("code", n, "cbfvo", ST) for n in (2, 4, 8, 12))
+           + tuple(T("code", n, "cbfvo", PT) for n in (2, 4, 8, 12))
+           + (_pct("code", lambda v: f"{min(v):g}"), _pct("code", lambda v: f"{max(v):g}"))
+           + tuple(T("paper", n, "cbfvo", ST) for n in (2, 4, 8)) + (T("paper", 12, "cbfvo", ST, None),)
+           + (Cell("Δ time", {"setting": "paper (dt 0.01 s, α_vo 10)", "N": "12"}, part=0,
+                   fmt="r0", src=TO),)),
+    Figure(B, "(`code`: {} / {} / {} / {} s vs {} / {} / {} / {}), but far more collisions: "
+              "{} / {} / {} / {} contact onsets per run (paper {} / {} / {} / {});", TB,
+           tuple(T("code", n, "vo", c) for c in (ST, PT) for n in (2, 4, 8, 12))
+           + tuple(T("code", n, "vo", CO, fmt="r1") for n in (2, 4, 8, 12))
+           + tuple(T("code", n, "vo", PC, fmt=f) for n, f in zip((2, 4, 8, 12), ("r1", "r1", ".1f", ".1f")))),
+    Figure(B, "At `paper` it is worse ({} / {} / {} onsets).", TB,
+           tuple(T("paper", n, "vo", CO, fmt="r0") for n in (4, 8, 12))),
+    Figure(B, "(paper: {} at N = 12). Times agree at N = 2, 4 ({} / {} s vs {} / {}) and are "
+              "slower at N = 8, 12 ({} / {} s vs {} / {}, about {} %).", TB,
+           (T("code", 12, "rvo", PC, fmt="r1"),)
+           + tuple(T("code", n, "rvo", c) for ns in ((2, 4), (8, 12)) for c in (ST, PT) for n in ns)
+           + (Calc(lambda r: fmt_value(str(100 * (sum(float(T("code", n, "rvo", ST).find(r))
+                                                      / float(T("code", n, "rvo", PT).find(r))
+                                                      for n in (8, 12)) / 2 - 1)), "r0"),
+                   "mean RVO time / paper time - 1 at N = 8, 12, %"),)),
+    Figure(B, "at `code` it stops on an infeasible QP at t = {} s (the second step)", TB,
+           (all_n("code", "hvo", ST),)),
+    Figure(B, "N = 2 S.R. {} ({} s vs {}), N = 4 S.R. {} (paper {}), N = 8, 12 S.R. {}, "
+              "stopped at {} / {} s (paper {} / {} s;", TB,
+           (T("paper", 2, "hvo", SR, None), T("paper", 2, "hvo", ST), T("paper", 2, "hvo", PT),
+            T("paper", 4, "hvo", SR, None), T("paper", 4, "hvo", "paper S.R.", None),
+            all_n("paper", "hvo", SR, ns=(8, 12)), T("paper", 8, "hvo", ST), T("paper", 12, "hvo", ST),
+            T("paper", 8, "hvo", PT), T("paper", 12, "hvo", PT))),
+    Figure(B, "N = 2 agrees (S.R. {}, {} s vs {}); N = 4 S.R. {} but slower ({} s vs {}); "
+              "N = 8, 12 S.R. {} like or worse than the paper ({} / {})", TB,
+           (T("code", 2, "ovvo", SR, None), T("code", 2, "ovvo", ST), T("code", 2, "ovvo", PT),
+            T("code", 4, "ovvo", SR, None), T("code", 4, "ovvo", ST, None),
+            T("code", 4, "ovvo", PT, None), all_n("code", "ovvo", SR, ns=(8, 12)),
+            T("code", 8, "ovvo", "paper S.R.", None), T("code", 12, "ovvo", "paper S.R.", None))),
+    Figure(B, "(all {} runs; smallest surface gaps {} m at N = 8 and {} m at N = 12, {} contacts) "
+              "where the paper's fail by collisions ({} / {}).", TB,
+           (Calc(lambda r: sum(int(T("code", n, "ovvo", "deadlocks").find(r)) for n in (8, 12)),
+                 "deadlocks of OVVO at N = 8, 12"),
+            T("code", 8, "ovvo", "min clearance (m)", fmt="r1"),
+            T("code", 12, "ovvo", "min clearance (m)", fmt="r1"),
+            all_n("code", "ovvo", CO, fmt="r1", ns=(8, 12)),
+            T("code", 8, "ovvo", PC, fmt="r1"), T("code", 12, "ovvo", PC, fmt="r1"))),
+    Figure(B, "S.R. {} / {} / {} / {} and **{} contacts** in every row; at N = 2 all {} runs "
+              "deadlock head-on (the two agents brake and hold {} m apart). {} / {} / {} / {} "
+              "failed exact QPs over 10 runs (CBF-VO: {} / {} / {} / {}):", TB,
+           tuple(T("code", n, "cbf", SR, None) for n in (2, 4, 8, 12))
+           + (all_n("code", "cbf", CO, fmt="r1"), T("code", 2, "cbf", "deadlocks"),
+              T("code", 2, "cbf", "min clearance (m)", fmt=".2f"))
+           + tuple(T("code", n, m, QF) for m in ("cbf", "cbfvo") for n in (2, 4, 8, 12))),
+    Figure(B, "**ORCA** (peer): N = 2 S.R. {} in {} s", TB,
+           (T("code", 2, "orca", SR, None), T("code", 2, "orca", ST))),
+    Figure(B, "**Computation**: CBF-VO {} µs per agent-step", TB, (t_range("code", "cbfvo", CU),)),
+    Figure(B, "against {} (VO), {} (RVO), {} (OVVO): the QP", TB,
+           tuple(t_range("code", m, CU) for m in ("vo", "rvo", "ovvo"))),
+    Figure(B, "ORCA (C++) {} µs.", TB, (t_range("code", "orca", CU),)),
+    Figure(B, "| `code` (dt 0.05, alpha_vo 100) | {} / {} / {} / {} | {} / {} / {} / {} | "
+              "{} / {} / {} / {} |", TB,
+           tuple(T("code", n, "cbfvo", SJ, fmt="r0") for n in (2, 4, 8, 12))
+           + tuple(T("code", n, "vo", SJ, fmt=f) for n, f in zip((2, 4, 8, 12), ("r1", "r0", "r0", "r0")))
+           + tuple(T("code", n, "rvo", SJ, fmt="r1") for n in (2, 4, 8, 12))),
+    Figure(B, "| `paper` (dt 0.01, alpha_vo 10) | {} / {} / {} / {} | {} / {} / {} / {} | "
+              "{} / {} / {} / {} |", TB,
+           tuple(T("paper", n, m, SJ, fmt="r2") for m in ("cbfvo", "vo", "rvo") for n in (2, 4, 8, 12))),
+    Figure(B, "(CBF-VO has {}x the squared jerk of VO and RVO at every N:", TB,
+           (jerk_ratio("code", (2, 4, 8, 12), math.floor, math.ceil, False),)),
+    Figure(B, "**supported in the paper's setting at N = 2, 4, 8** ({}x less than VO and RVO:", TB,
+           (jerk_ratio("paper", (2, 4, 8), lambda x: fmt_value(str(x), "s2"),
+                       lambda x: fmt_value(str(x), "s2"), True),)),
+    Figure(B, "**but not at N = 12** ({} vs {} / {}, where CBF-VO also needs {} s on average).", TB,
+           tuple(T("paper", 12, m, SJ, fmt="r2") for m in ("cbfvo", "vo", "rvo"))
+           + (T("paper", 12, "cbfvo", ST),)),
+    # docs/safety.md
+    Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
+    Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,
+           (guarantee("passive", "+", "free"), guarantee("passive", "+", "rows"))),
+    Figure(S, "(3 m/s from 6 m: {} QP failures, min clearance {} m)", G,
+           (Cell("QP failures", {"speed w [m/s]": "3", "start distance [m]": "6"}),
+            Cell("min clearance [m]", {"speed w [m/s]": "3", "start distance [m]": "6"}, fmt=".2f"))),
+    Figure(S, "**`h_c(0) < 0`: contact in {} of {} cases.** The exception is 2 m/s from 3 m "
+              "(`h_c(0)` = {} m, just inside the line)", G,
+           (guarantee("passive", "-", "contact"), guarantee("passive", "-", "rows"),
+            Cell("h_c(0) [m]", {"speed w [m/s]": "2", "start distance [m]": "3"}))),
+    Figure(S, "margin and the agent ends {} m clear. Deeper inside, e.g. 2.5 m/s from 3 m "
+              "(`h_c(0)` = {} m)", G,
+           (Cell("min clearance [m]", {"speed w [m/s]": "2", "start distance [m]": "3"}, fmt=".2f"),
+            Cell("h_c(0) [m]", {"speed w [m/s]": "2.5", "start distance [m]": "3"}))),
+    Figure(S, "All {} cases with `h_c(0) > 0` had no contact. Of the {} with `h_c(0) < 0`, {} had "
+              "a contact; the fourth, at {} m,", G,
+           (guarantee("disc", "+", "all_free"), guarantee("disc", "-", "rows"),
+            guarantee("disc", "-", "contact"),
+            Calc(lambda r: same(x["h_c(0) [m]"] for x in r.rows("static disc", ("h_c(0) [m]",))
+                                if float(x["h_c(0) [m]"]) < 0 and x["contacts"] == "0"),
+                 "h_c(0) of the disc rows with h_c(0) < 0 and no contact"))),
+    Figure(S, "(2-core machine, {} s, commit {}):", SK,
+           (Match(r"wall time (\d+) s"), Match(r"Code: commit (\w+)"))),
+    Figure(S, _SOAK_ROW.replace("{}", "cooperative (no passive agents)", 1), SK, _soak_row(_coop)),
+    Figure(S, _SOAK_ROW.replace("{}", "with passive agents", 1), SK, _soak_row(_pas)),
+    Figure(S, "All {} contacts of the passive runs are between two passive agents ({}) or a "
+              "passive agent and a static disc ({}):", SK,
+           (_pas("contacts (runs)", 0), soak_explained("two passive agents"),
+            soak_explained("static disc"))),
+    Figure(S, "no CBF-VO agent was touched in {} runs.", SK, (_soak("all", "count"),)),
+    Figure(S, "failed at least once in {} of the {} cooperative runs (the relaxed fallback "
+              "answered all {} failures), and `min_h_c` went below zero in {} of them, down to {} m,",
+           SK, (_coop("QP failures (runs)", 1), _coop("count"),
+                _coop("relaxed / brake fallback steps", 0), _coop("min h_c [m] (runs < 0)", 1),
+                _coop("min h_c [m] (runs < 0)", 0, ".3f"))),
+    Figure(S, "(`results/robustness.md`; {} runs in {} sweeps, {} s on the 2-core machine,", RB,
+           (Match(r"wall time \d+ s, (\d+) runs"), Match(r"; (\w+) sweeps"),
+            Match(r"wall time (\d+) s, \d+ runs"))),
+    _rob_row("position noise [m]", "0.05, 0.1, 0.2", LV[0]),
+    _rob_row("velocity noise [m/s]", "0.1, 0.2, 0.5", LV[1]),
+    _rob_row("delay [steps of 0.05 s]", "2, 4, 8", LV[2]),
+    _rob_row("disturbance force [N]", "0.25, 0.5, 1", LV[3]),
+    _rob_row("mass scale [x]", "1.3, 2, 4", LV[4]),
+    Figure(S, "CBF-VO keeps zero contacts through {} m position noise, {} m/s velocity noise, a {} s "
+              "delay, {} N random forces", RB,
+           (rob_sum(LV[0], "cbfvo", 0), rob_sum(LV[1], "cbfvo", 0),
+            Calc(lambda r: fmt_value(str(0.05 * float(rob_sum(LV[2], "cbfvo", 0).find(r))), "r3"),
+                 "cbfvo's zero-contact delay (steps) x 0.05 s"),
+            rob_sum(LV[3], "cbfvo", 0))),
+    Figure(S, "and a {}x mass error.", RB, (rob_sum(LV[4], "cbfvo", 0),)),
+    Figure(S, "({} over the 10 unperturbed swap runs, {} at 0.2 m position noise)", RB,
+           (rob(LV[0], "cbfvo", "circle12", "0", 3), rob(LV[0], "cbfvo", "circle12", "0.2", 3))),
+    Figure(S, "(swap: {} of 10 at 0.2 m position noise, {} of 10 at an 8-step delay)", RB,
+           (rob(LV[0], "cbfvo", "circle12", "0.2", 2, 0), rob(LV[2], "cbfvo", "circle12", "8", 2, 0))),
+    Figure(S, "noise ({} contacts in {} of 10 random-scene runs; {} on the swap)", RB,
+           (rob(LV[1], "cbfvo", "random20", "0.5", 0, 0), rob(LV[1], "cbfvo", "random20", "0.5", 0, 1),
+            Calc(lambda r: (lambda c: "none" if c == "0" else c)(
+                rob(LV[1], "cbfvo", "circle12", "0.5", 0, 0).find(r)), "cbfvo circle12 contacts"))),
+    Figure(S, "8-step (0.4 s) delay ({} contacts in {} of 10 swap runs).", RB,
+           (rob(LV[2], "cbfvo", "circle12", "8", 0, 0), rob(LV[2], "cbfvo", "circle12", "8", 0, 1))),
+    Figure(S, "noise and delay did, from {} m, {} m/s and {} steps.", RB,
+           tuple(rob_sum(p, "orca", 1) for p in LV[:3])),
+    Figure(S, "except mass (first at {}x).", RB, (rob_sum(LV[4], "rvo", 1),)),
+    # docs/vehicles.md
+    *[Figure(V, f"| {v} | {n} | {{}} | {{}} | {{}} | {{}} | {{}} |", "results/table_cars.md",
+             cars_row(v, n)) for v in ("bicycle", "ackermann") for n in (2, 4, 8)],
+    Figure(V, "cars' exact QP failed {} times over the 10 runs, every failure answered by the "
+              "relaxed QP and {} by braking,", "results/table_cars.md",
+           (Cell("QP failures (total)", {"vehicle": "ackermann", "N": "8"}),
+            Calc(lambda r: (lambda c: "none" if c == "0" else c)(
+                r.cell("brake fallbacks", {"vehicle": "ackermann", "N": "8"})), "brake fallbacks"))),
+    # docs/obstacles.md
+    Figure(O, "(2-core machine, {} s for the {} runs;", "results/scenes.md",
+           (Match(r"Total wall time (\d+) s"),
+            Calc(lambda r: len(r.rows(has=("scene", "method"))) * int(
+                re.search(r"(\d+) seeds per cell", r.text).group(1)), "rows x seeds per cell"))),
+    Figure(O, "| doorway | {} | **{}** | {} / {} | {} | {} (all with a deadlock spell) |",
+           "results/scenes.md", library_row("doorway") + (scene("doorway", "orca", "success"),)),
+    *[Figure(O, f"| {k} | {{}} | {{}} | {{}} / {{}} | {{}} | {{}} |", "results/scenes.md",
+             library_row(k) + (scene(k, "orca", "success"),))
+      for k in ("pillars", "crossing4", "passive_cross")],
+    *[Figure(O, f"| {label} | {{}} | {{}} | {{}} / {{}} | {{}} ({{}} / {{}} contacts) | {{}} |",
+             "results/scenes.md",
+             library_row(k) + (scene(k, "rvo", "agent-agent contacts (runs)", 0),
+                               scene(k, "rvo", "agent-obstacle contacts (runs)", 0),
+                               scene(k, "orca", "success")))
+      for k, label in (("corridor", "corridor"), ("overtake", "overtake"),
+                       ("doorway_narrow", "doorway_narrow (extra stress case)"))],
+    Figure(O, "(doorway: {} without it, {} with it, the slowest run arriving at {} s)",
+           "results/scenes.md",
+           (scene("doorway", "cbfvo", "success"), scene("doorway", "cbfvo+deadlock", "success"),
+            scene("doorway", "cbfvo+deadlock", "episode time [s] mean (max)", 1))),
+    Figure(O, "finds the opening only slowly ({} within its 60 s)", "results/scenes.md",
+           (scene("doorway_narrow", "cbfvo+deadlock", "success"),)),
+    Figure(O, "(hence its {} m obstacle clearance in the doorway)", "results/scenes.md",
+           (scene("doorway", "rvo", "min clearance agent / obstacle [m]", 1, "r2"),)),
+    Figure(O, "keep the full inflation margin (min obstacle clearance {} m).", "results/scenes.md",
+           (scene("doorway", "cbfvo", "min clearance agent / obstacle [m]", 1, ".2f"),)),
+    # docs/scale.md
+    Figure(SC, "four groups crossing a square (~{} min)", "results/scale_runs.md",
+           (scale("crossing1000", "cbfvo", "wall time"),)),
+    Figure(SC, "the jam to clear ({} of 1000 arrived at 300 s)", "results/scale_runs.md",
+           (Cell("at goal", {"t [s]": "300.0"}),)),
+    Figure(SC, "sets 900 s (all arrive at {} s; `results/scale_runs.md`)", "results/scale_runs.md",
+           (scale("crossing1000", "cbfvo", "episode / simulated time [s]", None),)),
+    Figure(SC, "answer about {} % of circle12's agent-steps and {}-{} % of the crossings'",
+           "results/bench.md",
+           (bench(12, "closed form"),
+            Calc(lambda r: min(int(TOKEN.findall(x["closed form"])[0]) for x in r.rows(has=("N",))
+                               if x["N"] != "12"), "min closed-form share, N > 12"),
+            Calc(lambda r: max(int(TOKEN.findall(x["closed form"])[0]) for x in r.rows(has=("N",))
+                               if x["N"] != "12"), "max closed-form share, N > 12"))),
+    Figure(SC, "(median of 3 runs) | {} us/agent-step mean (runs {} / {} / {}; CPU {}) |",
+           "results/bench.md",
+           (bench(12, "ctrl mean [us/agent-step]", None),
+            *[bench(12, "ctrl mean, each run", k) for k in range(3)],
+            bench(12, "ctrl CPU mean", None))),
+    Figure(SC, "| {} us (whole {} s episode, at {}: {}) | <= 150 |", "results/bench.md",
+           (bench(1000, "ctrl mean [us/agent-step]", None),
+            scale("crossing1000", "cbfvo", "episode / simulated time [s]", fmt="r0"),
+            Match(r"commit (\w+), the compiled-rows", src="results/scale_runs.md"),
+            scale("crossing1000", "cbfvo", "controller [us/agent-step] mean (p95)"))),
+    Figure(SC, "| growth N = 100 -> 1000 (bench) | {}x |", "results/bench.md",
+           (Match(r"N = 1000: ([\d.]+)x wall"),)),
+    Figure(SC, "N = 100 / 1000 (bench) | {} / {} | reported |", "results/bench.md",
+           (bench(100, "CBF-VO / ORCA", None), bench(1000, "CBF-VO / ORCA", None))),
+    *[Figure(SC, f"| {k}: success, MuJoCo contacts (ORCA) | {{}} s, {{}} (ORCA: {{}} s, {{}}) |",
+             "results/scale_runs.md",
+             (scale(k, "cbfvo", "episode / simulated time [s]", None), scale(k, "cbfvo", "collisions"),
+              scale(k, "orca", "episode / simulated time [s]", None), scale(k, "orca", "collisions")))
+      for k in ("circle100", "crossing1000")],
+    Figure(SC, "| crossing1000 full run peak RSS | {} MB |", "results/scale_runs.md",
+           (scale("crossing1000", "cbfvo", "peak RSS"),)),
+    # results/README.md (wall times the results files record)
+    Figure(RR, "`python scripts/reproduce_table.py --force --quiet` | {} s ({} runs from scratch) |",
+           TB, (Match(r"wall time of this call (\d+) s"), Match(r"\n(\d+) runs \("))),
+    Figure(RR, "--workers 2` | {} s (44 s when", "results/table_cars.md",
+           (Match(r"\((\d+) s wall on a shared"),)),
+    Figure(RR, "--out results/scenes.md` | {} s |", "results/scenes.md",
+           (Match(r"Total wall time (\d+) s"),)),
+    Figure(RR, "`python scripts/soak.py` | {} s |", SK, (Match(r"wall time (\d+) s"),)),
+    Figure(RR, "ORCA and RVO, {} runs |", RB, (Match(r"wall time \d+ s, (\d+) runs"),)),
+    Figure(RR, "circle12,random20` | {} s ({} + {} + {} + {} s) |", RB,
+           (Match(r"wall time (\d+) s, \d+ runs"), Match(r"\(CBF-VO, (\d+) s, at"),
+            Match(r"\(its ORCA rows; (\d+) s with CBF-VO"), Match(r"\(RVO circle12, (\d+) s\)"),
+            Match(r"\(RVO random20, (\d+) s\)"))),
+    Figure(RR, "circle100 {} s (ORCA {} s); crossing1000 {} min {} s (ORCA {} s); 300 s cut {} min {} s |",
+           "results/scale_runs.md",
+           (scale("circle100", "cbfvo", "wall time", 0), scale("circle100", "orca", "wall time", 0),
+            scale("crossing1000", "cbfvo", "wall time", 0), scale("crossing1000", "cbfvo", "wall time", 2),
+            scale("crossing1000", "orca", "wall time", 0),
+            scale("crossing1000, duration 300 s", "cbfvo", "wall time", 0),
+            scale("crossing1000, duration 300 s", "cbfvo", "wall time", 2))),
+    Figure(RR, "30 s episode: {} s process wall on the quiet machine ({} s rendering) |",
+           "results/render_timing.md",
+           (Cell("process wall [s]", {"run": "30 s episode, 640x480, 30 fps"}, section=QUIET),
+            Cell("rendering [s]", {"run": "30 s episode, 640x480, 30 fps"}, section=QUIET))),
+    # docs/rendering.md
+    Figure(RD, "{} frames for the {} s circle12 episode, {} for a 30 s one.",
+           "results/render_timing.md",
+           (Match(r"\| default episode \(stops at goal, [\d.]+ s\) \| (\d+) \|"),
+            Match(r"\| default episode \(stops at goal, ([\d.]+) s\) \|"),
+            Cell("frames", {"run": "30 s episode, 640x480, 30 fps"}, section=QUIET))),
+    Figure(RD, "on the quiet machine, {} s of rendering for the {} frames of a 30 s episode",
+           "results/render_timing.md",
+           (Cell("rendering [s]", {"run": "30 s episode, 640x480, 30 fps"}, section=QUIET),
+            Cell("frames", {"run": "30 s episode, 640x480, 30 fps"}, section=QUIET))),
+    Figure(RD, "makes each frame {}-{}x slower on a CPU renderer.", "results/render_timing.md",
+           (Match(r"made a bare frame (\d+)-(\d+)x slower", 1),
+            Match(r"made a bare frame (\d+)-(\d+)x slower", 2))),
+]
+
+
+# ---------------------------------------------------------------------------
+# Check and write.
+
+
+def expected(fig: Figure, cache: dict) -> list[str]:
+    out = []
+    for loc in fig.values:
+        src = loc.src or fig.source
+        if src not in cache:
+            cache[src] = Results(ROOT / src)
+        out.append(loc.find(cache[src]))
+    return out
+
+
+def run(mode: str, figures=None, root: Path = ROOT) -> list[str]:
+    """Check (or ``write``, or ``list``) every figure; returns the problems, one line each."""
+    figures = FIGURES if figures is None else figures
+    problems, cache, docs = [], {}, {}
+    for fig in figures:
+        text = docs.setdefault(fig.doc, (root / fig.doc).read_text())
+        where = f"{fig.doc}: {' '.join(fig.text.split())[:90]!r}"
+        try:
+            want = expected(fig, cache)
+        except (LookupError, OSError, ValueError, IndexError) as exc:
+            problems.append(f"{where}: results file {fig.source}: {exc}")
+            continue
+        try:
+            hits = list(fig.pattern().finditer(text))
+        except ValueError as exc:
+            problems.append(f"{where}: {exc}")
+            continue
+        if len(hits) != 1:
+            problems.append(f"{where}: snippet found {len(hits)} times in the doc (need 1)")
+            continue
+        got = list(hits[0].groups())
+        if mode == "list":
+            for value, loc in zip(want, fig.values):
+                print(f"{fig.doc}: {value} <- {loc.src or fig.source}: {loc.describe()}")
+        if got == want:
+            continue
+        bad = [f"{g!r} (results: {w!r})" for g, w in zip(got, want) if g != w]
+        problems.append(f"{where}: quotes {', '.join(bad)}")
+        if mode == "write":
+            m = hits[0]
+            for k in range(len(got), 0, -1):
+                text = text[:m.start(k)] + want[k - 1] + text[m.end(k):]
+            docs[fig.doc] = text
+    if mode == "write":
+        for doc, text in docs.items():
+            if (root / doc).read_text() != text:
+                (root / doc).write_text(text)
+    return problems
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    g = ap.add_mutually_exclusive_group(required=True)
+    g.add_argument("--check", action="store_true", help="exit 1 listing every mismatch")
+    g.add_argument("--write", action="store_true", help="rewrite the docs' quoted values")
+    g.add_argument("--list", action="store_true", help="print every covered figure")
+    args = ap.parse_args(argv)
+    mode = "write" if args.write else "list" if args.list else "check"
+    problems = run(mode)
+    for p in problems:
+        print(("fixed: " if mode == "write" and "quotes" in p else "") + p)
+    n = sum(len(f.values) for f in FIGURES)
+    print(f"{len(FIGURES)} snippets, {n} quoted values, {len(problems)} "
+          f"{'fixed or unfixable' if mode == 'write' else 'mismatches'}", file=sys.stderr)
+    if mode == "write":
+        return int(any("quotes" not in p for p in problems))
+    return int(bool(problems))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

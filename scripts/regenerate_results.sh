@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# Regenerate every file in results/, in order, with the commands results/README.md lists.
+#
+#   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
+#   bash scripts/regenerate_results.sh table soak # only these steps
+#
+# Steps: table fig3 cars scenes soak guarantee robustness bench scale render.
+# "scale" and "render" only measure: results/scale_runs.md and
+# results/render_timing.md are written by hand from what they print (their
+# logs go to $LOGS). At the end, scripts/doc_figures.py --check lists every
+# number in README.md and docs/ that no longer matches its results file
+# (python scripts/doc_figures.py --write rewrites them).
+#
+# Needs the package installed with its extras for the baselines
+# (pip install -e ".[test,peers]"), MUJOCO_GL=egl (set here), and a clone
+# (run from anywhere; it changes to the repository root).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
+LOGS="${LOGS:-runs/regenerate-logs}"
+mkdir -p "$LOGS"
+STEPS=("$@")
+[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee robustness bench scale render)
+
+step() {  # step NAME: announce it, with the time
+    echo "=== $(date -u +%H:%M:%S) $1" >&2
+}
+
+for s in "${STEPS[@]}"; do
+    case "$s" in
+    table)  # results/table.md, table.csv, table_ours.md (~5 min from scratch)
+        step "$s"
+        python scripts/reproduce_table.py --force --quiet ;;
+    fig3)   # results/fig3.png, from the runs the table step cached in runs/sweep/
+        step "$s"
+        dirs=""
+        for n in 02 04 08 12; do for m in cbfvo vo rvo hvo ovvo cbf orca; do
+            dirs="$dirs runs/sweep/code/$m/n$n-s000"; done; done
+        # shellcheck disable=SC2086
+        mjcbf plot $dirs --cols 7 --out results/fig3.png --overwrite ;;
+    cars)   # results/table_cars.md (~1 min)
+        step "$s"
+        python scripts/reproduce_cars.py --seeds 10 --workers 2 ;;
+    scenes) # results/scenes.md (~3 min)
+        step "$s"
+        python scripts/scenes_table.py --seeds 10 --jobs 2 --out results/scenes.md ;;
+    soak)   # results/soak.md (~1 min)
+        step "$s"
+        python scripts/soak.py ;;
+    guarantee)  # results/guarantee_line.md
+        step "$s"
+        python scripts/guarantee_line.py ;;
+    robustness) # results/robustness.md, .json, .png: the 960 runs of the published file
+                # in one sweep (~20 min)
+        step "$s"
+        python scripts/robustness.py --rvo-seeds 10 --rvo-levels 0,1,2,3 \
+            --rvo-scenes circle12,random20 ;;
+    bench)  # results/bench.md (without the same-process comparisons with older
+            # revisions: bench.py's --reference option is gone; see results/README.md)
+        step "$s"
+        python scripts/bench.py ;;
+    scale)  # measurements for results/scale_runs.md (~20 min; edit the file by hand)
+        step "$s"
+        for args in "scenes/circle100.toml --out runs/circle100" \
+                    "scenes/circle100.toml --method orca --out runs/circle100_orca" \
+                    "scenes/crossing1000.toml --out runs/crossing1000" \
+                    "scenes/crossing1000.toml --method orca --out runs/crossing1000_orca" \
+                    "scenes/crossing1000.toml --set duration=300 --out runs/crossing1000_300"; do
+            # shellcheck disable=SC2086
+            /usr/bin/time -v mjcbf run $args 2>&1 | tee -a "$LOGS/scale_runs.log"
+        done
+        python scripts/arrivals.py runs/crossing1000 --inside 28.75 | tee -a "$LOGS/scale_runs.log" ;;
+    render) # measurements for results/render_timing.md (~1 min; edit the file by hand)
+        step "$s"
+        tmp="$(mktemp -d)"
+        /usr/bin/time -v mjcbf run scenes/circle12.toml --video "$tmp/out30.mp4" --overwrite \
+            --set stop_at_goal=false --set duration=30 --out "$tmp/r30" 2>&1 \
+            | tee -a "$LOGS/render_timing.log"
+        mjcbf run scenes/circle12.toml --video "$tmp/out.mp4" --overwrite --out "$tmp/r12v" \
+            | tee -a "$LOGS/render_timing.log"
+        rm -rf "$tmp" ;;
+    *)
+        echo "regenerate_results.sh: unknown step '$s' (steps: table fig3 cars scenes soak" \
+             "guarantee robustness bench scale render)" >&2
+        exit 2 ;;
+    esac
+done
+
+step "doc figures"
+python scripts/doc_figures.py --check || {
+    echo "regenerate_results.sh: the docs quote numbers that changed;" \
+         "python scripts/doc_figures.py --write updates them" >&2
+    exit 1
+}
