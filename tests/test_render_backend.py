@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import mjcbf
 from mjcbf.cli import main
 from mjcbf.errors import RenderError
 from mjcbf.viz.render import Mp4Sink, VideoOptions, ffmpeg_path

@@ -111,8 +111,8 @@ class OrcaController(Controller):
             sim.add_obstacle(obstacle_polygon(o, config.obstacle_sides))
         if world.scene.obstacles:
             sim.process_obstacles()
-        self.v_pref = np.array([q.v_pref for q in world.params])
-        self.u_max = np.array([q.u_max for q in world.params])
+        self.v_pref = world.param_array("v_pref").copy()
+        self.u_max = world.param_array("u_max").copy()
         require_point_mass(world, "orca")
 
     def preferred(self, P: np.ndarray) -> np.ndarray:

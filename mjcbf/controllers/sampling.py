@@ -222,17 +222,17 @@ class SamplingController(Controller):
         self.salt = zlib.crc32(penalty.encode())
         obstacles = world.scene.obstacles
         self.obs_pos = np.array([o.position for o in obstacles], dtype=float).reshape(-1, 2)
-        infl = np.array([1.0 + q.inflation for q in world.params])
+        infl = 1.0 + world.param_array("inflation")
         base_infl = world.params[0].inflation if world.n else 0.0
         obs_r = np.array([o.bounding_radius for o in obstacles], dtype=float)
         self.R = np.concatenate([world.radius * infl, obs_r * (1.0 + base_infl)])
         self.M = world.n + len(obstacles)
         # Who reciprocates (RVO): controlled agents only.
         self.reciprocal_obj = np.concatenate([~world.passive, np.zeros(len(obstacles), bool)])
-        self.u_max = np.array([q.u_max for q in world.params])
-        self.v_max = np.array([q.v_max for q in world.params])
-        self.t_overlap = np.array([q.t_overlap for q in world.params])
-        self.sensing = np.array([q.sensing_radius for q in world.params])
+        self.u_max = world.param_array("u_max").copy()
+        self.v_max = world.param_array("v_max").copy()
+        self.t_overlap = world.param_array("t_overlap").copy()
+        self.sensing = world.param_array("sensing_radius").copy()
         require_point_mass(world, penalty)
 
     def step_rng(self, step: int) -> np.random.Generator:

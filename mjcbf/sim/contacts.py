@@ -81,8 +81,10 @@ class ContactMonitor:
         self.report = ContactReport()
         self._fromto = np.zeros(6)
 
-    def update(self, data: mujoco.MjData) -> None:
-        """Read this step's contacts (call after every ``mj_step``)."""
+    def update(self, data: mujoco.MjData, force_clearance: bool = False) -> None:
+        """Read the contacts MuJoCo found in ``data`` (call after every
+        ``mj_step``, whose contacts are those of the state it started from, and
+        once after ``mj_forward`` on the final state)."""
         ncon = data.ncon
         pairs: set[tuple[int, int]] = set()
         self.in_contact[:] = False
@@ -111,7 +113,7 @@ class ContactMonitor:
             else:
                 self.report.obstacle_collisions += 1
         self._active = pairs
-        if self._count % self.clearance_every == 0:
+        if self._count % self.clearance_every == 0 or force_clearance:
             self._clearance(data)
         self._count += 1
 

@@ -134,6 +134,13 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t_wall
+    if not diverged:
+        # mj_step detects contacts of the state it starts from, so the monitor
+        # has seen every state but the final one: check that one too.
+        mujoco.mj_forward(model, data)
+        monitor.update(data, force_clearance=True)
+        if recorder.t and recorder.t[-1] == float(data.time):
+            recorder.contact[-1] = monitor.in_contact.copy()
     if interrupted and recorder.t[-1] != sim_time:
         recorder.record(data, *world.read(data)[1:], monitor.in_contact, force=True)
     traj = recorder.arrays()

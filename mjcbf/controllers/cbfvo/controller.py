@@ -107,7 +107,7 @@ class CbfVoController(Controller):
         self.stats.setup_seconds += qp.warm_up()
         n = world.n
         p = world.params
-        infl = np.array([1.0 + q.inflation for q in p])
+        infl = 1.0 + world.param_array("inflation")
         obstacles = world.scene.obstacles
         self.static = StaticRows(world)
         disc = self.static.as_disc
@@ -116,23 +116,23 @@ class CbfVoController(Controller):
         base_infl = p[0].inflation if n else 0.0
         self.R = np.concatenate([world.radius * infl, obs_r * (1.0 + base_infl)])
         # Guard distance per object: true radius + guard_fraction of its margin.
-        gf = np.array([q.guard_fraction for q in p])
+        gf = world.param_array("guard_fraction").copy()
         true_r = np.concatenate([world.radius, obs_r])
         self.R_guard = true_r + np.concatenate([gf, np.full(len(obs_r), gf.min(initial=0.5))]) \
             * (self.R - true_r)
         # c = 2 for controlled neighbours (reciprocal halves), 1 otherwise.
         self.guard_share = np.concatenate([np.where(world.passive, 1.0, 2.0),
                                            np.ones(len(obs_r))])
-        self.use_guard = np.array([q.discrete_guard for q in p])
+        self.use_guard = world.param_array("discrete_guard").copy()
         self.M = n + int(disc.sum())
-        self.alpha_vo = np.array([q.alpha_vo for q in p])
-        self.alpha_c = np.array([q.alpha_c for q in p])
-        self.k_u = np.array([q.k_u for q in p])
-        self.k_vo = np.array([q.k_vo for q in p])
-        self.u_max = np.array([q.u_max for q in p])
-        self.horizon = np.array([q.tcol_horizon for q in p])
-        self.slack_w = np.array([q.hard_slack_weight for q in p])
-        self.sensing = np.array([q.sensing_radius for q in p])
+        self.alpha_vo = world.param_array("alpha_vo").copy()
+        self.alpha_c = world.param_array("alpha_c").copy()
+        self.k_u = world.param_array("k_u").copy()
+        self.k_vo = world.param_array("k_vo").copy()
+        self.u_max = world.param_array("u_max").copy()
+        self.horizon = world.param_array("tcol_horizon").copy()
+        self.slack_w = world.param_array("hard_slack_weight").copy()
+        self.sensing = world.param_array("sensing_radius").copy()
         self.goal = world.goal
         self.neighbours = Neighbours(self.R, self.u_max, self.alpha_c, self.sensing,
                                      config.use_vo, config.use_brake)

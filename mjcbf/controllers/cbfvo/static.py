@@ -149,15 +149,14 @@ class StaticRows:
         self._shapes = [shapes[k] for k in self._k]
         self._agent_geom = np.array([int(g[0]) if len(g) else -1 for g in world.agent_geoms])
         self._r = world.radius.astype(float)
-        params = world.params
-        self._infl = np.array([q.inflation for q in params]) * self._r
-        self._u_max = np.array([q.u_max for q in params])
-        self._alpha_c = np.array([q.alpha_c for q in params])
-        self._sensing = np.array([q.sensing_radius for q in params])
-        self._k_vo = np.array([q.k_vo for q in params])
-        self._horizon = np.array([q.tcol_horizon for q in params])
-        self._alpha_vo = np.array([q.alpha_vo for q in params])
-        self._guard = np.array([q.discrete_guard for q in params])
+        self._infl = world.param_array("inflation").copy() * self._r
+        self._u_max = world.param_array("u_max").copy()
+        self._alpha_c = world.param_array("alpha_c").copy()
+        self._sensing = world.param_array("sensing_radius").copy()
+        self._k_vo = world.param_array("k_vo").copy()
+        self._horizon = world.param_array("tcol_horizon").copy()
+        self._alpha_vo = world.param_array("alpha_vo").copy()
+        self._guard = world.param_array("discrete_guard").copy()
         # A private MjData: the query must see each agent at the controller's
         # snapshot position (between mj_step calls the live data's geom_xpos
         # still holds the previous step's kinematics), and the controller must
