@@ -75,3 +75,21 @@ def test_contact_monitor_ignores_the_floor_and_goal_markers():
     res = run(scene)
     assert res.metrics["collisions"] == 0 and res.metrics["obstacle_collisions"] == 0
     assert res.world.data.ncon == 0
+
+
+def test_the_final_state_is_checked_for_contacts_too():
+    """mj_step finds the contacts of the state it starts from, so a contact
+    that begins in the last step is only seen by the final check."""
+    # Two passive discs closing at 2 m/s: centre distance 2.2 - 2 t, contact
+    # (distance < 1.0) first in the state at t = 0.65 s, the run's last.
+    scene = load_scene({
+        "name": "last", "duration": 0.65, "timestep": 0.05,
+        "agents": [{"position": [-1.1, 0.0], "goal": [-1.1, 0.0], "velocity": [1.0, 0.0],
+                    "passive": True},
+                   {"position": [1.1, 0.0], "goal": [1.1, 0.0], "velocity": [-1.0, 0.0],
+                    "passive": True}]})
+    res = run(scene)
+    assert res.metrics["collisions"] == 1
+    assert res.metrics["contact_events"][0][0] == pytest.approx(0.65)
+    assert res.trajectory["contact"][-1].all() and not res.trajectory["contact"][-2].any()
+    assert res.metrics["min_clearance"] < 0.0
