@@ -4,7 +4,7 @@
 #   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
-# Steps: table fig3 cars scenes soak guarantee robustness bench scale render.
+# Steps: table fig3 cars scenes soak guarantee robustness bench scale render frame.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
 # logs go to $LOGS). At the end, scripts/doc_figures.py --check lists every
@@ -20,7 +20,7 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
-[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee robustness bench scale render)
+[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee robustness bench scale render frame)
 
 step() {  # step NAME: announce it, with the time
     echo "=== $(date -u +%H:%M:%S) $1" >&2
@@ -28,6 +28,9 @@ step() {  # step NAME: announce it, with the time
 
 for s in "${STEPS[@]}"; do
     case "$s" in
+    frame)  # docs/circle12_frame.png, the README's frame at t = 8 s (~20 s)
+        step "$s"
+        python scripts/readme_frame.py ;;
     table)  # results/table.md, table.csv, table_ours.md (~5 min from scratch)
         step "$s"
         python scripts/reproduce_table.py --force --quiet ;;

@@ -98,10 +98,9 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                 acting(model, data)
             mujoco.mj_step(model, data)
             if any(data.warning[w].number > 0 for w in _UNSTABLE):
-                # MuJoCo found the simulation unstable and reset the state
-                # (time included): stop before that reset state is read.
+                # MuJoCo found the state at sim_time unstable and reset it (time
+                # included): stop before that reset state is read.
                 diverged = True
-                sim_time += model.opt.timestep
                 break
             sim_time = float(data.time)
             monitor.update(data)
