@@ -68,9 +68,13 @@ def test_every_shipped_scene_loads_and_simulates_three_steps(path):
 
 def test_the_library_is_the_scenes_directory():
     root = scene_library_dir()
-    assert root.resolve() == SHIPPED[0].parent.resolve()
+    # A source checkout reads scenes/ itself, an installed wheel its copy of it.
+    for path in SHIPPED:
+        rel = path.relative_to(SHIPPED[0].parent)
+        assert (root / rel).read_bytes() == path.read_bytes()
     names = [s.name for s in shipped_scenes()]
-    assert names == sorted(p.relative_to(root).with_suffix("").as_posix() for p in SHIPPED)
+    assert names == sorted(p.relative_to(SHIPPED[0].parent).with_suffix("").as_posix()
+                           for p in SHIPPED)
     assert find_scene("circle12") == root / "circle12.toml"
     for bad in ("no_such_scene", "", "../scenes/circle12", "/etc/passwd"):
         assert find_scene(bad) is None
