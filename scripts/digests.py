@@ -33,6 +33,13 @@ ROOT = Path(__file__).resolve().parents[1]
 TRUNCATE = {"circle100": 20.0, "crossing1000": 20.0}
 """Scenes simulated only for this long, in [s] (their full episodes take minutes)."""
 METHODS_ON = "circle8"
+PERTURBED = ["perturbation.velocity_noise=0.1", "perturbation.position_noise=0.05",
+             "perturbation.delay_steps=1", "perturbation.disturbance_force=0.3",
+             "perturbation.mass_scale=1.2", "duration=15"]
+OPTIONS = {"circle8+perturbation": ("circle8", PERTURBED),
+           "circle8+deadlock": ("circle8", ["deadlock.enabled=true", "duration=15"]),
+           "cars4+deadlock": ("cars4", ["deadlock.enabled=true", "duration=15"])}
+"""Cases with the optional wrappers (perturbations, deadlock handling) on."""
 TIMING_KEYS = {"wall_time_s", "controller_time_us", "controller_setup_s", "qp_time_us",
                "compute_us_per_agent_step", "versions", "provenance", "wall_time"}
 
@@ -50,19 +57,22 @@ def _digest_array(a: np.ndarray) -> str:
 
 
 def case(job: tuple[str, str | None]) -> tuple[str, dict[str, str]]:
-    """Run one case: ``(scene file, method or None)`` -> (case name, digests)."""
+    """Run one case: ``(scene file, method or option case)`` -> (case name, digests)."""
     import mjcbf
 
     path, method = job
     name = Path(path).stem
     overrides = [f"duration={TRUNCATE[name]}"] if name in TRUNCATE else []
+    if method in OPTIONS:
+        overrides, label, method = OPTIONS[method][1], method, None
     scene = mjcbf.load_scene(path, overrides=overrides, method=method)
     result = mjcbf.run(scene)
     out = {f"traj.{k}": _digest_array(np.asarray(v)) for k, v in result.trajectory.items()}
     for key, value in result.metrics.items():
         if key not in TIMING_KEYS:
             out[f"metrics.{key}"] = _digest_value(value)
-    label = f"{name}[{method}]" if method else name
+    if "label" not in locals():
+        label = f"{name}[{method}]" if method else name
     return label, out
 
 
@@ -80,7 +90,9 @@ def jobs() -> list[tuple[str, str | None]]:
     except ImportError:
         methods = [m for m in methods if m != "orca"]
     circle = str(ROOT / "scenes" / f"{METHODS_ON}.toml")
-    return [(s, None) for s in scenes] + [(circle, m) for m in methods]
+    options = [(str(ROOT / "scenes" / f"{scene}.toml"), label)
+               for label, (scene, _) in OPTIONS.items()]
+    return [(s, None) for s in scenes] + [(circle, m) for m in methods] + options
 
 
 def compare(new: dict, old: dict) -> int:
