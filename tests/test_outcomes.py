@@ -11,10 +11,10 @@ import mjcbf
 from mjcbf.cli import main
 from mjcbf.cli.run import summary
 
-BLOCKED = {  # the goal is occupied by a passive agent that never moves: a stall
-    "name": "blocked", "duration": 30.0,
-    "agents": [{"position": [-3.0, 0.0], "goal": [3.0, 0.0]},
-               {"position": [3.0, 0.0], "goal": [3.0, 0.0], "passive": True}]}
+BLOCKED = {  # a wall between the agent and its goal: it stops in front of it
+    "name": "wall", "duration": 30.0,
+    "agents": [{"position": [-2.0, 0.0], "goal": [2.0, 0.0]}],
+    "obstacles": [{"shape": "box", "position": [0.0, 0.0], "size": [0.2, 6.0]}]}
 
 
 def _outcome(scene, **kwargs):

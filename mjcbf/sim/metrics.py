@@ -14,6 +14,9 @@ timing, and these derived metrics:
 * ``path_length_ratio_max`` — the largest per-agent path length over its
   straight start-goal distance (the mean is ``path_length_ratio``), from the
   recorded positions (exact with ``[record] every = 1``).
+* ``stalled_agents``, ``stalled_at_end``, ``stall_time``, ``stall_events`` —
+  the progress-based stall detector (:mod:`mjcbf.sim.stall`): no net progress
+  toward the goal over a window, whatever the speed.
 * ``deadlock`` — some controlled agent was slower than ``DEADLOCK_SPEED``
   (0.05 m/s) for ``DEADLOCK_SECONDS`` (5 s) without a break while outside its
   goal tolerance; ``deadlock_agents`` counts such agents and
@@ -45,6 +48,7 @@ from ..spec import Scene
 from ..world import World
 from .contacts import ContactMonitor
 from .provenance import provenance
+from .stall import stall_report
 
 OUTCOMES = ("success", "timeout", "deadlock", "infeasible", "diverged", "interrupted")
 """``success``: every controlled agent reached its goal; ``timeout``: the
@@ -130,6 +134,7 @@ def extra_metrics(scene, world, controller, trajectory: dict[str, np.ndarray]
     straight = np.maximum(np.linalg.norm(goal - start, axis=1), 1e-9)
     tol = np.array([world.params[i].goal_tolerance for i in ctrl_ids])
     mask, first = deadlocked(t, vel, pos, goal, tol)
+    stall = stall_report(t, pos, goal, tol, ctrl_ids)
     st = controller.stats
     total_us = float(np.sum(st.step_seconds)) * 1e6
     return {
@@ -140,6 +145,7 @@ def extra_metrics(scene, world, controller, trajectory: dict[str, np.ndarray]
         "deadlock_agents": int(mask.sum()),
         "deadlock_time": first,
         "compute_us_per_agent_step": total_us / st.agent_steps if st.agent_steps else 0.0,
+        **stall,
     }
 
 
@@ -197,7 +203,9 @@ def _agents(world: World, ids) -> str:
 
 def outcome(r: RunRecord, deadlock: bool, deadlock_time: float | None
             ) -> tuple[str, str]:
-    """``(outcome, reason)`` of a run (:data:`OUTCOMES`)."""
+    """``(outcome, reason)`` of a run (:data:`OUTCOMES`). A run that did not
+    reach every goal is a ``deadlock`` if the speed-based metric flagged one
+    (``deadlock``) or agents were stalled (no progress, :mod:`.stall`) at the end."""
     w = r.world
     st = r.controller.stats
     if r.interrupted:
@@ -219,8 +227,8 @@ def outcome(r: RunRecord, deadlock: bool, deadlock_time: float | None
     detail = (f"{len(away)} of {len(w.controlled)} agents not at their goal"
               + (f", farthest {_agents(w, [worst])} {dist[worst]:.2f} m away" if away else ""))
     if deadlock:
-        return "deadlock", (f"stalled agents from t = {deadlock_time:.2f} s; at "
-                            f"t = {r.sim_time:.2f} s {detail}")
+        since = "" if deadlock_time is None else f" from t = {deadlock_time:.2f} s"
+        return "deadlock", f"stalled agents{since}; at t = {r.sim_time:.2f} s {detail}"
     return "timeout", f"the duration ran out at t = {r.sim_time:.2f} s; {detail}"
 
 
@@ -270,7 +278,9 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
                      "python": provenance()["python"]},
     }
     m.update(extra_metrics(scene, world, r.controller, r.trajectory))
-    m["outcome"], m["outcome_reason"] = outcome(r, m["deadlock"], m["deadlock_time"])
+    stalled = m["deadlock"] or m["stalled_at_end"] > 0
+    first = min((x for x in (m["deadlock_time"], m["stall_time"]) if x is not None), default=None)
+    m["outcome"], m["outcome_reason"] = outcome(r, stalled, first)
     m["interrupted"] = r.interrupted
     m["provenance"] = provenance()
     m["agent_params"] = agent_params(world)
