@@ -16,9 +16,11 @@ from .params import Params
 from .spec import AgentSpec, ObstacleSpec, Scene
 from .scenefile import load_scene
 from .world import World, build_world
+from .byom import attach
+from .filter import SafetyFilter
 from .sim import RunResult, run, write_run
 from .version import __version__
 
 __all__ = ["MjcbfError", "ParameterError", "RenderError", "SceneError", "Params", "AgentSpec",
            "ObstacleSpec", "Scene", "load_scene", "World", "build_world", "RunResult", "run",
-           "write_run", "__version__"]
+           "write_run", "SafetyFilter", "attach", "__version__"]
