@@ -172,14 +172,16 @@ class SafetyFilter:
 
     # -- filtering --------------------------------------------------------------------
 
-    def filter(self, data: mujoco.MjData, nominal: np.ndarray
-               ) -> tuple[np.ndarray, FilterDiagnostics]:
+    def filter(self, data: mujoco.MjData, nominal: np.ndarray, *, diagnostics: bool = True
+               ) -> tuple[np.ndarray, FilterDiagnostics | None]:
         """Filtered commands (n_controlled, nu) for the snapshot ``data`` and
-        the nominal commands ``nominal`` (n_controlled, nu), and diagnostics.
+        the nominal commands ``nominal`` (n_controlled, nu), and diagnostics
+        (``None`` with ``diagnostics=False``, which saves their cost in a
+        training loop).
 
         Computes on every call (no caching by ``data.time``); ``data`` is only read.
         """
-        return self._run(data, nominal, None)
+        return self._run(data, nominal, None, diagnostics)
 
     def filter_arrays(self, positions: np.ndarray, velocities: np.ndarray,
                       nominal: np.ndarray) -> tuple[np.ndarray, FilterDiagnostics]:
@@ -220,7 +222,8 @@ class SafetyFilter:
             raise MjcbfError(f"{name}: must be finite")
         return U
 
-    def _run(self, data, nominal, given) -> tuple[np.ndarray, FilterDiagnostics]:
+    def _run(self, data, nominal, given, diagnostics: bool = True
+             ) -> tuple[np.ndarray, FilterDiagnostics | None]:
         nominal = self._check(nominal, "nominal")
         c = self.controller
         st = c.stats
@@ -244,8 +247,7 @@ class SafetyFilter:
         for cmd, rows, pos in zip(commands, self._ctrl_rows, self._order):
             if len(rows):
                 U[pos] = cmd
-        diag = self._diagnostics(U, nominal, before)
-        return U, diag
+        return U, (self._diagnostics(U, nominal, before) if diagnostics else None)
 
     # -- diagnostics ------------------------------------------------------------------
 

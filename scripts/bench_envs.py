@@ -97,9 +97,9 @@ def env_step_seconds(kind: str, steps: int) -> dict[str, float]:
     inner = filt.filter
     spent = [0.0]
 
-    def timed_filter(data, nominal):
+    def timed_filter(data, nominal, **kwargs):
         t = time.perf_counter()
-        out = inner(data, nominal)
+        out = inner(data, nominal, **kwargs)
         spent[0] += time.perf_counter() - t
         return out
 

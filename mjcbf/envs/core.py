@@ -271,9 +271,9 @@ class EnvCore:
                 nominal = a.copy()
                 nominal[parked] = self._park()[parked]
             if self.filter is not None:
-                U, diag = self.filter.filter(data, nominal)
+                U, _ = self.filter.filter(data, nominal, diagnostics=False)
                 self.filter.apply(data, U)
-                np.maximum(correction, np.asarray(diag.correction, dtype=float), out=correction)
+                np.maximum(correction, np.linalg.norm(U - nominal, axis=1), out=correction)
             else:
                 self._write(nominal)
             mujoco.mj_step2(model, data)

@@ -1,0 +1,1 @@
+"""A toy mjcbf plug-in package (see ``pyproject.toml``'s entry points)."""
