@@ -15,6 +15,10 @@ from typing import Any, Mapping
 from .errors import ParameterError
 
 
+QP_SOLVERS = ("piqp", "exact")
+"""Values of ``params.qp_solver``."""
+
+
 @dataclass(frozen=True)
 class Params:
     """Parameters of the CBF-VO controller and of the reference law.
@@ -59,6 +63,10 @@ class Params:
             :mod:`mjcbf.controllers.cbfvo`.
         discrete_guard: Add the guard row (``False`` gives the paper's QP
             exactly).
+        qp_solver: Who solves the exact QPs that no shortcut answers:
+            ``"piqp"`` (the default) or ``"exact"`` (:mod:`mjcbf.qp.exact`,
+            the compiled 2-D active-set solver with a KKT certificate on every
+            answer; it hands degenerate cases to PIQP). One value per scene.
     """
 
     alpha_vo: float = 100.0
@@ -84,14 +92,18 @@ class Params:
     sensing_radius: float = math.inf
     guard_fraction: float = 0.5
     discrete_guard: bool = True
+    qp_solver: str = "piqp"
 
     def __post_init__(self) -> None:
         if not isinstance(self.discrete_guard, bool):
             raise ParameterError(
                 f"params.discrete_guard: must be true or false, got {self.discrete_guard!r}")
+        if self.qp_solver not in QP_SOLVERS:
+            raise ParameterError(f"params.qp_solver: unknown solver {self.qp_solver!r} "
+                                 f"(valid: {', '.join(QP_SOLVERS)})")
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "discrete_guard":
+            if f.name in ("discrete_guard", "qp_solver"):
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(f"params.{f.name}: must be a number, got {value!r}")

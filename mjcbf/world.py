@@ -151,7 +151,9 @@ def resolve_params(scene: Scene) -> list[Params]:
 
 def _finite_or_str(value: Any) -> Any:
     """``value``, or ``str(value)`` for a non-finite float (JSON has no inf)."""
-    return value if math.isfinite(value) else str(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
 
 
 @dataclass

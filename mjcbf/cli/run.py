@@ -122,11 +122,12 @@ def summary(m: dict, out: Path | None = None) -> str:
         f" {_fmt(m['min_obstacle_clearance'])} to obstacles",
         f"  simulated        {m['sim_time']:.2f} s in {_n(m['steps'], 'step')}",
     ]
-    qp = m["qp_solves"] + m.get("closed_form_solves", 0) > 0
+    qp = m["qp_solves"] + m.get("closed_form_solves", 0) + m.get("exact_solves", 0) > 0
     if qp:
         lines += [
             f"  QP               {_n(m['qp_solves'], 'PIQP solve')},"
-            f" {m.get('closed_form_solves', 0)} answered exactly without PIQP;"
+            + (f" {_n(m['exact_solves'], 'exact-solver solve')}," if m.get("exact_solves") else "")
+            + f" {m.get('closed_form_solves', 0)} answered by a shortcut;"
             f" {m['qp_failures']} failed ({m['fallback_relaxed']} relaxed,"
             f" {m['fallback_brake']} braked); {_n(m['hard_row_violations'], 'hard-row violation')}",
             f"  safety           {safety_claim(m)}",

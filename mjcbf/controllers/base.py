@@ -29,7 +29,9 @@ class ControllerStats:
     Attributes:
         steps: Control steps computed.
         agent_steps: Sum over steps of the number of controlled agents.
-        qp_solves: QPs solved (the exact problem; fallbacks not included).
+        qp_solves: QPs solved by PIQP (the exact problem; fallbacks not included).
+        exact_solves: QPs solved by the compiled exact solver
+            (``params.qp_solver = "exact"``) with a KKT certificate.
         qp_failures: Exact QPs that PIQP did not report solved.
         fallback_relaxed: Failures answered by the relaxed QP.
         fallback_brake: Failures answered by maximum braking (relaxed QP
@@ -51,6 +53,7 @@ class ControllerStats:
     steps: int = 0
     agent_steps: int = 0
     qp_solves: int = 0
+    exact_solves: int = 0
     qp_failures: int = 0
     fallback_relaxed: int = 0
     fallback_brake: int = 0

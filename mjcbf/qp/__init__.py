@@ -16,9 +16,10 @@ from .solver import Solution, SolverPool
 def warm_up() -> float:
     """Compile (or load from numba's cache) every kernel of the package, so no
     control step pays for it; returns the time it took, in [s]."""
-    from . import pair_kernel, problem, rows, shortcuts
+    from . import exact, pair_kernel, problem, rows, shortcuts
 
     t0 = time.perf_counter()
+    exact.warm_up()
     pair_kernel.warm_up()
     rows.warm_up()
     shortcuts.warm_up()
@@ -33,7 +34,7 @@ def kernels_cached() -> bool:
     from pathlib import Path
 
     here = Path(__file__).resolve().parent
-    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem")]
+    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact")]
     stems.append((here.parent / "vehicles", "double_integrator"))
     root = os.environ.get("NUMBA_CACHE_DIR")
     for folder, stem in stems:

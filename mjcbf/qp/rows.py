@@ -59,6 +59,10 @@ class RowBlock:
             G2, h2, owner = G2[mask], h2[mask], owner[mask]
         return RowBlock(np.ascontiguousarray(G2), np.ascontiguousarray(h2), owner, k)
 
+    def offsets_array(self) -> np.ndarray:
+        """Row offsets (k + 1,) int64: agent ``n``'s rows are ``[off[n], off[n + 1])``."""
+        return np.asarray(self._offsets(), dtype=np.int64)
+
     def range(self, n: int) -> tuple[int, int]:
         """Row range ``[t0, t1)`` of agent ``n``."""
         off = self._offsets()

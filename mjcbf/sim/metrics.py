@@ -263,6 +263,7 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
         "min_obstacle_clearance": _finite(rep.min_obstacle_clearance),
         "qp_solves": st.qp_solves,
         "closed_form_solves": int(getattr(r.controller, "closed_form_solves", 0)),
+        "exact_solves": st.exact_solves,
         "qp_failures": st.qp_failures, "fallback_relaxed": st.fallback_relaxed,
         "fallback_brake": st.fallback_brake, "hard_row_violations": st.hard_row_violations,
         "infeasible_stop": st.infeasible_stop, "min_h_c": _finite(st.min_h_c),
@@ -272,7 +273,7 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
         "path_length_ratio": float(ratio.mean()) if ratio.size else None,
         "wall_time_s": r.wall,
         "contact_events": [[e.time, e.a, e.b] for e in rep.events[:1000]],
-        "params": {k: (v if math.isfinite(v) else str(v))
+        "params": {k: (str(v) if isinstance(v, float) and not math.isfinite(v) else v)
                    for k, v in scene.params.__dict__.items()},
         "versions": {"mujoco": mujoco.__version__,
                      "python": provenance()["python"]},

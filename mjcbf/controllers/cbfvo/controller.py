@@ -42,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import qp
-from ...qp import pair_kernel, shortcuts
+from ...errors import ParameterError
+from ...qp import exact, pair_kernel, shortcuts
 from ...qp.problem import agent_arrays
 from ...qp.rows import RowBlock, polygon_keep
 from ...world import World
@@ -69,7 +70,7 @@ class GroupStep:
         soft: VO rows with their slack weights. hard: Braking and guard rows.
         speed: Kept speed rows. inputs: Input-set rows.
         answer: Per agent (k,): 0 ``u_ref``, 1 slack-eliminated minimiser,
-            2 PIQP, 3 relaxed fallback, 4 braking fallback.
+            2 PIQP, 3 relaxed fallback, 4 braking fallback, 5 the exact solver.
     """
 
     index: np.ndarray
@@ -134,6 +135,10 @@ class CbfVoController(Controller):
         self.slack_w = world.param_array("hard_slack_weight").copy()
         self.sensing = world.param_array("sensing_radius").copy()
         self.goal = world.goal
+        solvers = {q.qp_solver for q in p}
+        if len(solvers) > 1:
+            raise ParameterError(f"params.qp_solver: one solver per scene, got {sorted(solvers)}")
+        self.exact = solvers == {"exact"}
         self.neighbours = Neighbours(self.R, self.u_max, self.alpha_c, self.sensing,
                                      config.use_vo, config.use_brake)
         self.closed_form_solves = 0
@@ -202,6 +207,8 @@ class CbfVoController(Controller):
         inputs = RowBlock.per_agent(c_(G_in), c_(h_in))
         static = self._static_rows(idx, p_i, v_i, a, B)
         U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static)
+        if self.exact and veh.nu == 2 and static is None and (answer < 0).any():
+            self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         for n in np.nonzero(answer < 0)[0].tolist():
             sr, ss = (static[0][n], static[1][n]) if static is not None else (None, None)
             U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
@@ -265,6 +272,33 @@ class CbfVoController(Controller):
         answer[bad] = -1
         return U, answer
 
+    def _exact(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):
+        """The compiled exact solver for every agent no shortcut answered
+        (``params.qp_solver = "exact"``): certified optima are applied
+        (``answer`` 5), certified infeasible QPs take the fallback, the rest
+        (degenerate; ``answer`` stays -1) go to PIQP."""
+        todo = answer < 0
+        k = len(idx)
+        if self.config.vo_hard:
+            soft_blocks = (_EMPTY2, _EMPTY, _EMPTY, np.zeros(k + 1, dtype=np.int64))
+            hard_list = [hard, soft, speed, inputs]
+        else:
+            soft_blocks = (soft.G, soft.h, soft.w, soft.offsets_array())
+            hard_list = [hard, speed, inputs]
+        status, U_e, _, _ = exact.solve_batch(
+            U_ref, np.ascontiguousarray(self.k_u[idx]), (soft_blocks[0],), (soft_blocks[1],),
+            (soft_blocks[2],), (soft_blocks[3],), tuple(b.G for b in hard_list),
+            tuple(b.h for b in hard_list), tuple(b.offsets_array() for b in hard_list), todo)
+        st = self.stats
+        for n in np.nonzero(todo)[0].tolist():
+            if status[n] == 0:
+                U[n], answer[n] = U_e[n], 5
+                st.exact_solves += 1
+            elif status[n] == 1:
+                st.exact_solves += 1
+                U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard,
+                                             soft, speed, inputs, None, None)
+
     def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss):
         """One agent's exact QP with PIQP; the fallback if it fails. ``sr``,
         ``ss``: its static hard ``(G, h)`` and soft ``(G, h, w)`` rows, or ``None``."""
@@ -290,6 +324,17 @@ class CbfVoController(Controller):
         st.solve_seconds.append(sol.seconds)
         if sol.ok:
             return sol.x[:veh.nu], 2
+        return self._fail(veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss)
+
+    def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss):
+        """An exact QP without a solution: count it, then the fallback."""
+        st = self.stats
+        nu = veh.nu
+        E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
+        gsr, hsr = (E2, E1) if sr is None else (np.ascontiguousarray(sr[0]),
+                                                np.ascontiguousarray(sr[1]))
+        gss, hss, wss = (E2, E1, E1) if ss is None else tuple(np.ascontiguousarray(a)
+                                                              for a in ss)
         st.qp_failures += 1
         if self.config.stop_on_infeasible:
             st.infeasible_stop = True
