@@ -9,17 +9,18 @@ the group, sorted by agent, so that one agent's rows are the slice
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 
 _EMPTY_W = np.zeros(0)
+_OWNERS: dict[tuple[int, int], np.ndarray] = {}
+"""Owner arrays of unmasked per-agent blocks, by (k, r) (never written to)."""
 
 
-@dataclass(frozen=True)
 class RowBlock:
-    """Rows ``G[t] u <= h[t]`` owned by agent ``owner[t]`` (sorted).
+    """Rows ``G[t] u <= h[t]`` owned by agent ``owner[t]`` (sorted); treat as
+    immutable (a plain slotted class: one is built per block and step).
 
     Attributes:
         G: (Q, nu). h: (Q,). owner: (Q,) int64, non-decreasing.
@@ -27,17 +28,21 @@ class RowBlock:
         k: Number of agents of the group.
     """
 
-    G: np.ndarray
-    h: np.ndarray
-    owner: np.ndarray
-    k: int
-    w: np.ndarray = field(default_factory=lambda: _EMPTY_W)
+    __slots__ = ("G", "h", "owner", "k", "w", "_off")
+
+    def __init__(self, G: np.ndarray, h: np.ndarray, owner: np.ndarray, k: int,
+                 w: np.ndarray = _EMPTY_W):
+        self.G = G
+        self.h = h
+        self.owner = owner
+        self.k = k
+        self.w = w
+        self._off: list[int] | None = None
 
     def _offsets(self) -> list[int]:
-        off = self.__dict__.get("_off")
+        off = self._off
         if off is None:  # computed on first use: most steps never need one agent's rows
-            off = np.searchsorted(self.owner, np.arange(self.k + 1)).tolist()
-            object.__setattr__(self, "_off", off)
+            off = self._off = np.searchsorted(self.owner, np.arange(self.k + 1)).tolist()
         return off
 
     def __len__(self) -> int:
@@ -49,15 +54,20 @@ class RowBlock:
 
     @staticmethod
     def per_agent(G: np.ndarray, h: np.ndarray, keep: np.ndarray | None = None) -> "RowBlock":
-        """A block from rows given per agent: ``G`` (k, r, nu), ``h`` (k, r),
-        ``keep`` (k, r) (rows to keep; all by default)."""
+        """A block from rows given per agent: ``G`` (k, r, nu), ``h`` (k, r)
+        (C-contiguous), ``keep`` (k, r) (rows to keep; all by default)."""
         k, r, nu = G.shape
-        owner = np.repeat(np.arange(k, dtype=np.int64), r)
-        G2, h2 = G.reshape(k * r, nu), h.reshape(k * r)
-        if keep is not None:
-            mask = keep.reshape(k * r)
-            G2, h2, owner = G2[mask], h2[mask], owner[mask]
-        return RowBlock(np.ascontiguousarray(G2), np.ascontiguousarray(h2), owner, k)
+        if keep is None:
+            owner = _OWNERS.get((k, r))
+            if owner is None:
+                owner = _OWNERS[(k, r)] = np.repeat(np.arange(k, dtype=np.int64), r)
+            block = RowBlock(G.reshape(k * r, nu), h.reshape(k * r), owner, k)
+            block._off = list(range(0, k * r + 1, r)) if r else [0] * (k + 1)
+            return block
+        G2, h2, owner, off = _compact(G, h, keep)
+        block = RowBlock(G2, h2, owner, k)
+        block._off = off.tolist()
+        return block
 
     def offsets_array(self) -> np.ndarray:
         """Row offsets (k + 1,) int64: agent ``n``'s rows are ``[off[n], off[n + 1])``."""
@@ -81,8 +91,9 @@ class RowBlock:
         return violation(self.owner, self.G, self.h, U, self.k)
 
     def violated(self, U: np.ndarray) -> np.ndarray:
-        """(k,) true where ``U[n]`` violates one of agent ``n``'s rows."""
-        return self.violation(U)[0] > 0.0
+        """(k,) true where ``U[n]`` violates one of agent ``n``'s rows
+        (``violation(U)[0] > 0``, in one compiled pass)."""
+        return violated(self.owner, self.G, self.h, U, self.k)
 
 
 @numba.njit(cache=True)
@@ -103,6 +114,50 @@ def violation(owner, G, h, U, k):
         if ab > hmax[n]:
             hmax[n] = ab
     return viol, hmax
+
+
+@numba.njit(cache=True)
+def violated(owner, G, h, U, k):
+    """:meth:`RowBlock.violated` on plain arrays (compiled): ``s > h`` exactly
+    where :func:`violation` reports ``s - h > 0``."""
+    out = np.zeros(k, dtype=np.bool_)
+    nu = U.shape[1]
+    for t in range(owner.shape[0]):
+        n = owner[t]
+        s = 0.0
+        for c in range(nu):
+            s += G[t, c] * U[n, c]
+        if s > h[t]:
+            out[n] = True
+    return out
+
+
+@numba.njit(cache=True)
+def _compact(G, h, keep):
+    """The kept rows of per-agent rows (k, r, nu), (k, r) as an owner-sorted
+    block ``(G (Q, nu), h (Q,), owner (Q,), offsets (k + 1,))``."""
+    k, r, nu = G.shape
+    Q = 0
+    for n in range(k):
+        for t in range(r):
+            if keep[n, t]:
+                Q += 1
+    G2 = np.empty((Q, nu))
+    h2 = np.empty(Q)
+    owner = np.empty(Q, dtype=np.int64)
+    off = np.empty(k + 1, dtype=np.int64)
+    q = 0
+    for n in range(k):
+        off[n] = q
+        for t in range(r):
+            if keep[n, t]:
+                for c in range(nu):
+                    G2[q, c] = G[n, t, c]
+                h2[q] = h[n, t]
+                owner[q] = n
+                q += 1
+    off[k] = q
+    return G2, h2, owner, off
 
 
 @numba.njit(cache=True)
@@ -130,4 +185,6 @@ def warm_up() -> None:
     X2 = np.zeros((1, 2))
     verts = np.array([[[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]])
     violation(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1)
-    polygon_keep(np.ones((1, 4, 2)), np.ones((1, 4)), verts, 1e-6)
+    violated(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1)
+    keep = polygon_keep(np.ones((1, 4, 2)), np.ones((1, 4)), verts, 1e-6)
+    _compact(np.ones((1, 4, 2)), np.ones((1, 4)), keep)

@@ -37,7 +37,7 @@ failure and the fallback are counted.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -60,8 +60,7 @@ _EMPTY = np.empty(0)
 _EMPTY2 = np.empty((0, 2))
 
 
-@dataclass(frozen=True)
-class GroupStep:
+class GroupStep(NamedTuple):
     """The rows and answers of one vehicle group at the last step (diagnostics).
 
     Attributes:
@@ -209,10 +208,15 @@ class CbfVoController(Controller):
         U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static)
         if self.exact and veh.nu == 2 and static is None and (answer < 0).any():
             self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
-        for n in np.nonzero(answer < 0)[0].tolist():
+        todo = np.nonzero(answer < 0)[0].tolist()
+        if todo:
+            # Row offsets of the four blocks, looked up once for every solve.
+            offs = (soft._offsets(), hard._offsets(), speed._offsets(), inputs._offsets())
+        for n in todo:
             sr, ss = (static[0][n], static[1][n]) if static is not None else (None, None)
+            ranges = tuple(x for off in offs for x in (off[n], off[n + 1]))
             U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                          speed, inputs, sr, ss)
+                                          speed, inputs, sr, ss, ranges)
         self.closed_form_solves += int(np.count_nonzero(answer <= 1))
         # Hard-row audit of the applied inputs: violation > tol * (1 + max |h|)
         # over the agent's braking and guard rows (pairwise and static).
@@ -299,9 +303,11 @@ class CbfVoController(Controller):
                 U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard,
                                              soft, speed, inputs, None, None)
 
-    def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss):
+    def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss, ranges):
         """One agent's exact QP with PIQP; the fallback if it fails. ``sr``,
-        ``ss``: its static hard ``(G, h)`` and soft ``(G, h, w)`` rows, or ``None``."""
+        ``ss``: its static hard ``(G, h)`` and soft ``(G, h, w)`` rows, or
+        ``None``; ``ranges``: its row ranges in ``soft``, ``hard``, ``speed``,
+        ``inputs`` (8 ints)."""
         st = self.stats
         nu = veh.nu
         E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
@@ -309,10 +315,7 @@ class CbfVoController(Controller):
                                                 np.ascontiguousarray(sr[1]))
         gss, hss, wss = (E2, E1, E1) if ss is None else tuple(np.ascontiguousarray(a)
                                                               for a in ss)
-        v0, v1 = soft.range(n)
-        c0, c1 = hard.range(n)
-        s0, s1 = speed.range(n)
-        i0, i1 = inputs.range(n)
+        v0, v1, c0, c1, s0, s1, i0, i1 = ranges
         P, c, G, h = agent_arrays(u_ref, float(self.k_u[i]), self.config.vo_hard,
                                   soft.G, soft.h, soft.w, v0, v1, gss, hss, wss,
                                   hard.G, hard.h, c0, c1, gsr, hsr, speed.G, speed.h, s0, s1,
