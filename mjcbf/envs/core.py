@@ -332,3 +332,20 @@ class EnvCore:
 
 
 __all__ = ["EnvCore", "StepOutcome", "RewardWeights"]
+
+
+def make_core(scene, *, safety_filter: bool, render_mode: str | None, render_modes,
+              max_neighbours: int, max_obstacles: int, frame_skip: int, method: str,
+              sensing_radius: float, contact_penalty: float, action_penalty: float,
+              progress_weight: float, n_agents: int | None, overrides: Sequence[str]
+              ) -> EnvCore:
+    """The :class:`EnvCore` of an environment's constructor arguments (the
+    PettingZoo and Gymnasium environments share them), after checking
+    ``render_mode`` against ``render_modes``."""
+    if render_mode is not None and render_mode not in render_modes:
+        raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+    return EnvCore(scene, safety_filter=safety_filter, method=method, frame_skip=frame_skip,
+                   max_neighbours=max_neighbours, max_obstacles=max_obstacles,
+                   sensing_radius=sensing_radius,
+                   rewards=RewardWeights(progress_weight, contact_penalty, action_penalty),
+                   agents=n_agents, overrides=overrides)

@@ -30,7 +30,7 @@ except ImportError as exc:  # pragma: no cover - the envs extra is missing
                       f"pip install 'mjcbf[envs]'") from exc
 
 from ..spec import Scene
-from .core import EnvCore, RewardWeights
+from .core import make_core
 from .scenes import DEFAULT_SCENE, SEED_RANGE
 
 
@@ -56,14 +56,13 @@ class SwapEnv(gymnasium.Env):
                  contact_penalty: float = 10.0, action_penalty: float = 0.01,
                  progress_weight: float = 1.0, n_agents: int | None = None,
                  overrides: Sequence[str] = (), render_size: tuple[int, int] = (640, 480)):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
-        self.core = EnvCore(scene, safety_filter=safety_filter, method=method,
-                            frame_skip=frame_skip, max_neighbours=max_neighbours,
-                            max_obstacles=max_obstacles, sensing_radius=sensing_radius,
-                            rewards=RewardWeights(progress_weight, contact_penalty,
-                                                  action_penalty),
-                            agents=n_agents, overrides=overrides)
+        self.core = make_core(scene, safety_filter=safety_filter, render_mode=render_mode,
+                              render_modes=self.metadata["render_modes"],
+                              max_neighbours=max_neighbours, max_obstacles=max_obstacles,
+                              frame_skip=frame_skip, method=method,
+                              sensing_radius=sensing_radius, contact_penalty=contact_penalty,
+                              action_penalty=action_penalty, progress_weight=progress_weight,
+                              n_agents=n_agents, overrides=overrides)
         core = self.core
         self.render_mode = render_mode
         self.render_size = tuple(render_size)

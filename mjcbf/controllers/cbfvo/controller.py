@@ -310,11 +310,7 @@ class CbfVoController(Controller):
         ``inputs`` (8 ints)."""
         st = self.stats
         nu = veh.nu
-        E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
-        gsr, hsr = (E2, E1) if sr is None else (np.ascontiguousarray(sr[0]),
-                                                np.ascontiguousarray(sr[1]))
-        gss, hss, wss = (E2, E1, E1) if ss is None else tuple(np.ascontiguousarray(a)
-                                                              for a in ss)
+        (gsr, hsr), (gss, hss, wss) = _static_arrays(sr, ss, nu)
         v0, v1, c0, c1, s0, s1, i0, i1 = ranges
         P, c, G, h = agent_arrays(u_ref, float(self.k_u[i]), self.config.vo_hard,
                                   soft.G, soft.h, soft.w, v0, v1, gss, hss, wss,
@@ -334,10 +330,7 @@ class CbfVoController(Controller):
         st = self.stats
         nu = veh.nu
         E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
-        gsr, hsr = (E2, E1) if sr is None else (np.ascontiguousarray(sr[0]),
-                                                np.ascontiguousarray(sr[1]))
-        gss, hss, wss = (E2, E1, E1) if ss is None else tuple(np.ascontiguousarray(a)
-                                                              for a in ss)
+        (gsr, hsr), (gss, hss, wss) = _static_arrays(sr, ss, nu)
         st.qp_failures += 1
         if self.config.stop_on_infeasible:
             st.infeasible_stop = True
@@ -357,6 +350,16 @@ class CbfVoController(Controller):
             return u, 3
         st.fallback_brake += 1
         return veh.brake(X_all)[row], 4
+
+
+def _static_arrays(sr, ss, nu: int):
+    """An agent's static hard ``(G, h)`` and soft ``(G, h, w)`` rows as
+    C-contiguous arrays (empty ones for ``None``)."""
+    E2 = _EMPTY2 if nu == 2 else np.zeros((0, nu))
+    C = np.ascontiguousarray
+    hard = (E2, _EMPTY) if sr is None else (C(sr[0]), C(sr[1]))
+    soft = (E2, _EMPTY, _EMPTY) if ss is None else (C(ss[0]), C(ss[1]), C(ss[2]))
+    return hard, soft
 
 
 def _violation(G: np.ndarray, h: np.ndarray, u: np.ndarray) -> float:

@@ -52,9 +52,8 @@ class FramePainter:
         self.data = mujoco.MjData(model)
         self.camera = TopCamera.framing(world, options.size, options.margin)
         self._cam = self.camera.mjv_camera()
-        # Read by MjrContext when the renderer is made; visual only, physics unaffected.
-        model.vis.quality.offsamples = options.msaa
-        _tone_lights(model)
+        world.set_offscreen_samples(options.msaa)   # World owns edits of the compiled model
+        world.tone_lights()
         self.renderer = open_renderer(model, w, h)
         n = world.n
         self._agent_rgba = np.array([model.geom_rgba[g[0]] if len(g) else (0, 0, 0, 1)
@@ -180,23 +179,6 @@ class FramePainter:
         draw.rectangle([0, 0, bw, bh], fill=(255, 255, 255))
         draw.text((pad, pad), text, fill=(0, 0, 0), font=font)
         frame[:bh, :bw] = np.asarray(crop)
-
-
-def _tone_lights(model: mujoco.MjModel) -> None:
-    """Light so that a surface facing the camera shows its rgba unclipped.
-
-    The MJCF's headlight (ambient 0.6 + diffuse 0.5) plus the directional
-    light sum to ~1.8 and wash agent colours out towards yellow/white; here
-    ambient + diffuse of all lights sum to ~1 and highlights are faint. Only
-    visual fields change (physics is unaffected).
-    """
-    model.vis.headlight.ambient[:] = 0.35
-    model.vis.headlight.diffuse[:] = 0.35
-    model.vis.headlight.specular[:] = 0.05
-    if model.nlight:
-        model.light_ambient[:] = 0.0
-        model.light_diffuse[:] = 0.3 / model.nlight
-        model.light_specular[:] = 0.05
 
 
 def _darker(rgba: np.ndarray) -> tuple[float, float, float, float]:
