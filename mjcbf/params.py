@@ -82,6 +82,13 @@ class Params:
             ``h_s = d - delta - |v_i|^2 / (2 u_max) - |v_j|^2 / (2 u_max_j)``
             (:func:`mjcbf.barriers.stopping_row`), valid for a vehicle that
             brakes along its own velocity only (cars), plus the guard row.
+        pin_range: Uneven split of the sampled row between two controlled
+            agents (:mod:`mjcbf.controllers.cbfvo.pinning`), in [m]: an agent
+            whose braking barrier against a non-braking object (obstacle,
+            passive agent) is below this is pinned, and its neighbours take
+            more of their pairs' rows. 0 (the default): the even split.
+        pin_share: The largest part of the room a fully pinned agent hands
+            to a free neighbour, in [0, 1].
     """
 
     alpha_vo: float = 100.0
@@ -109,6 +116,8 @@ class Params:
     discrete_guard: bool = True
     qp_solver: str = "piqp"
     barrier: str = "sampled"
+    pin_range: float = 0.0
+    pin_share: float = 0.5
 
     def __post_init__(self) -> None:
         if not isinstance(self.discrete_guard, bool):
@@ -142,10 +151,12 @@ class Params:
             if math.isinf(getattr(self, name)) and name not in ("tcol_horizon", "sensing_radius"):
                 raise ParameterError(f"params.{name}: must be finite, got {getattr(self, name)!r}")
         for name in ("k_vo", "v_pref", "p_gain", "d_gain", "inflation", "p_steer", "p_speed",
-                     "d_speed"):
+                     "d_speed", "pin_range"):
             value = getattr(self, name)
             if value < 0 or math.isinf(value):
                 raise ParameterError(f"params.{name}: must be finite and >= 0, got {value!r}")
+        if not 0.0 <= self.pin_share <= 1.0:
+            raise ParameterError(f"params.pin_share: must be in [0, 1], got {self.pin_share!r}")
         if not 0.0 <= self.guard_fraction <= 1.0:
             raise ParameterError(
                 f"params.guard_fraction: must be in [0, 1], got {self.guard_fraction!r}")

@@ -50,11 +50,12 @@ def jittered(scene, seed: int, std: float):
 
 def one(job):
     """Run one (scene, method, seed); returns a row of metrics."""
-    name, method, seed, jitter, duration = job
+    name, method, seed, jitter, duration, sets = job
     from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
 
     overrides = ["deadlock.enabled=true"] if method.endswith("+deadlock") else []
+    overrides += list(sets)
     if duration:
         overrides.append(f"duration={duration}")
     scene = load_scene(ROOT / "scenes" / f"{name}.toml", overrides=overrides, seed=seed,
@@ -130,6 +131,8 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=None, help="override every duration")
     ap.add_argument("--scenes", default=",".join(LIBRARY))
     ap.add_argument("--methods", default=",".join(METHODS))
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="scene override for every run (repeatable), e.g. params.pin_range=2")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "scenes.md")
     args = ap.parse_args(argv)
     from mjcbf.controllers import method_names
@@ -137,13 +140,14 @@ def main(argv=None) -> int:
     known = set(method_names())
     methods = [m for m in args.methods.split(",") if m.split("+")[0] in known]
     missing = [m for m in args.methods.split(",") if m.split("+")[0] not in known]
-    jobs = [(s, m, seed, args.jitter, args.duration) for s in args.scenes.split(",")
+    jobs = [(s, m, seed, args.jitter, args.duration, tuple(args.set))
+            for s in args.scenes.split(",")
             for m in methods for seed in range(args.seeds)]
     from mjcbf.experiments import run_tasks
 
     t0 = time.perf_counter()
     rows = run_tasks(one, [(job,) for job in jobs], workers=max(1, args.jobs), progress=True,
-                     name="scenes_table", labels=[f"{s} {m} seed {k}" for s, m, k, _, _ in jobs])
+                     name="scenes_table", labels=[f"{s} {m} seed {k}" for s, m, k, *_ in jobs])
     wall = time.perf_counter() - t0
     cmd = "python scripts/scenes_table.py " + " ".join(argv if argv is not None else sys.argv[1:])
     text = ["# Scene library: success, contacts, episode time, deadlocks",
@@ -158,7 +162,9 @@ def main(argv=None) -> int:
             "goal without net progress over its window when the run ended. QP failures: "
             "exact QPs without a solution, in brackets those certified infeasible while "
             "every pair of the agent had h_c >= 0 (qp_conflicts); min h_c over all runs "
-            "(CBF-VO rows only). Clearances on true geometry (negative = overlap).", "",
+            "(CBF-VO rows only). Clearances on true geometry (negative = overlap)."
+            + (f" Every run with {', '.join(f'`{x}`' for x in args.set)}." if args.set else ""),
+            "",
             table(rows, args.seeds), "",
             f"Total wall time {wall:.0f} s with {args.jobs} worker(s) on a shared 2-core "
             f"machine."]

@@ -91,12 +91,14 @@ def _kernel(g, kappa, dist, verts, use_brake=True, with_guard=True, use_vo=True,
     """The continuous rows: ``(hmin, Gc, bc, nc, Gv, bv, nv, wv, bad, soft_bad)``."""
     out = pair_kernel.group_rows(g["n_"], g["j_"], kappa, *(g[x] for x in _ARGS), dist, verts,
                                  False, use_brake, with_guard, use_vo, dt, TOL, False,
-                                 np.full(len(g["P"]), np.inf), False, False)
+                                 np.full(len(g["P"]), np.inf), False, False,
+                                 np.empty(0))
     return out[:4] + out[5:11]
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_sampled_rows_match_sampled_brake_row(seed):
+@pytest.mark.parametrize("with_pin", [False, True])
+def test_sampled_rows_match_sampled_brake_row(seed, with_pin):
     g = _random_group(seed=seed)
     dt = 0.05
     M = len(g["P"])
@@ -104,17 +106,23 @@ def test_sampled_rows_match_sampled_brake_row(seed):
     cap = np.where(rng.random(M) < 0.3, np.inf, rng.uniform(0.5, 2.0, size=M))
     cap[g["idx"]] = rng.uniform(0.5, 2.0, size=len(g["idx"]))
     g["share"] = np.where(rng.random(M) < 0.5, 2.0, 1.0)
+    pin = rng.uniform(0.0, 0.5, size=M) * (rng.random(M) < 0.7) if with_pin else np.empty(0)
     out = pair_kernel.group_rows(g["n_"], g["j_"], np.empty(0), *(g[x] for x in _ARGS),
                                  np.empty(0), g["verts"], False, True, False, False, dt, TOL,
-                                 True, cap, False, False)
+                                 True, cap, False, False, pin)
     hmin, Gc, bc, nc, sc, Gv, _, _, _, bad, _, hmin_a = out
     n_, j_, idx = g["n_"], g["j_"], g["idx"]
     pos = g["P"][j_] - g["p_i"][n_]
     vel = g["V"][j_] - g["v_i"][n_]
     r = g["R"][j_] + g["R"][idx][n_]
     a_h = np.minimum(cap[idx][n_], cap[j_])
+    shift = pin[idx][n_] - pin[j_] if with_pin else 0.0
     h, G, b = barriers.sampled_brake_row(pos, vel, g["a"][n_], g["B"][n_], r, a_h,
-                                         g["alpha_c"][n_], dt, g["share"][j_])
+                                         g["alpha_c"][n_], dt, g["share"][j_], shift)
+    if with_pin:   # the uneven split moved some rows
+        _, _, b_even = barriers.sampled_brake_row(pos, vel, g["a"][n_], g["B"][n_], r, a_h,
+                                                  g["alpha_c"][n_], dt, g["share"][j_])
+        assert np.any(b != b_even)
     keep = _support(G, g["verts"][n_]) > b - TOL
     assert hmin == pytest.approx(h.min(), rel=1e-12)
     for n in range(len(idx)):
@@ -177,7 +185,7 @@ def test_sampled_rows_in_3d_match_sampled_brake_row(seed):
     cap = np.full(len(g["P"]), 0.9)
     out = pair_kernel.group_rows(g["n_"], g["j_"], np.empty(0), *(g[x] for x in _ARGS),
                                  np.empty(0), g["verts"], False, True, False, False, dt, TOL,
-                                 True, cap, False, False)
+                                 True, cap, False, False, np.empty(0))
     hmin, Gc, bc, nc = out[:4]
     n_, j_, idx = g["n_"], g["j_"], g["idx"]
     pos, vel = g["P"][j_] - g["p_i"][n_], g["V"][j_] - g["v_i"][n_]
@@ -240,7 +248,8 @@ def test_zero_relative_velocity_and_overlap_give_no_vo_row():
         V[:1].copy(), np.zeros((1, 2)), np.eye(2)[None].copy(), np.zeros((1, 2)),
         np.full(3, 0.5), np.full(3, 0.45), np.ones(3), np.ones(3, dtype=bool), one, one * 10,
         one * 100, one * np.inf, one * np.inf, one, np.empty(0), np.empty((1, 0, 2)), True,
-        True, True, True, 0.05, TOL, False, np.full(3, np.inf), False, False)
+        True, True, True, 0.05, TOL, False, np.full(3, np.inf), False, False,
+        np.empty(0))
     hmin, nv = out[0], out[7]
     assert len(nv) == 0
     assert hmin == pytest.approx(0.5 - 1.0)   # overlapping pair: d - delta
@@ -260,7 +269,7 @@ def test_vo_all_pairs_adds_rows_without_predicted_collision():
             np.full(2, 0.5), np.full(2, 0.45), np.ones(2), np.ones(2, dtype=bool), one,
             one * 10, one * 100, one * np.inf, one * np.inf, one, np.empty(0),
             np.empty((1, 0, 2)), True, True, True, True, 0.05, TOL, False, np.full(2, np.inf),
-            vo_all, False)
+            vo_all, False, np.empty(0))
 
     assert len(rows(False)[7]) == 0
     out = rows(True)
@@ -282,7 +291,7 @@ def test_stopping_rows_match_stopping_row(seed):
     g["share"] = np.where(rng.random(M) < 0.5, 2.0, 1.0)
     out = pair_kernel.group_rows(g["n_"], g["j_"], np.empty(0), *(g[x] for x in _ARGS),
                                  np.empty(0), g["verts"], False, True, False, False, dt, TOL,
-                                 False, cap, False, True)
+                                 False, cap, False, True, np.empty(0))
     hmin, Gc, bc, nc, sc = out[:5]
     n_, j_, idx = g["n_"], g["j_"], g["idx"]
     pos = g["P"][j_] - g["p_i"][n_]

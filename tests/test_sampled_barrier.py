@@ -75,7 +75,12 @@ def test_h_c_stays_nonnegative_for_every_admissible_input_satisfying_the_row(see
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_two_controlled_agents_each_with_its_half_keep_the_pair_safe(seed):
+@pytest.mark.parametrize("uneven", [False, True])
+def test_two_controlled_agents_each_with_its_half_keep_the_pair_safe(seed, uneven):
+    """Two controlled agents, each with its part of the pair's row (the even
+    split, or the uneven one with opposite shifts, as the pins give them):
+    braking satisfies each row alone, and every pair of inputs satisfying
+    both keeps h_c(t + dt) >= (1 - gamma) h_c(t)."""
     rng = np.random.default_rng(10 + seed)
     verts = _polygon()
     cap = barriers.brake_capacity(verts)
@@ -84,8 +89,11 @@ def test_two_controlled_agents_each_with_its_half_keep_the_pair_safe(seed):
     B = np.eye(2)
     checked = 0
     for p, v in _safe_states(rng, 200, delta, cap):
-        h, Gi, bi = barriers.sampled_brake_row(p, v, np.zeros(2), B, delta, cap, alpha, DT, 2.0)
-        hj, Gj, bj = barriers.sampled_brake_row(-p, -v, np.zeros(2), B, delta, cap, alpha, DT, 2.0)
+        shift = rng.uniform(-1.0, 1.0) if uneven else 0.0
+        h, Gi, bi = barriers.sampled_brake_row(p, v, np.zeros(2), B, delta, cap, alpha, DT, 2.0,
+                                               shift)
+        hj, Gj, bj = barriers.sampled_brake_row(-p, -v, np.zeros(2), B, delta, cap, alpha, DT, 2.0,
+                                                -shift)
         assert hj == pytest.approx(h)
         p_hat = p / np.linalg.norm(p)
         assert (-cap * p_hat) @ Gi <= bi + 1e-12 and (cap * p_hat) @ Gj <= bj + 1e-12

@@ -207,7 +207,8 @@ def guard_row(p: np.ndarray, v: np.ndarray, a_i: np.ndarray, B_i: np.ndarray,
 
 def sampled_brake_row(p: np.ndarray, v: np.ndarray, a_i: np.ndarray, B_i: np.ndarray,
                       delta: np.ndarray | float, capacity: np.ndarray | float,
-                      alpha: np.ndarray | float, dt: float, share: np.ndarray | float = 1.0
+                      alpha: np.ndarray | float, dt: float, share: np.ndarray | float = 1.0,
+                      shift: np.ndarray | float = 0.0
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sampled-data braking row: ``h_c(t + dt) >= (1 - gamma) h_c(t)`` for
     one zero-order-hold step, as one linear row ``G u_i <= b``.
@@ -233,6 +234,15 @@ def sampled_brake_row(p: np.ndarray, v: np.ndarray, a_i: np.ndarray, B_i: np.nda
     that starts safe always has an admissible input (until several objects'
     rows conflict).
 
+    **Uneven split** (``shift``, two controlled agents only): the pair's
+    condition is ``s_i + s_j >= 2 s*``; agent ``i`` may take
+    ``s_i >= s* - shift R`` if ``j`` takes ``s_j >= s* + shift R``, with the
+    room ``R = max(0, proj + 2 dt a - s*)`` (how far braking at ``a`` exceeds
+    ``s*``). For ``shift`` in [-1, 1] braking still satisfies each row alone
+    (for zero drift, as every vehicle with this row has), and two agents
+    whose shifts are opposite (``shift_ij = -shift_ji``, computed alike by
+    both from the shared state) still meet the pair's condition together.
+
     Args:
         p: Relative position ``p_j - p_i`` (..., d), in [m].
         v: Relative velocity ``v_j - v_i`` (..., d), in [m/s].
@@ -244,6 +254,8 @@ def sampled_brake_row(p: np.ndarray, v: np.ndarray, a_i: np.ndarray, B_i: np.nda
         dt: Control period = the zero-order-hold step, in [s].
         share: 2 for a controlled neighbour (reciprocal halves), 1 for a
             passive agent or an obstacle.
+        shift: Uneven split (...), in [-1, 1], used where ``share == 2``:
+            positive relieves agent ``i`` (see above).
 
     Returns:
         ``(h, G, b)``: ``h_c`` (...), and the row ``G`` (..., nu), ``b`` (...).
@@ -261,6 +273,10 @@ def sampled_brake_row(p: np.ndarray, v: np.ndarray, a_i: np.ndarray, B_i: np.nda
     c = np.asarray(share, dtype=float) * dt
     G = c[..., None] * np.einsum("...i,...ij->...j", p_hat, B_i)
     b = proj - c * np.einsum("...i,...i->...", p_hat, a_i) - s_star
+    shift = np.where(np.asarray(share) == 2.0, np.asarray(shift, dtype=float), 0.0)
+    if np.any(shift != 0.0):
+        room = proj + c * cap - s_star
+        b = b + np.where((shift != 0.0) & (room > 0.0), shift * room, 0.0)
     return h, G, b
 
 

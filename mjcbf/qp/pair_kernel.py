@@ -96,7 +96,8 @@ def _support(G, q, verts, m, nu):
 @numba.njit(cache=True)
 def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_guard, share,
                use_guard, u_max, alpha_c, alpha_vo, horizon, sensing, k_vo, dist, verts,
-               uniform, use_brake, with_guard, use_vo, dt, tol, sampled, cap, vo_all, stopping):
+               uniform, use_brake, with_guard, use_vo, dt, tol, sampled, cap, vo_all, stopping,
+               pin):
     """Rows of every candidate pair of a group.
 
     Args:
@@ -130,6 +131,10 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
         vo_all: A VO row for every pair with ``h_vo`` defined (slack weight 0
             where no collision is predicted within the horizon), not only
             for predicted collisions.
+        pin: Per object (M,): how far the split of a sampled row between two
+            controlled agents leans toward the other one (``shift`` of
+            :func:`mjcbf.barriers.sampled_brake_row` is ``pin[i] - pin[j]``);
+            or empty (the even split).
 
     Returns:
         ``(hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a)``: the
@@ -146,6 +151,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
     have_verts = verts.shape[1] > 0
     have_dist = dist.shape[0] == Q and Q > 0
     have_kappa = kappa.shape[0] == Q and Q > 0
+    have_pin = pin.shape[0] > 0
     # Per pair: braking row (kept?), guard row (kept?).
     Gb = np.empty((Q, nu))
     bb = np.empty(Q)
@@ -214,7 +220,14 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
             cc = share[j] * dt
             for c in range(nu):
                 Gb[q, c] = cc * _bdot(ph, B, n, c, dim)
-            bb[q] = proj - cc * _adot(ph, a, n, dim) - sstar
+            bq_ = proj - cc * _adot(ph, a, n, dim) - sstar
+            if have_pin and rec:
+                shift = pin[i] - pin[j]
+                if shift != 0.0:
+                    room = proj + cc * um - sstar
+                    if room > 0.0:
+                        bq_ += shift * room
+            bb[q] = bq_
             keep = d > _EPS
             if keep and have_verts:
                 keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
@@ -348,4 +361,4 @@ def warm_up() -> None:
                X2.copy(), B, X2.copy(), ones, ones.copy(), ones.copy(), np.ones(2, dtype=b),
                pair, pair.copy(), pair.copy(), pair.copy(), pair.copy(), pair.copy(),
                pair.copy(), verts, True, True, True, True, 0.05, 1e-6, True, ones.copy(), False,
-               False)
+               False, np.zeros(2))

@@ -163,6 +163,14 @@ def _compact(G, h, keep):
 
 
 @numba.njit(cache=True)
+def max_violation(G: np.ndarray, h: np.ndarray, u: np.ndarray) -> float:
+    """Largest amount by which ``u`` (nu,) violates a row of ``G u <= h``
+    (G (m, nu), h (m,)); 0 if none."""
+    if h.shape[0] == 0:
+        return 0.0
+    return float(max(0.0, np.max(G @ u - h)))
+
+
 def polygon_keep(G, h, verts, tol):
     """Rows (k, r) of ``G u <= h`` (G (k, r, nu)) that some vertex of the
     agent's input polygon (k, nv, nu) violates by more than ``-tol``: the

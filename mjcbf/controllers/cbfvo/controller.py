@@ -2,42 +2,26 @@
 
 For each controlled agent ``i`` and every other object ``j`` (agents, passive
 agents, disc obstacles, closest points of boxes and capsules) from one
-snapshot of ``MjData``:
+snapshot of ``MjData``, the agent's QP (``docs/method.md``, ``docs/safety.md``):
 
-* **VO guidance row** (soft): ``dh_vo/dt + alpha_vo h_vo >= -lambda_j`` with
-  slack weight ``k_vo / T_col``; only where a collision is predicted (finite
-  time to collision within ``tcol_horizon``) and the inflated discs do not
-  overlap. The paper prints ``>= lambda``; ``>= -lambda`` with
-  ``lambda >= 0`` is what makes the row soft (reference notes, 7.2).
-* **Braking CBF row** (hard): ``dh_c/dt + alpha_c h_c >= 0``, while
-  approaching, with ``delta`` = the sum of inflated radii.
-* **Discrete-time guard row** (hard, ``params.discrete_guard``, an addition to
-  the paper; :func:`mjcbf.barriers.guard_row`): the braking CBF is a
-  continuous-time condition, and with a zero-order hold over ``dt`` a pair
-  can end a step with ``h_c`` slightly below zero, where the braking row's
-  input coefficient vanishes with the approach speed and the QP becomes
-  infeasible. The guard keeps the next-step centre distance along ``p_hat``
-  at least ``true sum of radii + guard_fraction * inflation margin``, each of
-  two controlled agents taking half. Linear in ``u``; it never binds while
-  the braking row holds.
-* **Input set** (hard): the regular polygon inscribed in ``|u| <= u_max``
-  (vehicle-defined), and the speed limit on the next-step velocity.
+* **VO guidance rows** (soft, slack weight ``k_vo / T_col``) where a collision
+  is predicted and the inflated radii do not overlap;
+* **braking rows** (hard): the sampled-data row of the double integrators
+  (``params.barrier = "sampled"``, exact for one zero-order-hold step; two
+  controlled agents split it, evenly or as :mod:`.pinning` says), or the
+  paper's continuous row with the discrete-time guard row (cars), or the
+  stopping-distance row;
+* **input set and speed limit** (hard): the vehicle's polygon rows.
 
-Rows that no admissible input can violate are dropped (exact: a hard row
-that holds on the whole input polygon never binds; a soft row that holds
-there never gets a non-zero slack). Candidate pairs: :mod:`.neighbours`;
-obstacles: :mod:`.static`; rows of all pairs of a group in one compiled pass:
-:mod:`mjcbf.qp.pair_kernel`; the exact shortcuts past the solver:
-:mod:`mjcbf.qp.shortcuts`; the rest get one small QP each, solved with PIQP
-(:mod:`mjcbf.qp.solver`).
-
-**Fallback** when PIQP does not report solved: :mod:`.fallback`. Both the
-failure and the fallback are counted.
+Rows that no admissible input can violate are dropped. Candidate pairs:
+:mod:`.neighbours`; boxes and capsules: :mod:`.static`; rows of all pairs of
+a group in one compiled pass: :mod:`mjcbf.qp.pair_kernel`; exact shortcuts:
+:mod:`mjcbf.qp.shortcuts`; the rest get one small QP each (PIQP, or the
+compiled exact solver with ``params.qp_solver = "exact"``). When no solution
+exists the failure is counted and :mod:`.fallback` acts.
 """
 
 from __future__ import annotations
-
-from typing import NamedTuple
 
 import numpy as np
 
@@ -45,14 +29,16 @@ from ... import qp
 from ...errors import ParameterError
 from ...qp import exact, pair_kernel, shortcuts
 from ...qp.problem import agent_arrays
-from ...qp.rows import RowBlock, polygon_keep
+from ...qp.rows import RowBlock, max_violation, polygon_keep
 from ...world import World
 from ..base import Controller
 from .config import CBFVO, CbfVoConfig
 from .barrier import barrier_of_groups
 from .fallback import certified_infeasible, relaxed_solve
+from . import pinning
 from .neighbours import Neighbours
 from .static import StaticRows
+from .step import GroupInputs, GroupStep
 
 ROW_TOL = 1e-6
 """Tolerance of the "can bind on the input set" tests and of the hard-row
@@ -62,28 +48,6 @@ _EMPTY2 = np.empty((0, 2))
 FIRM = 1.0e3
 """How much more the relaxed fallback's slack costs on a row against an
 obstacle or passive agent than on one against a controlled neighbour."""
-
-
-class GroupStep(NamedTuple):
-    """The rows and answers of one vehicle group at the last step (diagnostics).
-
-    Attributes:
-        index: Scene indices of the group's controlled agents (k,).
-        u_ref: Reference inputs (k, nu). u: Applied inputs (k, nu).
-        soft: VO rows with their slack weights. hard: Braking and guard rows.
-        speed: Kept speed rows. inputs: Input-set rows.
-        answer: Per agent (k,): 0 ``u_ref``, 1 slack-eliminated minimiser,
-            2 PIQP, 3 relaxed fallback, 4 braking fallback, 5 the exact solver.
-    """
-
-    index: np.ndarray
-    u_ref: np.ndarray
-    u: np.ndarray
-    soft: RowBlock
-    hard: RowBlock
-    speed: RowBlock
-    inputs: RowBlock
-    answer: np.ndarray
 
 
 class CbfVoController(Controller):
@@ -154,6 +118,14 @@ class CbfVoController(Controller):
         for g, m in zip(world.groups, self.modes):
             mode[g.index] = m
         self.static.set_capacity(cap, mode == "sampled", mode == "stopping")
+        # Uneven split: objects that do not brake (passive agents, disc
+        # obstacles; boxes and capsules come from the static rows).
+        self.pin_range = world.param_array("pin_range").copy()
+        self.pin_share = world.param_array("pin_share").copy()
+        self._nonbraking = np.concatenate([np.nonzero(world.passive)[0],
+                                           np.arange(n, self.M)])
+        self.pinning = bool(np.any(self.pin_range[world.controlled] > 0)) and \
+            "sampled" in self.modes and (len(self._nonbraking) > 0 or self.static.active)
         self.closed_form_solves = 0
         self.pairs_considered = 0
         self.last: list[GroupStep] = []
@@ -166,6 +138,12 @@ class CbfVoController(Controller):
         allP = np.concatenate([P, self.obs_pos], axis=0)
         allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
         self.neighbours.start_step(allV)
+        # Every group's point dynamics and static rows first: the pins of
+        # the uneven split need every agent's barriers against obstacles.
+        prep = [self._prepare(gi, g.vehicle, X_all, rows, g.index) if len(rows) else None
+                for gi, (g, X_all, rows) in enumerate(zip(world.groups, states,
+                                                            self._ctrl_rows))]
+        pin = self._pins(prep, allP, allV) if self.pinning else _EMPTY
         commands = []
         self.last = []
         step_min_h = np.inf
@@ -173,7 +151,7 @@ class CbfVoController(Controller):
             if len(rows) == 0:
                 commands.append(np.zeros((0, g.vehicle.nu)))
                 continue
-            U, hmin = self._group(gi, g.vehicle, X_all, rows, g.index, allP, allV)
+            U, hmin = self._group(gi, g.vehicle, X_all, rows, prep[gi], allP, allV, pin)
             step_min_h = min(step_min_h, hmin)
             commands.append(U)
         st = self.stats
@@ -184,19 +162,44 @@ class CbfVoController(Controller):
 
     # -- rows ------------------------------------------------------------------------
 
-    def _group(self, gi, veh, X_all, rows, gidx, allP, allV):
+    def _prepare(self, gi, veh, X_all, rows, gidx) -> GroupInputs:
         # Vehicle methods always see the whole group (passive agents included),
         # then the controlled rows are selected.
-        cfg = self.config
         idx = gidx[rows]
+        dt = self.dt
+        p_i, v_i, a, B = (q[rows] for q in veh.point_dynamics(X_all))
+        verts = veh.input_vertices(X_all)
+        U_ref = self.reference(gi, X_all, self.goal[gidx], dt)[rows]
+        static = self._static_rows(idx, p_i, v_i, a, B)
+        static_h = self.static.last_min_h.copy() if static is not None \
+            and self.config.use_brake else np.full(len(idx), np.inf)
+        return GroupInputs(idx, p_i, v_i, a, B, None if verts is None else verts[rows], U_ref,
+                     static, static_h)
+
+    def _pins(self, prep, allP, allV) -> np.ndarray:
+        """Pin of every object (M,) for the uneven split (:mod:`.pinning`)."""
+        n = self.world.n
+        pin = np.zeros(self.M)
+        others = self._nonbraking
+        for gi, pr in enumerate(prep):
+            if pr is None or self.modes[gi] != "sampled":
+                continue
+            i = pr.index
+            h = np.minimum(pr.static_h, pinning.nonbraking_h(
+                allP[i], allV[i], self.R[i], self.cap[i], allP[others], allV[others],
+                self.R[others]))
+            pin[i] = pinning.pins(h, self.pin_range[i], self.pin_share[i])
+        pin[n:] = 0.0
+        return pin
+
+    def _group(self, gi, veh, X_all, rows, pr, allP, allV, pin):
+        cfg = self.config
+        idx, p_i, v_i, a, B, verts, U_ref, static = pr[:8]
+        self._static_h = pr.static_h
         k = len(idx)
         nu = veh.nu
         dt = self.dt
-        p_i, v_i, a, B = (q[rows] for q in veh.point_dynamics(X_all))
         G_in, h_in, G_spd, h_spd = (q[rows] for q in veh.input_rows(X_all, dt))
-        verts = veh.input_vertices(X_all)
-        verts = None if verts is None else verts[rows]
-        U_ref = self.reference(gi, X_all, self.goal[gidx], dt)[rows]
         nb = self.neighbours
         sampled = self.modes[gi] == "sampled"
         stopping = self.modes[gi] == "stopping"
@@ -214,7 +217,7 @@ class CbfVoController(Controller):
             self.k_vo[idx], _EMPTY if dist is None else c_(dist),
             np.empty((k, 0, nu)) if verts is None else c_(verts), uniform,
             cfg.use_brake, bool(self.use_guard[idx].any()) and not sampled, use_vo, dt,
-            ROW_TOL, sampled, self.cap, cfg.vo_all_pairs, stopping)
+            ROW_TOL, sampled, self.cap, cfg.vo_all_pairs, stopping, pin)
         self._hmin_a = hmin_a
         hard = RowBlock(Gc, bc, nc, k, sc)
         soft = RowBlock(Gv, bv, nv, k, wv)
@@ -223,7 +226,6 @@ class CbfVoController(Controller):
             else None
         speed = RowBlock.per_agent(G_spd, h_spd, spd_keep)
         inputs = RowBlock.per_agent(c_(G_in), c_(h_in))
-        static = self._static_rows(idx, p_i, v_i, a, B)
         U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static)
         if self.exact and veh.nu == 2 and static is None and (answer < 0).any():
             self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
@@ -243,7 +245,7 @@ class CbfVoController(Controller):
         if static is not None:
             for n, (Gs, hs) in enumerate(static[0]):
                 if len(hs):
-                    viol[n] = max(viol[n], _violation(Gs, hs, U[n]))
+                    viol[n] = max(viol[n], max_violation(Gs, hs, U[n]))
                     hmax[n] = max(hmax[n], float(np.max(np.abs(hs))))
         self.stats.hard_row_violations += int(np.count_nonzero(viol > ROW_TOL * (1.0 + hmax)))
         self.last.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
@@ -275,7 +277,7 @@ class CbfVoController(Controller):
         if static is not None:
             # Static rows: u_ref is the answer where it violates no row at all.
             for n, ((Gs, hs), (Gf, hf, _)) in enumerate(zip(*static)):
-                if _violation(Gs, hs, U_ref[n]) > 0.0 or _violation(Gf, hf, U_ref[n]) > 0.0:
+                if max_violation(Gs, hs, U_ref[n]) > 0.0 or max_violation(Gf, hf, U_ref[n]) > 0.0:
                     bad[n] = True
             answer[bad | soft_bad] = -1
             return U, answer
@@ -351,8 +353,7 @@ class CbfVoController(Controller):
         E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
         (gsr, hsr), (gss, hss, wss) = _static_arrays(sr, ss, nu)
         st.qp_failures += 1
-        h_static = self.static.last_min_h[n] if self.static.active and sr is not None \
-            else np.inf
+        h_static = self._static_h[n]
         if min(self._hmin_a[n], h_static) >= 0.0 and certified_infeasible(
                 u_ref, (hard.rows_of(n)[:2], speed.rows_of(n)[:2], inputs.rows_of(n)[:2],
                         (gsr, hsr))):
@@ -390,10 +391,3 @@ def _static_arrays(sr, ss, nu: int):
     hard = (E2, _EMPTY) if sr is None else (C(sr[0]), C(sr[1]))
     soft = (E2, _EMPTY, _EMPTY) if ss is None else (C(ss[0]), C(ss[1]), C(ss[2]))
     return hard, soft
-
-
-def _violation(G: np.ndarray, h: np.ndarray, u: np.ndarray) -> float:
-    """Largest amount by which ``u`` violates a row of ``G u <= h`` (0 if none)."""
-    if h.shape[0] == 0:
-        return 0.0
-    return float(max(0.0, np.max(G @ u - h)))

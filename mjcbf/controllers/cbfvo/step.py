@@ -1,0 +1,59 @@
+"""What one step of the CBF-VO controller works on and produces, per
+vehicle group."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ...qp.rows import RowBlock
+
+
+class GroupStep(NamedTuple):
+    """The rows and answers of one vehicle group at the last step (diagnostics).
+
+    Attributes:
+        index: Scene indices of the group's controlled agents (k,).
+        u_ref: Reference inputs (k, nu). u: Applied inputs (k, nu).
+        soft: VO rows with their slack weights. hard: Braking and guard rows.
+        speed: Kept speed rows. inputs: Input-set rows.
+        answer: Per agent (k,): 0 ``u_ref``, 1 slack-eliminated minimiser,
+            2 PIQP, 3 relaxed fallback, 4 braking fallback, 5 the exact solver.
+    """
+
+    index: np.ndarray
+    u_ref: np.ndarray
+    u: np.ndarray
+    soft: RowBlock
+    hard: RowBlock
+    speed: RowBlock
+    inputs: RowBlock
+    answer: np.ndarray
+
+
+class GroupInputs(NamedTuple):
+    """One group's inputs to its rows, computed for every group before any
+    group's rows (the uneven split needs every agent's static barriers).
+
+    Attributes:
+        index: Scene indices of the controlled agents (k,).
+        p_i, v_i, a, B: Reference points (k, d), [m], [m/s]; drift (k, d),
+            [m/s^2]; input maps (k, d, nu).
+        verts: Input polygon vertices (k, nv, nu), or ``None``.
+        U_ref: Reference inputs (k, nu).
+        static: Rows against boxes and capsules, ``(hard, soft)`` lists of
+            :meth:`.static.StaticRows.rows` and ``soft_rows``, or ``None``.
+        static_h: Smallest braking barrier against those per agent (k,), in
+            [m] (``inf`` if none).
+    """
+
+    index: np.ndarray
+    p_i: np.ndarray
+    v_i: np.ndarray
+    a: np.ndarray
+    B: np.ndarray
+    verts: np.ndarray | None
+    U_ref: np.ndarray
+    static: tuple | None
+    static_h: np.ndarray
