@@ -51,20 +51,25 @@ class ObstacleSpec:
     """A static obstacle of a registered shape (:mod:`mjcbf.shapes`).
 
     Attributes:
-        position: Centre (x, y), in [m].
+        position: Centre (x, y), or (x, y, z) in a scene whose vehicles move
+            in space (a disc is then a sphere), in [m].
         radius: Radius, in [m] (disc, capsule).
         shape: ``"disc"``, ``"box"`` or ``"capsule"``.
-        size: Half extents (hx, hy) of a box, in [m].
+        size: Half extents (hx, hy) of a box, or (hx, hy, hz) in space, in [m].
         length: Distance between a capsule's end centres, in [m].
         yaw: Rotation about z, in [rad].
+        quat: Rotation of a 3-D obstacle, a unit quaternion (w, x, y, z),
+            applied before ``yaw``: the rotation is ``Rz(yaw) R(quat)``
+            (:func:`mjcbf.shapes.space.rotation`); the identity in the plane.
     """
 
-    position: tuple[float, float]
+    position: tuple[float, ...]
     radius: float = 0.0
     shape: str = "disc"
-    size: tuple[float, float] = (0.0, 0.0)
+    size: tuple[float, ...] = (0.0, 0.0)
     length: float = 0.0
     yaw: float = 0.0
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
     @property
     def bounding_radius(self) -> float:

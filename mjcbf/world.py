@@ -128,9 +128,11 @@ def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN,
 
 
 def add_obstacle(root: mjcf.RootElement, k: int, o: ObstacleSpec, z: float) -> None:
-    """Add static obstacle ``k`` as a world geom (collides with agents)."""
+    """Add static obstacle ``k`` as a world geom (collides with agents): a
+    planar obstacle at height ``z`` [m], one in space at its (x, y, z)."""
+    pos = [o.position[0], o.position[1], z] if len(o.position) == 2 else list(o.position)
     SHAPES.get(o.shape)().add_geom(
-        root.worldbody, o, z, name=f"obstacle{k}", pos=[o.position[0], o.position[1], z],
+        root.worldbody, o, z, name=f"obstacle{k}", pos=pos,
         rgba=OBSTACLE_RGBA, contype=1, conaffinity=1, condim=1, margin=0, gap=0)
 
 
@@ -139,8 +141,10 @@ def scene_dim(scene: Scene) -> int:
 
     Raises:
         SceneError: Vehicles of different dimensions in one scene, an agent
-            whose start, goal or velocity has another number of entries, or
-            static obstacles in a 3-D scene (not supported yet).
+            whose start, goal or velocity or an obstacle whose position has
+            another number of entries, an obstacle shape that does not
+            support the dimension (:attr:`mjcbf.shapes.Shape.dims`) or a
+            shape's own check (:meth:`mjcbf.shapes.Shape.check`).
     """
     dims = {get_vehicle(a.dynamics).dim for a in scene.agents}
     if len(dims) > 1:
@@ -153,9 +157,21 @@ def scene_dim(scene: Scene) -> int:
                 raise SceneError(f"agents[{i}].{key}", f"needs {dim} entries for "
                                  f"dynamics {a.dynamics!r}, got {len(getattr(a, key))}",
                                  scene.source)
-    if dim != 2 and scene.obstacles:
-        raise SceneError("obstacles", f"static obstacles are planar; a {dim}-D scene "
-                                      f"cannot have them yet", scene.source)
+    for k, o in enumerate(scene.obstacles):
+        shape = SHAPES.get(o.shape)
+        if dim not in shape.dims:
+            raise SceneError(f"obstacles[{k}].shape", f"{o.shape!r} obstacles are planar; a "
+                                                      f"{dim}-D scene cannot have them",
+                             scene.source)
+        if len(o.position) != dim:
+            raise SceneError(f"obstacles[{k}].position", f"needs {dim} entries in a {dim}-D "
+                                                         f"scene, got {len(o.position)}",
+                             scene.source)
+        problem = shape().check(o, dim)
+        if problem is None and dim == 2 and tuple(o.quat) != (1.0, 0.0, 0.0, 0.0):
+            problem = ("quat", "turns obstacles in space only; a planar one takes yaw")
+        if problem is not None:
+            raise SceneError(f"obstacles[{k}].{problem[0]}", problem[1], scene.source)
     return dim
 
 

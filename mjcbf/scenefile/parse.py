@@ -37,6 +37,7 @@ from ..fields import Fields, kind_of as _kind
 from ..formations import FORMATIONS, get_formation
 from ..params import Params
 from ..shapes import SHAPES
+from ..shapes.space import read_vector
 from ..spec import MAX_AGENTS, AgentSpec, ObstacleSpec, Scene
 from ..tables import TABLES
 from .checks import check_names, check_overlaps
@@ -109,9 +110,13 @@ def _parse(doc: Mapping[str, Any], source: str) -> Scene:
     for i, entry in enumerate(top.table_list("agents")):
         agents.append(_parse_agent(Fields(entry, f"agents[{i}]", source), dynamics,
                                    dynamics_names()))
+    # Obstacles take the agents' dimension (a scene mixing dimensions is
+    # refused by mjcbf.world.scene_dim); without agents, the default vehicle's.
+    dims = {get_dynamics(a.dynamics).dim for a in agents}
+    dim = dims.pop() if len(dims) == 1 else get_dynamics(dynamics).dim
     obstacles = []
     for i, entry in enumerate(top.table_list("obstacles")):
-        obstacles.append(_parse_obstacle(Fields(entry, f"obstacles[{i}]", source)))
+        obstacles.append(_parse_obstacle(Fields(entry, f"obstacles[{i}]", source), dim))
     if not agents:
         raise top.error("agents", "the scene has no agents (add [[agents]] or a [formation])")
     if len(agents) > MAX_AGENTS:
@@ -139,13 +144,27 @@ def _parse(doc: Mapping[str, Any], source: str) -> Scene:
 
 
 def _parse_agent(f: Fields, default_dynamics: str, valid_dynamics: list[str]) -> AgentSpec:
+    from ..vehicles import get_vehicle
+
     heading = None
     if f.has("heading"):
         heading = f.number("heading")
     name = f.string("name") if f.has("name") else None
-    spec = AgentSpec(position=f.vec2("position"), goal=f.vec2("goal"),
+    # The vehicle's dimension sets the vectors' length; an invalid dynamics
+    # is reported by f.string below (its vectors are then read as planar).
+    kind = f.table.get("dynamics", default_dynamics)
+    dim = get_vehicle(kind).dim if isinstance(kind, str) and kind in valid_dynamics else 2
+    if dim == 2:
+        position, goal = f.vec2("position"), f.vec2("goal")
+        velocity = f.vec2("velocity", (0.0, 0.0))
+    else:
+        where = f" for dynamics {kind!r}"
+        position = read_vector(f, "position", dim, where=where)
+        goal = read_vector(f, "goal", dim, where=where)
+        velocity = read_vector(f, "velocity", dim, (0.0,) * dim, where=where)
+    spec = AgentSpec(position=position, goal=goal,
                      radius=f.number("radius", 0.5, positive=True, maximum=1.0e3),
-                     velocity=f.vec2("velocity", (0.0, 0.0)),
+                     velocity=velocity,
                      passive=f.boolean("passive", False),
                      dynamics=f.string("dynamics", default_dynamics, choices=valid_dynamics),
                      heading=heading, name=name)
@@ -153,10 +172,18 @@ def _parse_agent(f: Fields, default_dynamics: str, valid_dynamics: list[str]) ->
     return spec
 
 
-def _parse_obstacle(f: Fields) -> ObstacleSpec:
+def _parse_obstacle(f: Fields, dim: int = 2) -> ObstacleSpec:
     shape = f.string("shape", "disc", choices=SHAPES.names())
-    position = f.vec2("position")
-    spec = ObstacleSpec(position=position, shape=shape, **SHAPES.get(shape)().parse(f))
+    if dim == 2:
+        position = f.vec2("position")
+        spec = ObstacleSpec(position=position, shape=shape, **SHAPES.get(shape)().parse(f))
+    else:
+        cls = SHAPES.get(shape)
+        if dim not in cls.dims:
+            ok = ", ".join(n for n in SHAPES.names() if dim in SHAPES.get(n).dims)
+            raise f.error("shape", f"{shape!r} obstacles are planar; a {dim}-D scene takes {ok}")
+        position = read_vector(f, "position", dim, where=f" in a {dim}-D scene")
+        spec = ObstacleSpec(position=position, shape=shape, **cls().parse(f, dim=dim))
     f.finish()
     return spec
 

@@ -1,5 +1,5 @@
 """A disc obstacle (a sphere at the agents' height: sphere-sphere distance =
-planar distance)."""
+planar distance); in space, a sphere centred at its 3-element ``position``."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ class Disc(Shape):
     name = "disc"
     is_disc = True
     fields = ("radius",)
+    dims = (2, 3)
 
-    def parse(self, f) -> dict[str, Any]:
+    def parse(self, f, dim: int = 2) -> dict[str, Any]:
         return {"radius": f.number("radius", positive=True)}
 
     def document(self, o) -> dict[str, Any]:

@@ -9,7 +9,7 @@ braking-CBF row per nearby non-disc obstacle, from MuJoCo's own geometry:
 * ``mujoco.mj_geomDistance(model, data, agent_geom, obstacle_geom, distmax,
   fromto)`` gives the surface distance ``d`` between the agent's true sphere
   and the obstacle geom, and the closest point ``c`` on the obstacle
-  (``fromto[3:6]``). The centre distance is ``D = d + r_i``; the direction is
+  (``fromto[3:6]``; its first two entries in the plane). The centre distance is ``D = d + r_i``; the direction is
   ``p_hat = (c - p_i) / |c - p_i|`` (the paper's ``d_ij`` and ``p_hat_ij``).
 * The braking CBF is the paper's ``h_c = D - delta - nu^2 / (2 u_max)`` with
   ``nu = min(0, v_ij . p_hat)``, ``v_ij = -v_i`` (static obstacle) and
@@ -68,6 +68,14 @@ row, with ``distmax`` the distance beyond which the row cannot bind:
 slack for every input. A centre-distance pre-filter with the obstacle's
 bounding radius skips far obstacles without calling MuJoCo.
 
+**In space** (``world.dim == 3``) the same holds with 3-vectors: the agent's
+sphere is placed at its 3-D centre for the query, ``p`` and ``p_hat`` are
+(3,), and disc obstacles are spheres in the pairwise arrays. Only ``kappa``
+changes character: a box edge or a capsule's cylinder curves about one axis,
+which a scalar ``kappa`` cannot express; the shapes return 0 there, the
+conservative choice (``mjcbf/shapes/box.py`` derives it); the default
+sampled row does not use ``kappa`` at all.
+
 Agents whose collision geometry is not one sphere (a vehicle other than the
 disc) cannot be represented by the query above; if any controlled agent is
 such, every obstacle falls back to its bounding disc (conservative) and
@@ -88,13 +96,20 @@ from ...shapes import SHAPES
 _EPS = 1e-12
 
 
+def _norm(x: np.ndarray) -> float:
+    """Euclidean norm of a 2- or 3-vector (``np.hypot`` in the plane, as always)."""
+    if len(x) == 2:
+        return float(np.hypot(x[0], x[1]))
+    return float(np.linalg.norm(x))
+
+
 @dataclass
 class Nearby:
     """Closest-point query results of one agent against its nearby obstacles.
 
     Attributes:
         k: Obstacle indices (m,) in the scene's obstacle list.
-        p: Agent centre to closest obstacle point (m, 2), in [m].
+        p: Agent centre to closest obstacle point (m, d), in [m] (d = world.dim).
         kappa: Boundary curvature term ``1 / (D + rho)`` (m,), in [1/m].
     """
 
@@ -131,6 +146,7 @@ class StaticRows:
         self.as_disc = np.array([s.is_disc or not self.exact for s in shapes], dtype=bool)
         self.disc_radius = np.array([o.radius if s.is_disc else o.bounding_radius
                                      for o, s in zip(obstacles, shapes)], dtype=float)
+        self.dim = int(world.dim)
         self.min_h = math.inf
         self.last_min_h = np.zeros(0)
         self.queries = 0
@@ -222,13 +238,14 @@ class StaticRows:
 
         Args:
             i: Scene index of the agent.
-            p: Its centre (2,), in [m].
+            p: Its centre (d,), in [m].
             speed: Its speed, in [m/s] (sets the cut-off).
             distmax: Surface-distance cut-off, in [m] (default: the distance
                 beyond which the braking row cannot bind).
         """
+        dim = self.dim
         if len(self._k) == 0:
-            return Nearby(np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros(0))
+            return Nearby(np.zeros(0, dtype=np.int64), np.zeros((0, dim)), np.zeros(0))
         r = self._r[i]
         distmax = self._distmax(i, speed) if distmax is None else float(distmax)
         gap = np.linalg.norm(self._centre - p, axis=1) - self._bound - r
@@ -236,7 +253,8 @@ class StaticRows:
         ks, ps, kappas = [], [], []
         if len(cand):
             g = int(self._agent_geom[i])
-            self._scratch.geom_xpos[g] = (p[0], p[1], self._z[i])
+            # Planar agents share one height; one in space sits at its centre.
+            self._scratch.geom_xpos[g] = (p[0], p[1], self._z[i]) if dim == 2 else p
         for c in cand:
             d = mujoco.mj_geomDistance(self.world.model, self._scratch, g, int(self._geom[c]),
                                        distmax, self._fromto)
@@ -244,19 +262,20 @@ class StaticRows:
             if d >= distmax:
                 continue
             D = d + r
-            closest = self._fromto[3:5]
+            closest = self._fromto[3:3 + dim]
             rel = closest - p
-            norm = float(np.hypot(rel[0], rel[1]))
+            norm = _norm(rel)
             if norm > 1e-9 and D > 1e-9:
                 p_hat = rel / norm
             else:  # centre on (or inside) the boundary: point away from the obstacle centre
                 away = self._centre[c] - p
-                p_hat = away / max(float(np.hypot(*away)), _EPS)
+                p_hat = away / max(_norm(away), _EPS)
             ks.append(self._k[c])
             ps.append(p_hat * max(D, 1e-9))
             kappas.append(self._shapes[c].kappa(self._obs[c], p, D))
-        return Nearby(np.asarray(ks, dtype=np.int64), np.asarray(ps, dtype=float).reshape(-1, 2),
-                       np.asarray(kappas, dtype=float))
+        return Nearby(np.asarray(ks, dtype=np.int64),
+                      np.asarray(ps, dtype=float).reshape(-1, dim),
+                      np.asarray(kappas, dtype=float))
 
     # ------------------------------------------------------------------------------
 
@@ -267,9 +286,9 @@ class StaticRows:
         Args:
             data: MjData of the snapshot.
             idx: Scene indices of the agents (k,).
-            p_i, v_i: Reference-point positions and velocities (k, 2), in [m]
+            p_i, v_i: Reference-point positions and velocities (k, d), in [m]
                 and [m/s].
-            a, B: Reference-point acceleration map (k, 2), (k, 2, nu).
+            a, B: Reference-point acceleration map (k, d), (k, d, nu).
 
         Returns:
             One ``(G (r, nu), h (r,))`` per agent (braking rows only while approaching),
