@@ -556,6 +556,21 @@ FIGURES: list[Figure] = [
       for c in ("doorway", "doorway_narrow", "circle16_r3-paper", "cross4_fast")
       for s in ("none", "symmetry/speed", "symmetry/progress", "right_hand")
       for w in [{"scene": c, "scheme": s}]],
+    # docs/safety.md: the uneven split
+    *[Figure(S, f"| {k} | {{}} / {{}} | {{}} / {{}} | {{}}/10 / {{}}/10 |", "results/scenes.md",
+             (scene(k, "cbfvo", "QP failures (certified conflicts) / relaxed fallbacks", 0),
+              Cell("QP failures (certified conflicts) / relaxed fallbacks",
+                   {"scene": k, "method": "cbfvo"}, part=0, src="results/scenes_pinned.md"),
+              scene(k, "cbfvo", "min h_c [m]"),
+              Cell("min h_c [m]", {"scene": k, "method": "cbfvo"}, src="results/scenes_pinned.md"),
+              scene(k, "cbfvo", "success", 0),
+              Cell("success", {"scene": k, "method": "cbfvo"}, part=0,
+                   src="results/scenes_pinned.md")))
+      for k in ("doorway", "pillars", "crossing4", "doorway_narrow")],
+    Figure(S, "deadlock scheme (with it: {}/10 even and {}/10 uneven).", "results/scenes.md",
+           (scene("doorway", "cbfvo+deadlock", "success", 0),
+            Cell("success", {"scene": "doorway", "method": "cbfvo+deadlock"}, part=0,
+                 src="results/scenes_pinned.md"))),
     # docs/safety.md
     Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
     Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,

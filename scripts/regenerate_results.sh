@@ -53,9 +53,12 @@ for s in "${STEPS[@]}"; do
         python scripts/reproduce_cars.py --seeds 10 --workers 2
         python scripts/reproduce_cars.py --seeds 10 --workers 2 --barrier stopping \
             --out results/table_cars_stopping.md ;;
-    scenes) # results/scenes.md (~3 min)
+    scenes) # results/scenes.md, results/scenes_pinned.md (~8 min)
         step "$s"
-        python scripts/scenes_table.py --seeds 10 --jobs 2 --out results/scenes.md ;;
+        python scripts/scenes_table.py --seeds 10 --jobs 2 --out results/scenes.md
+        python scripts/scenes_table.py --seeds 10 --jobs 2 \
+            --scenes doorway,pillars,crossing4,doorway_narrow --methods cbfvo,cbfvo+deadlock \
+            --set params.pin_range=2.0 --out results/scenes_pinned.md ;;
     soak)   # results/soak.md (~1 min)
         step "$s"
         python scripts/soak.py ;;
