@@ -16,7 +16,8 @@ def _handle(args: argparse.Namespace) -> int:
 COMMAND = Command(
     help="open the interactive viewer with the controller running (needs a display)",
     description="Open MuJoCo's interactive viewer on a scene with its controller running at "
-                "real time: a top-down view of the whole scene, goal markers and trails. "
+                "real time: a top-down view of a planar scene (an oblique one of a scene in "
+                "space), goal markers and trails. "
                 "Stepping ends with the scene's duration; the space bar pauses and resumes; "
                 "close the window or press Ctrl-C to quit.",
     configure=add_scene_arguments, handler=_handle)

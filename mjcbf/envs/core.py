@@ -21,6 +21,11 @@ One environment step:
 5. observations (:mod:`.observations`), rewards, terminations and the time
    limit (the scene's ``duration``) are computed.
 
+A scene in space (3-D double integrators, quadrotors) works the same way:
+positions, velocities and the observation's vectors have 3 entries
+(:mod:`.observations`) and the actions are the vehicles' 3 inputs
+(accelerations in [m/s^2]; a quadrotor's attitude controller flies them).
+
 Reward of an agent for one environment step: ``progress * (d_before -
 d_after) - contact * in_contact - action * |a|^2`` with ``d`` its distance to
 its goal in [m] and ``a`` its (clipped) action; a parked agent gets only the
@@ -29,6 +34,7 @@ contact term.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -116,7 +122,10 @@ class EnvCore:
         monitor: The episode's :class:`~mjcbf.sim.contacts.ContactMonitor`.
         done: Controlled agents that have reached their goal (n,) bool.
         distance: Their distances to their goals now (n,), in [m].
-        P, V: All agents' positions and velocities now (N, 2), in [m], [m/s].
+        P, V: All agents' positions and velocities now (N, d), in [m], [m/s]
+            (``d`` = ``world.dim``, 2 or 3).
+        layout: The observation layout (its ``dim`` is the world's, set when
+            the world is built).
     """
 
     def __init__(self, scene: str | Path | Mapping[str, Any] | Scene = DEFAULT_SCENE, *,
@@ -134,7 +143,7 @@ class EnvCore:
         self.safety_filter = bool(safety_filter)
         self.method = method
         self.frame_skip = int(frame_skip)
-        self.layout = ObservationLayout(int(max_neighbours), int(max_obstacles))
+        self.layout = ObservationLayout(int(max_neighbours), int(max_obstacles))  # dim: _build
         self.sensing_radius = float(sensing_radius)
         self.rewards = rewards
         self.world: World | None = None
@@ -174,9 +183,10 @@ class EnvCore:
         self.goal = world.goal[ctrl]
         self.tolerance = np.asarray(world.param_array("goal_tolerance"))[ctrl]
         obstacles = scene.obstacles
+        self.layout = dataclasses.replace(self.layout, dim=world.dim)
         self.observer = Observer(
             self.layout, ctrl, self.goal,
-            np.array([o.position for o in obstacles], dtype=float).reshape(-1, 2),
+            np.array([o.position for o in obstacles], dtype=float).reshape(-1, world.dim),
             np.array([o.bounding_radius for o in obstacles], dtype=float),
             self.sensing_radius)
         self.generation += 1  # a renderer made for an older world is remade
@@ -226,7 +236,7 @@ class EnvCore:
         world = self.world
         self.filter = self._make_filter() if self.safety_filter else None
         self.monitor = ContactMonitor(world.model, world.agent_geoms, world.obstacle_geoms,
-                                      clearance_every=2 ** 62)
+                                      clearance_every=2 ** 62, dim=world.dim)
         self.monitor.update(world.data)
         self.steps = 0
         n = self.n_controlled
@@ -326,8 +336,9 @@ class EnvCore:
         return rep.collisions + rep.obstacle_collisions
 
     def state(self) -> np.ndarray:
-        """Global state (N * 4,) float32: every agent's position (x, y) in [m]
-        and velocity (vx, vy) in [m/s], agent by agent."""
+        """Global state (N * 2 d,) float32: every agent's position (d) in [m]
+        and velocity (d) in [m/s], agent by agent ((x, y, vx, vy) in the
+        plane, (x, y, z, vx, vy, vz) in space)."""
         return np.concatenate([self.P, self.V], axis=1).astype(np.float32).ravel()
 
 

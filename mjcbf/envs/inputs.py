@@ -25,7 +25,7 @@ class ControlledGroup:
         G, h: Each agent's input set ``G u <= h``, (k', r, nu) and (k', r),
             at the start state (every shipped vehicle's is constant).
         point_mass: Every agent's reference point is a double integrator
-            (``dv/dt = u``).
+            (``dv/dt = u``, ``u`` of the point's dimension: 2, or 3 in space).
     """
 
     def __init__(self, world: World, g: Group, dt: float):
@@ -36,7 +36,9 @@ class ControlledGroup:
         self.goal = world.goal[g.index[self.rows]]
         X = g.vehicle.read_state(world.data)
         _, _, a, B = g.vehicle.point_dynamics(X)
-        self.point_mass = bool(np.allclose(a, 0.0) and np.allclose(B, np.eye(2)))
+        square = B.shape[1] == B.shape[2]
+        self.point_mass = bool(square and np.allclose(a, 0.0)
+                               and np.allclose(B, np.eye(B.shape[1])))
         verts = g.vehicle.input_vertices(X)
         if verts is not None:
             self.low = np.ascontiguousarray(np.asarray(verts, dtype=float).min(axis=1)[self.rows])

@@ -70,7 +70,8 @@ class SwapParallelEnv(ParallelEnv):
                                     core.action_high[i].astype(np.float32), dtype=np.float32)
             for i, a in enumerate(self.possible_agents)}
         n = core.world.n
-        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (4 * n,), dtype=np.float32)
+        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (2 * core.world.dim * n,),
+                                                dtype=np.float32)
         self._rng: np.random.Generator | None = None
         self._default_seed = core.scene.seed
         self._renderer = None

@@ -11,6 +11,16 @@ controller's inflated ones) and never calls the controller's geometry.
 * ``min_clearance`` is the smallest centre distance minus the sum of true
   radii over pairs and time (spheres), or MuJoCo's signed geom distance for
   other shapes.
+* In a 3-D scene (``dim = 3``), ``floor_contacts`` counts the onsets of an
+  agent's true collision geometry touching the floor plane (geom ``floor``,
+  signed distance <= 0: a sphere's centre height above the plane minus its
+  radius, MuJoCo's ``mj_geomDistance`` for other geoms). It is geometric, not
+  read from ``MjData.contact``: sphere agents do not collide with the floor
+  in MuJoCo (contact bits), so one flying into it would otherwise pass
+  unseen. An agent touching the floor in the initial state (a quadrotor
+  resting before take-off) is not an onset; it counts once it has left the
+  floor and touches it again. These onsets are neither collisions nor
+  ``in_contact`` (nor ``events``). Planar scenes have ``None``.
 """
 
 from __future__ import annotations
@@ -40,6 +50,8 @@ class ContactReport:
     min_clearance: float = float("inf")
     min_obstacle_clearance: float = float("inf")
     events: list[ContactEvent] = field(default_factory=list)
+    floor_contacts: int | None = None
+    """Onsets of agent-floor contact (3-D scenes; ``None`` in the plane)."""
 
 
 class ContactMonitor:
@@ -83,6 +95,13 @@ class ContactMonitor:
         self.in_contact = np.zeros(self.n, dtype=bool)
         self.report = ContactReport()
         self._fromto = np.zeros(6)
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        # The floor matters only for agents that move in space.
+        self.floor = int(floor) if self.dim == 3 and floor >= 0 else -1
+        self.on_floor = np.zeros(self.n, dtype=bool)
+        self._floor_seen = False
+        if self.floor >= 0:
+            self.report.floor_contacts = 0
 
     def update(self, data: mujoco.MjData, force_clearance: bool = False) -> None:
         """Read the contacts MuJoCo found in ``data`` (call after every
@@ -116,9 +135,30 @@ class ContactMonitor:
             else:
                 self.report.obstacle_collisions += 1
         self._active = pairs
+        if self.floor >= 0:
+            self._floor_update(data)
         if self._count % self.clearance_every == 0 or force_clearance:
             self._clearance(data)
         self._count += 1
+
+    def floor_distance(self, data: mujoco.MjData) -> np.ndarray:
+        """Signed distance (N,) of each agent's collision geometry from the
+        floor plane, in [m] (3-D scenes; negative = below it). A non-sphere
+        geom farther than 1 km reads 1 km."""
+        f = self.floor
+        normal = data.geom_xmat[f].reshape(3, 3)[:, 2]
+        if self._all_spheres:
+            c = data.geom_xpos[self._sphere_geom] - data.geom_xpos[f]
+            return c @ normal - self._sphere_r
+        return np.array([self._geom_distance(data, g, f) if len(g) else np.inf
+                         for g in self.agent_geoms])
+
+    def _floor_update(self, data: mujoco.MjData) -> None:
+        touching = self.floor_distance(data) <= 0.0
+        if self._floor_seen:
+            self.report.floor_contacts += int(np.count_nonzero(touching & ~self.on_floor))
+        self._floor_seen = True  # the initial state's touching agents are at rest there
+        self.on_floor = touching
 
     def _clearance(self, data: mujoco.MjData) -> None:
         rep = self.report

@@ -28,6 +28,11 @@ timing, and these derived metrics:
   ``outcome_reason`` — the same in words (which agents, at what time).
 * ``provenance`` — mjcbf's version and commit, dependency versions, Python,
   platform; ``agent_params`` — each agent's resolved parameters, grouped.
+* ``floor_contacts`` — in a 3-D scene, onsets of an agent's true geometry
+  touching the floor plane after it had left it (a sphere agent flying into
+  the floor, a quadrotor landing or crashing; the initial rest on the floor
+  is not one; :class:`mjcbf.sim.contacts.ContactMonitor`); ``None`` in a
+  planar scene, where agents never leave their plane.
 * ``quadrotor`` — tracking error, tilt and crashes of a run with
   quadrotors, ``None`` otherwise (:func:`mjcbf.vehicles.quadrotor.quadrotor_metrics`).
 * every metric registered in :data:`METRICS` (plug-ins), under its name.
@@ -265,6 +270,7 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
         "collisions": rep.collisions, "obstacle_collisions": rep.obstacle_collisions,
         "min_clearance": _finite(rep.min_clearance),
         "min_obstacle_clearance": _finite(rep.min_obstacle_clearance),
+        "floor_contacts": rep.floor_contacts,
         "qp_solves": st.qp_solves,
         "closed_form_solves": int(getattr(r.controller, "closed_form_solves", 0)),
         "exact_solves": st.exact_solves,

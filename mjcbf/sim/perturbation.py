@@ -18,20 +18,36 @@ They work with any controller (:func:`apply` wraps it in :class:`Perturbed`):
   ``qpos`` entries of every agent's slide joints (the planar position of a
   disc agent or a bicycle; passive agents included, since the controller
   observes them too) get fresh white Gaussian noise, restored right after, so
-  the physics never sees it (the wheeled car, on a free joint, gets none).
+  the physics never sees it (the wheeled car's x, y and z slides get it too;
+  its z is not observed, and its attitude, a ball joint, gets none).
+  In a 3-D scene every agent's x, y and z slides get it (the sphere agent,
+  and the quadrotor's centre of mass; its attitude gets none).
   Velocities: every agent's observed reference-point velocity gets noise
-  ``dv`` (N, 2) through the controller's observation hook and
+  ``dv`` (N, d) (``d`` = :attr:`mjcbf.world.World.dim`, 2 or 3) through the
+  controller's observation hook and
   :meth:`mjcbf.vehicles.base.Vehicle.with_velocity_noise`, so it reaches
   every vehicle (a bicycle's speed and heading follow ``v + dv``).
 * **Control delay**: the command computed at step ``t`` is applied at step
-  ``t + k``; the first ``k`` steps apply zero (the agents coast).
+  ``t + k``; the first ``k`` steps apply zero (the agents coast). The delay
+  acts on ``ctrl``, so for the quadrotor it delays the rotor thrusts (its
+  attitude loop included), and its first ``k`` steps have the rotors off.
 * **Disturbance force**: each step, every controlled agent's root body gets a
-  fresh random planar force through ``data.xfrc_applied`` (set in the control
+  fresh random force through ``data.xfrc_applied`` (set in the control
   callback, which MuJoCo calls before it accumulates applied forces, so it
-  acts in the same ``mj_step`` in both loop modes).
+  acts in the same ``mj_step`` in both loop modes): planar (x, y) in a
+  planar scene, (x, y, z) in a 3-D one (the quadrotor's free body, applied at
+  its centre of mass, in the world frame).
 * **Mass scaling**: every agent body's mass and inertia are multiplied by
   ``mass_scale`` after the world is compiled; the actuators keep their
-  nominal gear, so a commanded acceleration ``u`` gives ``u / mass_scale``.
+  nominal gear, so a commanded acceleration ``u`` gives ``u / mass_scale``
+  (the quadrotor's controller keeps its nominal mass: its thrusts lift
+  ``1 / mass_scale`` of the weight they were computed for).
+
+In a 3-D scene an agent that has no slide joint cannot take position noise,
+and one without a collision geom cannot take the disturbance force: the run
+is refused with a one-line error naming the field
+(``perturbation.position_noise`` / ``perturbation.disturbance_force``).
+Planar scenes keep their behaviour (such agents get none, silently).
 
 All randomness comes from one generator seeded with ``seed``.
 """
@@ -43,6 +59,7 @@ import collections
 import mujoco
 import numpy as np
 
+from ..errors import ParameterError
 from ..spec import Scene
 from ..tables.perturbation import Perturbation
 
@@ -54,6 +71,38 @@ def from_scene(scene: Scene) -> Perturbation:
 
 # ---------------------------------------------------------------------------
 # Where each perturbation acts in the compiled model.
+
+
+def _agents_with_slides(model: mujoco.MjModel, bodies: list[np.ndarray]) -> np.ndarray:
+    """Mask (N,) of agents with at least one slide joint in their bodies."""
+    slide = mujoco.mjtJoint.mjJNT_SLIDE
+    owner = {int(b): i for i, ids in enumerate(bodies) for b in ids}
+    out = np.zeros(len(bodies), dtype=bool)
+    for j in range(model.njnt):
+        i = owner.get(int(model.jnt_bodyid[j]))
+        if i is not None and model.jnt_type[j] == slide:
+            out[i] = True
+    return out
+
+
+def _check_3d(world, perturbation: Perturbation) -> None:
+    """One-line :class:`ParameterError` naming the field of a perturbation that
+    some agent of a 3-D scene cannot take (planar scenes are not checked)."""
+    if world.dim != 3:
+        return
+    names = [a.name or f"agent {i}" for i, a in enumerate(world.scene.agents)]
+    if perturbation.position_noise > 0:
+        bad = np.nonzero(~_agents_with_slides(world.model, world.agent_bodies()))[0]
+        if len(bad):
+            raise ParameterError(f"perturbation.position_noise: {names[bad[0]]} "
+                                 f"({world.scene.agents[bad[0]].dynamics}) has no slide "
+                                 "joint to offset")
+    if perturbation.disturbance_force > 0:
+        bad = [i for i in world.controlled if not len(world.agent_geoms[i])]
+        if bad:
+            raise ParameterError(f"perturbation.disturbance_force: {names[bad[0]]} "
+                                 f"({world.scene.agents[bad[0]].dynamics}) has no "
+                                 "collision geom whose body could be pushed")
 
 
 def _slide_dofs(model: mujoco.MjModel, bodies: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -93,6 +142,9 @@ class Perturbed:
         self.controller = inner
         self.world = world
         self.p = perturbation
+        _check_3d(world, perturbation)
+        # Planar scenes draw and push in (x, y) only, as before 3-D scenes existed.
+        self.dim = int(world.dim)
         self.rng = np.random.default_rng([int(seed), 0x9E57])
         bodies = world.agent_bodies()
         self._qpos, self._qvel = _slide_dofs(world.model, bodies)
@@ -130,14 +182,14 @@ class Perturbed:
         if self._applied is not None and data.time == self._last_time:
             data.ctrl[:] = self._applied
             if self._force is not None:
-                data.xfrc_applied[self._push, :2] = self._force
+                data.xfrc_applied[self._push, :self.dim] = self._force
             return
         p = self.p
         inner = self.controller
         n = self.world.n
         noisy = p.position_noise > 0 and len(self._qpos)
         dq = self.rng.normal(0.0, p.position_noise, len(self._qpos)) if noisy else None
-        self._dv = self.rng.normal(0.0, p.velocity_noise, (n, 2)) \
+        self._dv = self.rng.normal(0.0, p.velocity_noise, (n, self.dim)) \
             if p.velocity_noise > 0 else None
         if noisy:
             true_qpos = data.qpos[self._qpos].copy()
@@ -157,8 +209,9 @@ class Perturbed:
                 command = np.zeros_like(command)
             data.ctrl[:] = command
         if p.disturbance_force > 0 and len(self._push):
-            self._force = self.rng.normal(0.0, p.disturbance_force, (len(self._push), 2))
-            data.xfrc_applied[self._push, :2] = self._force
+            self._force = self.rng.normal(0.0, p.disturbance_force,
+                                          (len(self._push), self.dim))
+            data.xfrc_applied[self._push, :self.dim] = self._force
         self._applied = command
         self._last_time = data.time
 

@@ -11,6 +11,10 @@ grid like Fig. 3 is one call::
     mjcbf plot runs/circle4-cbfvo-s0 runs/circle8-cbfvo-s0 \\
                runs/circle4-orca-s0  runs/circle8-orca-s0 --cols 2 --out fig3.png
 
+A run in space (``pos`` (T, N, 3): sphere agents, quadrotors) gets a panel
+on matplotlib's 3-D axes instead (:mod:`mjcbf.viz.plot3d`); planar and 3-D
+runs may share one figure.
+
 Only pyplot-free matplotlib (``Figure`` + Agg) is used: no global state, no display.
 """
 
@@ -39,9 +43,9 @@ class RunData:
     Attributes:
         path: The run directory.
         t: Recorded times (T,), in [s].
-        pos: Positions (T, N, 2), in [m].
+        pos: Positions (T, N, d), in [m] (``d`` = 2, or 3 for a run in space).
         radius: True radii (N,), in [m].
-        goal: Goals (N, 2), in [m].
+        goal: Goals (N, d), in [m].
         passive: Passive mask (N,).
         contact: Agents in MuJoCo contact (T, N) bool (all False if not saved).
         obstacles: The scene's obstacles (``ObstacleSpec``), empty without scene.json.
@@ -58,6 +62,11 @@ class RunData:
     obstacles: tuple
     metrics: dict[str, Any]
 
+    @property
+    def dim(self) -> int:
+        """Dimension of the positions: 2 (planar) or 3 (in space)."""
+        return int(self.pos.shape[2])
+
 
 def load_run(run_dir: str | Path) -> RunData:
     """Read a run directory; a one-line :class:`MjcbfError` if it has no usable trajectory."""
@@ -65,8 +74,13 @@ def load_run(run_dir: str | Path) -> RunData:
     traj = d / "trajectory.npz"
     arr = read_trajectory(d, ("t", "pos", "radius", "goal"))
     pos = np.asarray(arr["pos"], dtype=float)
-    if pos.ndim != 3 or pos.shape[2] != 2 or pos.shape[0] == 0:
-        raise MjcbfError(f"RUN_DIR: {traj}: pos must be (T, N, 2), got {pos.shape}")
+    if pos.ndim != 3 or pos.shape[2] not in (2, 3) or pos.shape[0] == 0:
+        raise MjcbfError(f"RUN_DIR: {traj}: pos must be (T, N, 2) or (T, N, 3), "
+                         f"got {pos.shape}")
+    goal = np.asarray(arr["goal"], float)
+    if goal.shape != pos.shape[1:]:
+        raise MjcbfError(f"RUN_DIR: {traj}: goal must be {pos.shape[1:]} like pos's last "
+                         f"two axes, got {goal.shape}")
     n = pos.shape[1]
     contact = np.asarray(arr.get("contact", np.zeros(pos.shape[:2], dtype=bool)), dtype=bool)
     passive = np.asarray(arr.get("passive", np.zeros(n, dtype=bool)), dtype=bool)
@@ -85,7 +99,7 @@ def load_run(run_dir: str | Path) -> RunData:
         except (OSError, ValueError) as exc:
             raise MjcbfError(f"RUN_DIR: {d / 'metrics.json'} cannot be read ({exc})")
     return RunData(d, np.asarray(arr["t"], dtype=float), pos, np.asarray(arr["radius"], float),
-                   np.asarray(arr["goal"], float), passive, contact, obstacles, metrics)
+                   goal, passive, contact, obstacles, metrics)
 
 
 def check_figure_path(path: str | Path, *, overwrite: bool = False) -> Path:
@@ -114,7 +128,13 @@ def nice_length(span: float) -> float:
 
 
 def draw_run(ax, run: RunData, *, arrows: int = 6, title: str | None = None) -> None:
-    """Draw one run into a matplotlib ``Axes``."""
+    """Draw one run into a matplotlib ``Axes`` (a 3-D run: into an ``Axes3D``,
+    made with ``projection="3d"``, by :func:`mjcbf.viz.plot3d.draw_run_3d`)."""
+    if run.dim == 3:
+        from .plot3d import draw_run_3d
+
+        draw_run_3d(ax, run, arrows=arrows, title=panel_title(run) if title is None else title)
+        return
     from matplotlib.patches import Circle, Polygon
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
@@ -222,8 +242,13 @@ def plot_runs(run_dirs: Sequence[str | Path], out: str | Path, *, cols: int | No
     rows = math.ceil(k / cols)
     fig = Figure(figsize=(panel_size * cols, panel_size * rows), layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, squeeze=False)
-    for j, ax in enumerate(axes.ravel()):
+    if all(r.dim == 2 for r in runs):
+        axes = list(fig.subplots(rows, cols, squeeze=False).ravel())
+    else:  # a run in space needs 3-D axes; each panel gets the projection it needs
+        axes = [fig.add_subplot(rows, cols, j + 1,
+                                projection="3d" if j < k and runs[j].dim == 3 else None)
+                for j in range(rows * cols)]
+    for j, ax in enumerate(axes):
         if j < k:
             draw_run(ax, runs[j], arrows=arrows, title=None if titles is None else titles[j])
         else:

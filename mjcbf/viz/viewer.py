@@ -4,10 +4,12 @@ The viewer is MuJoCo's passive viewer (``mujoco.viewer.launch_passive``) and
 the loop is :func:`run_viewer`: at every step it calls the controller and
 ``mj_step``, keeping simulation time with wall time (slower than real time
 when the controller cannot keep up), and at every frame it draws the agents'
-trails into the viewer's ``user_scn`` and syncs. The window opens on a
-top-down view of the whole scene (the framing of the videos,
-:class:`~mjcbf.viz.render.camera.TopCamera`) with the goal markers (MJCF
-sites) shown. Stepping ends with the scene's duration; the window stays open
+trails into the viewer's ``user_scn`` and syncs. The window opens on the
+framing of the videos (:func:`~mjcbf.viz.render.camera.framing_camera`): a
+top-down view of a planar scene (:class:`~mjcbf.viz.render.camera.TopCamera`),
+an oblique view of a scene in space
+(:class:`~mjcbf.viz.render.camera.SwarmCamera`), with the goal markers (MJCF
+sites) shown; trails of agents in space are drawn through their centres. Stepping ends with the scene's duration; the window stays open
 until it is closed. The space bar pauses and resumes; Ctrl-C closes the
 window (exit status 130).
 
@@ -56,15 +58,17 @@ _EYE9 = np.eye(3).ravel()
 
 def frame_camera(cam: mujoco.MjvCamera, world: World, size: tuple[int, int],
                  margin: float = 1.15) -> mujoco.MjvCamera:
-    """Point the free camera ``cam`` straight down at the whole scene.
+    """Point the free camera ``cam`` at the whole scene, as the videos do.
 
-    Every start, goal and obstacle is in view of a (width, height) ``size``
-    [px] viewport, as in videos (:meth:`TopCamera.framing`). Returns ``cam``.
+    A planar scene is seen straight down, every start, goal and obstacle in
+    view of a (width, height) ``size`` [px] viewport (:meth:`TopCamera.framing`);
+    a 3-D one obliquely, its starts and goals in view
+    (:meth:`SwarmCamera.framing`). Returns ``cam``.
     """
-    from .render.camera import TopCamera
+    from .render.camera import framing_camera
 
     w, h = size
-    top = TopCamera.framing(world, (max(int(w), 1), max(int(h), 1)), margin).mjv_camera()
+    top = framing_camera(world, (max(int(w), 1), max(int(h), 1)), margin).mjv_camera()
     cam.type = top.type
     cam.fixedcamid = -1
     cam.trackbodyid = -1
@@ -117,14 +121,14 @@ class Trails:
         return self._last_bin is None or self._bin(t) > self._last_bin
 
     def add(self, t: float, P: np.ndarray) -> None:
-        """Positions ``P`` (N, 2) [m] at time ``t`` [s], if :meth:`due`."""
+        """Positions ``P`` (N, d) [m] at time ``t`` [s], if :meth:`due`."""
         if self.due(t):
             self._history.append((float(t), np.array(P, dtype=float)))
             self._last_bin = self._bin(t)
 
     def points(self, t: float, P: np.ndarray) -> np.ndarray:
-        """The trail (L, N, 2) [m] at time ``t`` [s]: kept positions of the last
-        ``seconds``, oldest first, then the current positions ``P`` (N, 2)."""
+        """The trail (L, N, d) [m] at time ``t`` [s]: kept positions of the last
+        ``seconds``, oldest first, then the current positions ``P`` (N, d)."""
         while self._history and self._history[0][0] < t - self.seconds - _TIME_EPS:
             self._history.popleft()
         return np.stack([p for _, p in self._history] + [np.asarray(P, dtype=float)])
@@ -132,10 +136,11 @@ class Trails:
 
 def draw_trails(scn: mujoco.MjvScene, trail: np.ndarray, rgba: np.ndarray,
                 width: float = TRAIL_WIDTH, z: float = 0.02) -> int:
-    """Append the trail (L, N, 2) [m] to ``scn`` as line segments; returns how many.
+    """Append the trail (L, N, d) [m] to ``scn`` as line segments; returns how many.
 
-    Segment ``k`` of agent ``i`` joins points ``k`` and ``k + 1`` at height
-    ``z`` [m] (just above the floor: agents and goal markers draw over it);
+    Segment ``k`` of agent ``i`` joins points ``k`` and ``k + 1``: planar
+    points (``d`` = 2) at height ``z`` [m] (just above the floor: agents and
+    goal markers draw over it), points in space (``d`` = 3) where they are;
     its colour fades from the floor's (oldest) to ``rgba[i]`` (N, 4) (newest).
     Segments of an agent that did not move are skipped; geoms beyond
     ``scn.maxgeom`` are dropped. ``width`` is in [px].
@@ -145,8 +150,11 @@ def draw_trails(scn: mujoco.MjvScene, trail: np.ndarray, rgba: np.ndarray,
     if L < 2 or n == 0:
         return 0
     pts = np.empty((L, n, 3))
-    pts[..., :2] = trail
-    pts[..., 2] = z
+    if trail.shape[2] == 3:
+        pts[...] = trail
+    else:
+        pts[..., :2] = trail
+        pts[..., 2] = z
     # Fade towards the floor colour rather than alpha, as the videos do.
     f = (np.arange(1, L) / (L - 1))[:, None, None]
     colour = (TRAIL_FLOOR + f * (np.asarray(rgba, dtype=np.float32)[None] - TRAIL_FLOOR))
