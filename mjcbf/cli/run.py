@@ -128,6 +128,9 @@ def summary(m: dict, out: Path | None = None) -> str:
         f" {_fmt(m['min_obstacle_clearance'])} to obstacles",
         f"  simulated        {m['sim_time']:.2f} s in {_n(m['steps'], 'step')}",
     ]
+    if m.get("floor_contacts") is not None:
+        lines.insert(2, f"  floor            {_n(m['floor_contacts'], 'floor contact')} after "
+                        f"leaving the floor (3-D, geometric)")
     qp = m["qp_solves"] + m.get("closed_form_solves", 0) + m.get("exact_solves", 0) > 0
     if qp:
         lines += [

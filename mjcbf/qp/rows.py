@@ -162,7 +162,6 @@ def _compact(G, h, keep):
     return G2, h2, owner, off
 
 
-@numba.njit(cache=True)
 def max_violation(G: np.ndarray, h: np.ndarray, u: np.ndarray) -> float:
     """Largest amount by which ``u`` (nu,) violates a row of ``G u <= h``
     (G (m, nu), h (m,)); 0 if none."""
@@ -171,6 +170,7 @@ def max_violation(G: np.ndarray, h: np.ndarray, u: np.ndarray) -> float:
     return float(max(0.0, np.max(G @ u - h)))
 
 
+@numba.njit(cache=True)
 def polygon_keep(G, h, verts, tol):
     """Rows (k, r) of ``G u <= h`` (G (k, r, nu)) that some vertex of the
     agent's input polygon (k, nv, nu) violates by more than ``-tol``: the
