@@ -130,7 +130,7 @@ def test_mixed_dimensions_and_2d_methods_are_refused():
         World(replace(scene, agents=scene.agents + (planar,)))
     with pytest.raises(MjcbfError, match="3-D"):
         src, ov = scene_source("sphere", 2, [])
-        run(load_scene(src, overrides=ov, method="vo"))
+        run(load_scene(src, overrides=ov, method="orca"))
 
 
 def test_swarm_camera_frames_every_start_and_goal():

@@ -88,7 +88,7 @@ def require_point_mass(world: World, method: str) -> None:
     states, _, _ = world.read(world.data)
     for g, X in zip(world.groups, states):
         _, _, a, B = g.vehicle.point_dynamics(X)
-        if not (np.allclose(a, 0.0) and np.allclose(B, np.eye(2))):
+        if not (np.allclose(a, 0.0) and np.allclose(B, np.eye(B.shape[-1]))):
             raise MjcbfError(f"method: {method!r} needs double-integrator agents (dv/dt = u); "
                              f"{g.vehicle.name!r} is not")
 

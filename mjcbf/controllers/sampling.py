@@ -5,8 +5,8 @@ The paper (Experiments, "Comparison to Baselines") gives the baselines no
 motion model of their own; at every step each controlled agent
 
 1. samples ``samples = 250`` admissible velocities ``v'``: reachable from its
-   current velocity ``v`` within one step, ``|v' - v| <= u_max dt`` (a disc),
-   and within the speed limit ``|v'| <= v_max``;
+   current velocity ``v`` within one step, ``|v' - v| <= u_max dt`` (a disc;
+   a ball in 3-D), and within the speed limit ``|v'| <= v_max``;
 2. scores every sample with the method's penalty ``J(v')`` and keeps the least;
 3. applies ``u = (v' - v) / dt``, so ``|u| <= u_max`` by construction and
    MuJoCo's Euler step reaches ``v'`` exactly.
@@ -58,14 +58,29 @@ with ``u_ref`` the vehicle's PD reference (:meth:`Vehicle.reference`): with
 nothing in the way the least-penalty sample is the one closest to what the PD
 law would do.
 
-**Sampling.** Uniform in the reach disc (radius ``u_max dt``) by rejection
-against the speed disc; samples still missing after a few rounds (only when
-``|v|`` is at the speed limit) are radially clipped onto ``|v'| = v_max``, which
-keeps them reachable because projection onto a convex set containing ``v``
-does not move them farther from ``v``. The generator of step ``k`` is
+**Sampling** (:mod:`mjcbf.controllers.sampling_draw`). Uniform in the reach
+disc (radius ``u_max dt``) by rejection against the speed disc; samples still
+missing after a few rounds (only when ``|v|`` is at the speed limit) are
+radially clipped onto ``|v'| = v_max``, which keeps them reachable because
+projection onto a convex set containing ``v`` does not move them farther from
+``v``. The generator of step ``k`` is
 ``np.random.default_rng([scene.seed, k, method_salt])``: runs are
 deterministic given the scene seed, and steps and methods draw independent
 streams.
+
+**In 3-D** (sphere agents, ``double_integrator_3d``) everything above holds
+with balls for discs: samples uniform in the reach ball ``|v' - v| <= u_max dt``
+within the speed ball, the same generator per step, and the same penalties,
+which are written for any dimension ``d`` (``time_to_collision`` is; OVVO's
+``t_p`` and ``d_v`` are the closest approach along the line of relative
+motion in space). A static obstacle is, as in the plane, the ball of its
+bounding radius (:attr:`mjcbf.spec.ObstacleSpec.bounding_radius`, the
+smallest centred sphere in space) around its (x, y, z) position. The sample
+count stays ``samples`` = 250 per agent and step; the planar density would
+need 2974 (cost and spacing in :mod:`mjcbf.controllers.sampling_draw`). 3-D
+vehicles that do not reach the sampled velocity in one MuJoCo step
+(``zoh_exact`` false: the quadrotor, whose input ball is also smaller than
+``u_max``) are refused in one line. The planar code path is unchanged.
 
 Only vehicles whose reference point is a double integrator (``dv/dt = u``)
 can use these methods: the sampled velocity change must be the input.
@@ -78,56 +93,16 @@ import zlib
 import numpy as np
 
 from .. import barriers
-from ..errors import MjcbfError
+from ..errors import MjcbfError, ParameterError
 from ..tables.sampling import COMBINE_READINGS, OVERLAP_READINGS, SamplingConfig
 from ..world import World
 from .base import Controller, require_point_mass
+from .sampling_draw import sample_velocities
 
 
 # ---------------------------------------------------------------------------
-# Pure functions: sampling and penalties (tested on hand-computed cases).
-
-
-def sample_velocities(rng: np.random.Generator, v: np.ndarray, reach: np.ndarray,
-                      v_max: np.ndarray, n: int, max_rounds: int = 8) -> np.ndarray:
-    """Uniform samples of ``{v' : |v' - v| <= reach, |v'| <= v_max}``.
-
-    Args:
-        rng: Random generator.
-        v: Current velocities (k, 2), in [m/s].
-        reach: Velocity change reachable in one step, ``u_max dt`` (k,), in [m/s].
-        v_max: Speed limits (k,), in [m/s].
-        n: Samples per agent.
-        max_rounds: Rejection rounds before clipping the rest.
-
-    Returns:
-        Samples (k, n, 2), in [m/s].
-    """
-    v = np.asarray(v, dtype=float)
-    k = v.shape[0]
-    out = np.empty((k, n, 2))
-    filled = np.zeros(k, dtype=int)
-    for _ in range(max_rounds):
-        need = n - filled
-        if not np.any(need > 0):
-            break
-        m = 2 * n
-        rad = reach[:, None] * np.sqrt(rng.random((k, m)))
-        ang = 2.0 * np.pi * rng.random((k, m))
-        cand = v[:, None, :] + rad[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-        ok = np.linalg.norm(cand, axis=-1) <= v_max[:, None]
-        for a in np.nonzero(need > 0)[0]:
-            good = cand[a, ok[a]][:need[a]]
-            out[a, filled[a]:filled[a] + len(good)] = good
-            filled[a] += len(good)
-    for a in np.nonzero(filled < n)[0]:
-        m = n - filled[a]
-        rad = reach[a] * np.sqrt(rng.random(m))
-        ang = 2.0 * np.pi * rng.random(m)
-        cand = v[a] + rad[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-        speed = np.linalg.norm(cand, axis=-1, keepdims=True)
-        out[a, filled[a]:] = cand * np.minimum(1.0, v_max[a] / np.maximum(speed, 1e-12))
-    return out
+# Pure functions: penalties (tested on hand-computed cases); the samples are
+# drawn by :func:`mjcbf.controllers.sampling_draw.sample_velocities`.
 
 
 def vo_penalty(cand: np.ndarray, p_i: np.ndarray, v_i: np.ndarray, p_o: np.ndarray,
@@ -137,12 +112,12 @@ def vo_penalty(cand: np.ndarray, p_i: np.ndarray, v_i: np.ndarray, p_o: np.ndarr
     """VO / RVO penalty ``1/T_col + |v' - v_des|`` of every sample.
 
     Args:
-        cand: Sampled velocities (k, n, 2), in [m/s].
-        p_i, v_i: The agents' positions (k, 2) and velocities (k, 2).
-        p_o, v_o: Other objects' positions (M, 2) and velocities (M, 2).
+        cand: Sampled velocities (k, n, d), d = 2 or 3, in [m/s].
+        p_i, v_i: The agents' positions (k, d) and velocities (k, d).
+        p_o, v_o: Other objects' positions (M, d) and velocities (M, d).
         r: Sums of (inflated) radii (k, M), in [m].
         mask: Objects each agent considers (k, M) (not itself).
-        v_des: Desired velocities (k, 2), in [m/s].
+        v_des: Desired velocities (k, d), in [m/s].
         reciprocal: (k, M) true where RVO's ``2 v' - v_A - v_B`` applies;
             ``None`` is plain VO.
         t_overlap: Time to collision where the discs overlap, in [s].
@@ -157,9 +132,9 @@ def vo_penalty(cand: np.ndarray, p_i: np.ndarray, v_i: np.ndarray, p_o: np.ndarr
     if overlap not in OVERLAP_READINGS:
         raise MjcbfError(f"sampling.overlap: unknown value {overlap!r} "
                          f"(valid: {', '.join(OVERLAP_READINGS)})")
-    p = (p_o[None, :, :] - p_i[:, None, :])[:, None, :, :]           # (k, 1, M, 2)
+    p = (p_o[None, :, :] - p_i[:, None, :])[:, None, :, :]           # (k, 1, M, d)
     # Velocity of B relative to A as time_to_collision expects (v_B - v_A').
-    rel = v_o[None, None, :, :] - cand[:, :, None, :]                  # (k, n, M, 2)
+    rel = v_o[None, None, :, :] - cand[:, :, None, :]                  # (k, n, M, d)
     if reciprocal is not None:
         rvo = v_o[None, None, :, :] + v_i[:, None, None, :] - 2.0 * cand[:, :, None, :]
         rel = np.where(reciprocal[:, None, :, None], rvo, rel)
@@ -182,8 +157,8 @@ def pass_time_clearance(p: np.ndarray, w: np.ndarray, r: np.ndarray
     """OVVO's pass time ``t_p`` and clearance ``d_v`` (see the module docstring).
 
     Args:
-        p: Relative positions ``p_B - p_A`` (..., 2), in [m].
-        w: Velocities of A relative to B, ``v_A' - v_B`` (..., 2), in [m/s].
+        p: Relative positions ``p_B - p_A`` (..., d), in [m].
+        w: Velocities of A relative to B, ``v_A' - v_B`` (..., d), in [m/s].
         r: Sums of radii (...), in [m].
 
     Returns:
@@ -210,8 +185,8 @@ def ovvo_penalty(cand: np.ndarray, p_i: np.ndarray, p_o: np.ndarray, v_o: np.nda
     if cfg.combine not in COMBINE_READINGS:
         raise MjcbfError(f"sampling.combine: unknown value {cfg.combine!r} "
                          f"(valid: {', '.join(COMBINE_READINGS)})")
-    p = (p_o[None, :, :] - p_i[:, None, :])[:, None, :, :]            # (k, 1, M, 2)
-    w = cand[:, :, None, :] - v_o[None, None, :, :]                    # (k, n, M, 2)
+    p = (p_o[None, :, :] - p_i[:, None, :])[:, None, :, :]            # (k, 1, M, d)
+    w = cand[:, :, None, :] - v_o[None, None, :, :]                    # (k, n, M, d)
     t_p, d_v = pass_time_clearance(np.broadcast_to(p, w.shape), w, r[:, None, :])
     active = mask[:, None, :] & (t_p > 0.0)
     d = np.maximum(d_v, cfg.min_clearance)
@@ -228,9 +203,12 @@ def ovvo_penalty(cand: np.ndarray, p_i: np.ndarray, p_o: np.ndarray, v_o: np.nda
 # ---------------------------------------------------------------------------
 # The controller.
 
+CHUNK = 1 << 20
+"""3-D worlds score at most about this many (sample, object) pairs at once."""
+
 
 class SamplingController(Controller):
-    """Least-penalty velocity among sampled admissible velocities.
+    """Least-penalty velocity among sampled admissible velocities (2-D or 3-D).
 
     Args:
         world: The compiled scene (double-integrator-like vehicles only).
@@ -238,6 +216,8 @@ class SamplingController(Controller):
         config: Sampling parameters; default: the scene's ``[sampling]``
             table, else :class:`SamplingConfig` ().
     """
+
+    dims = (2, 3)
 
     def __init__(self, world: World, penalty: str, config: SamplingConfig | None = None):
         super().__init__(world)
@@ -250,7 +230,14 @@ class SamplingController(Controller):
         self.seed = int(world.scene.seed)
         self.salt = zlib.crc32(penalty.encode())
         obstacles = world.scene.obstacles
-        self.obs_pos = np.array([o.position for o in obstacles], dtype=float).reshape(-1, 2)
+        if world.dim != 2:
+            slow = sorted({g.vehicle.name for g in world.groups if not g.vehicle.zoh_exact})
+            if slow:
+                raise ParameterError(f"method: {penalty!r} in {world.dim}-D needs vehicles whose "
+                                     f"MuJoCo step reaches the sampled velocity (zoh_exact); "
+                                     f"{slow[0]!r} is not")
+        self.obs_pos = np.array([o.position for o in obstacles],
+                                dtype=float).reshape(-1, world.dim)
         infl = 1.0 + world.param_array("inflation")
         base_infl = world.params[0].inflation if world.n else 0.0
         obs_r = np.array([o.bounding_radius for o in obstacles], dtype=float)
@@ -267,6 +254,17 @@ class SamplingController(Controller):
     def step_rng(self, step: int) -> np.random.Generator:
         """Generator of control step ``step`` (0 = the step at t = 0)."""
         return np.random.default_rng([self.seed, int(step), self.salt])
+
+    def _penalty(self, cand, p_i, v_i, allP, allV, r, mask, v_des, t_overlap: float
+                 ) -> np.ndarray:
+        """The method's penalty (k, n) of samples ``cand`` (k, n, d) of k agents."""
+        if self.penalty == "ovvo":
+            return ovvo_penalty(cand, p_i, allP, allV, r, mask, v_des, self.config)
+        recip = None
+        if self.penalty == "rvo":
+            recip = np.broadcast_to(self.reciprocal_obj, mask.shape)
+        return vo_penalty(cand, p_i, v_i, allP, allV, r, mask, v_des, reciprocal=recip,
+                          t_overlap=t_overlap, overlap=self.config.overlap)
 
     def compute(self, data) -> list[np.ndarray]:
         world = self.world
@@ -291,15 +289,17 @@ class SamplingController(Controller):
             dist = np.linalg.norm(allP[None, :, :] - p_i[:, None, :], axis=-1)
             mask = dist <= self.sensing[idx][:, None]
             mask[np.arange(len(idx)), idx] = False
-            if self.penalty == "ovvo":
-                J = ovvo_penalty(cand, p_i, allP, allV, r, mask, v_des, self.config)
+            t_overlap = float(self.t_overlap[idx].min())
+            if world.dim == 2:
+                J = self._penalty(cand, p_i, v_i, allP, allV, r, mask, v_des, t_overlap)
             else:
-                recip = None
-                if self.penalty == "rvo":
-                    recip = np.broadcast_to(self.reciprocal_obj, mask.shape)
-                J = vo_penalty(cand, p_i, v_i, allP, allV, r, mask, v_des, reciprocal=recip,
-                               t_overlap=float(self.t_overlap[idx].min()),
-                               overlap=self.config.overlap)
+                # Agents in chunks: (k, n, M, 3) arrays of a whole group would
+                # take hundreds of MB at 32 agents and 2974 samples.
+                step = max(1, CHUNK // max(1, cand.shape[1] * allP.shape[0]))
+                J = np.concatenate([
+                    self._penalty(cand[a:a + step], p_i[a:a + step], v_i[a:a + step], allP,
+                                  allV, r[a:a + step], mask[a:a + step], v_des[a:a + step],
+                                  t_overlap) for a in range(0, len(idx), step)])
             best = cand[np.arange(len(idx)), np.argmin(J, axis=1)]
             commands.append((best - v_i) / self.dt)
         return commands
