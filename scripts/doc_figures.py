@@ -571,6 +571,14 @@ FIGURES: list[Figure] = [
            (scene("doorway", "cbfvo+deadlock", "success", 0),
             Cell("success", {"scene": "doorway", "method": "cbfvo+deadlock"}, part=0,
                  src="results/scenes_pinned.md"))),
+    # docs/baselines.md: 3-D
+    Figure("docs/baselines.md",
+           "RVO succeeds with {} / {} / {} contacts at N = 8 / 16 / 32, VO succeeds with {} / {} / {} "
+           "contacts in total, and OVVO deadlocks in {} / {} / {} runs", "results/table_3d.md",
+           tuple(Cell("contacts (total)", {"N": n, "method": "rvo"}) for n in ("8", "16", "32"))
+           + tuple(Cell("contacts (total)", {"N": n, "method": "vo"}) for n in ("8", "16", "32"))
+           + tuple(Cell("outcomes", {"N": n, "method": "ovvo"}, part=1)
+                   for n in ("8", "16", "32"))),
     # docs/safety.md
     Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
     Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,

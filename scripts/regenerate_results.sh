@@ -96,7 +96,7 @@ for s in "${STEPS[@]}"; do
     quad)       # results/quad.md (~75 s)
         step "$s"
         python scripts/quad_results.py ;;
-    table3d)    # results/table_3d.md (~90 s)
+    table3d)    # results/table_3d.md (~17 min)
         step "$s"
         python scripts/table_3d.py ;;
     exact)      # results/verify_exact.md (~4 min)
