@@ -4,7 +4,9 @@ A formation makes agents from a few numbers: ``circle`` (the paper's circle
 swap), ``crossing`` (groups crossing a square, for scale) and ``random``
 (seeded random starts and goals), ``sphere`` (the circle swap in space, for
 vehicles with ``dim = 3``), ``quad`` (quadrotors taking off from a circle
-on the floor and swapping in the air). Each is one module holding its generator
+on the floor and swapping in the air), ``layers`` (two layers crossing
+through each other in space), ``random3d`` (random starts and goals in a
+box). Each is one module holding its generator
 and the defaults of its built-in scene (``mjcbf run <kind> --agents N``) as a
 :class:`~mjcbf.formations.base.Formation`. Another package adds one in
 :data:`FORMATIONS` (``FORMATIONS.register("spiral", Formation(...))``) or
@@ -23,7 +25,9 @@ FORMATIONS: Registry[Formation] = Registry(
      "crossing": "mjcbf.formations.crossing:FORMATION",
      "random": "mjcbf.formations.random:FORMATION",
      "sphere": "mjcbf.formations.sphere:FORMATION",
-     "quad": "mjcbf.formations.quad:FORMATION"},
+     "quad": "mjcbf.formations.quad:FORMATION",
+     "layers": "mjcbf.formations.layers:FORMATION",
+     "random3d": "mjcbf.formations.random3d:FORMATION"},
     field="formation.kind")
 
 

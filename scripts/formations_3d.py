@@ -1,0 +1,93 @@
+"""The 3-D formations ``layers`` and ``random3d``: CBF-VO and RVO, 10 seeds.
+
+Usage::
+
+    python scripts/formations_3d.py --seeds 10 --out results/formations_3d.md
+
+Each cell runs the built-in scene (``mjcbf run layers --agents 16``,
+``mjcbf run random3d --agents 20``) with ``seed = s`` (layers: start noise;
+random3d: the whole placement). Contacts are MuJoCo's on the true spheres;
+floor contacts the geometric count of ``metrics.json`` (``floor_contacts``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = (("layers", 16), ("random3d", 20))
+METHODS = ("cbfvo", "rvo")
+
+
+def one(job):
+    kind, n, method, seed = job
+    from mjcbf.scenefile import load_scene, scene_source
+    from mjcbf.sim import run
+
+    src, ov = scene_source(kind, n, [f"seed={seed}"])
+    m = run(load_scene(src, overrides=ov, method=method)).metrics
+    return {"kind": kind, "n": n, "method": method, "seed": seed,
+            **{k: m[k] for k in ("success", "episode_time", "collisions", "floor_contacts",
+                                 "qp_failures", "min_h_c", "min_clearance", "outcome")}}
+
+
+def table(rows) -> str:
+    out = ["| scene | method | success | contacts (runs) | floor contacts | episode time [s] "
+           "mean (max) | QP failures | min h_c [m] | min clearance [m] |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for kind, n in CASES:
+        for method in METHODS:
+            rs = [r for r in rows if r["kind"] == kind and r["method"] == method]
+            if not rs:
+                continue
+            ok = [r for r in rs if r["success"]]
+            t = [r["episode_time"] for r in ok]
+            et = f"{np.mean(t):.1f} ({np.max(t):.1f})" if t else "–"
+            cc = sum(r["collisions"] for r in rs)
+            cr = sum(r["collisions"] > 0 for r in rs)
+            fc = sum(r["floor_contacts"] or 0 for r in rs)
+            qp = str(sum(r["qp_failures"] for r in rs)) if method == "cbfvo" else "–"
+            hc = f"{min(r['min_h_c'] for r in rs):.4f}" if method == "cbfvo" else "–"
+            mc = min(r["min_clearance"] for r in rs)
+            out.append(f"| {kind}{n} | {method} | {len(ok)}/{len(rs)} | {cc} ({cr}) | {fc} | {et}"
+                       f" | {qp} | {hc} | {mc:.3f} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "formations_3d.md")
+    args = ap.parse_args(argv)
+    from mjcbf.experiments import run_tasks
+
+    jobs = [(k, n, m, s) for k, n in CASES for m in METHODS for s in range(args.seeds)]
+    t0 = time.perf_counter()
+    rows = run_tasks(one, [(j,) for j in jobs], workers=args.workers, progress=True,
+                     name="formations_3d", labels=[f"{k}{n} {m} seed {s}" for k, n, m, s in jobs])
+    wall = time.perf_counter() - t0
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                            capture_output=True, text=True).stdout.strip() or "unknown"
+    cmd = "python scripts/formations_3d.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    text = ["# 3-D formations: two layers crossing, random starts in a box", "",
+            f"Command: `{cmd.strip()}`", "",
+            f"{args.seeds} seeds per row (seed s = the scene seed); commit {commit}; "
+            f"{len(jobs)} runs, {wall:.0f} s wall with {args.workers} worker(s) on a shared "
+            "2-core machine. Contacts: MuJoCo contact onsets between agents (true spheres), "
+            "'(runs)' = runs with at least one. Floor contacts: `floor_contacts` of "
+            "metrics.json. Episode time over successful runs.", "", table(rows)]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(text) + "\n")
+    print("\n".join(text))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
