@@ -720,6 +720,8 @@ FIGURES: list[Figure] = [
            (Match(r"Total wall time (\d+) s"),)),
     Figure(RR, "--out results/scenes_pinned.md` | {} s |", "results/scenes_pinned.md",
            (Match(r"Total wall time (\d+) s"),)),
+    Figure(RR, "--out results/formations_3d.md` | {} s |", "results/formations_3d.md",
+           (Match(r"runs, (\d+) s wall"),)),
     Figure(RR, "`python scripts/soak.py` | {} s |", SK, (Match(r"wall time (\d+) s"),)),
     Figure(RR, "ORCA and RVO, {} runs |", RB, (Match(r"wall time \d+ s, (\d+) runs"),)),
     Figure(RR, "circle12,random20` | {} s (one sweep) |", RB,

@@ -5,7 +5,7 @@
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
 # Steps: table fig3 cars scenes soak guarantee readings deadlock hard filter chatter sphere
-# table3d quad exact robustness bench scale render frame digests.
+# table3d formations3d quad exact robustness bench scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
 # logs go to $LOGS). At the end, scripts/doc_figures.py --check lists every
@@ -22,7 +22,7 @@ LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
 [ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard filter
-                               chatter sphere table3d quad exact robustness bench scale render frame digests)
+                               chatter sphere table3d formations3d quad exact robustness bench scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
     { echo "# $2"; echo; echo "Command: \`$3\` (commit $(git rev-parse --short HEAD))"; echo
@@ -99,6 +99,9 @@ for s in "${STEPS[@]}"; do
     table3d)    # results/table_3d.md (~17 min)
         step "$s"
         python scripts/table_3d.py ;;
+    formations3d) # results/formations_3d.md (~2 min)
+        step "$s"
+        python scripts/formations_3d.py --seeds 10 --out results/formations_3d.md ;;
     exact)      # results/verify_exact.md (~4 min)
         step "$s"
         { echo '```'; python scripts/verify_exact.py --max-qps 100000; echo '```'; } | headed \
