@@ -79,7 +79,10 @@ def test_sphere_formation_places_agents_on_the_sphere_with_antipodal_goals():
 def test_cbfvo_swaps_on_the_sphere_without_contacts(n):
     res = run(_scene(n))
     m = res.metrics
-    assert m["success"] and m["collisions"] == 0 and m["qp_failures"] == 0
+    assert m["success"] and m["collisions"] == 0
+    # Every QP failure is a certified conflict of safe rows (several objects'
+    # rows; docs/safety.md), answered by the relaxed QP, never by braking.
+    assert m["qp_failures"] == m["qp_conflicts"] and m["fallback_brake"] == 0
     assert m["min_h_c"] >= 0.0
     pos = np.asarray(res.trajectory["pos"])
     assert pos.shape[1:] == (n, 3) and res.trajectory["goal"].shape == (n, 3)

@@ -1,8 +1,9 @@
 """The per-agent QP of CBF-VO as data: compiled barrier rows
 (:mod:`~mjcbf.qp.pair_kernel`), owner-sorted row blocks
 (:mod:`~mjcbf.qp.rows`), one problem builder (:mod:`~mjcbf.qp.problem`),
-the exact shortcuts (:mod:`~mjcbf.qp.shortcuts`) and the PIQP solver pool
-(:mod:`~mjcbf.qp.solver`)."""
+the exact shortcuts (:mod:`~mjcbf.qp.shortcuts`), the exact solvers
+(:mod:`~mjcbf.qp.exact` in 2-D, :mod:`~mjcbf.qp.exact3` in 3-D) and the PIQP
+solver pool (:mod:`~mjcbf.qp.solver`)."""
 
 from __future__ import annotations
 
@@ -16,10 +17,11 @@ from .solver import Solution, SolverPool
 def warm_up() -> float:
     """Compile (or load from numba's cache) every kernel of the package, so no
     control step pays for it; returns the time it took, in [s]."""
-    from . import exact, pair_kernel, problem, rows, shortcuts
+    from . import exact, exact3, pair_kernel, problem, rows, shortcuts
 
     t0 = time.perf_counter()
     exact.warm_up()
+    exact3.warm_up()
     pair_kernel.warm_up()
     rows.warm_up()
     shortcuts.warm_up()
@@ -34,7 +36,8 @@ def kernels_cached() -> bool:
     from pathlib import Path
 
     here = Path(__file__).resolve().parent
-    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact")]
+    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact",
+                                 "exact3", "kkt3")]
     stems.append((here.parent / "vehicles", "double_integrator"))
     root = os.environ.get("NUMBA_CACHE_DIR")
     for folder, stem in stems:

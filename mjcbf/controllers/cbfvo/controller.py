@@ -27,7 +27,7 @@ import numpy as np
 
 from ... import qp
 from ...errors import ParameterError
-from ...qp import exact, pair_kernel, shortcuts
+from ...qp import exact, exact3, pair_kernel, shortcuts
 from ...qp.problem import agent_arrays
 from ...qp.rows import RowBlock, max_violation, polygon_keep
 from ...world import World
@@ -227,7 +227,7 @@ class CbfVoController(Controller):
         speed = RowBlock.per_agent(G_spd, h_spd, spd_keep)
         inputs = RowBlock.per_agent(c_(G_in), c_(h_in))
         U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static)
-        if self.exact and veh.nu == 2 and static is None and (answer < 0).any():
+        if self.exact and veh.nu in (2, 3) and static is None and (answer < 0).any():
             self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         todo = np.nonzero(answer < 0)[0].tolist()
         if todo:
@@ -285,9 +285,9 @@ class CbfVoController(Controller):
         # moves away from u_ref rarely repairs a hard row it violates).
         try_soft = soft_bad & ~bad
         bad = bad | soft_bad
-        if not self.config.vo_hard and U_ref.shape[1] == 2 and try_soft.any():
-            U_s, ok = shortcuts.soft_minimiser_2d(U_ref, self.k_u[idx], soft.G, soft.h, soft.w,
-                                                  soft.owner, 4)
+        if not self.config.vo_hard and U_ref.shape[1] in (2, 3) and try_soft.any():
+            U_s, ok = shortcuts.soft_minimiser(U_ref, self.k_u[idx], soft.G, soft.h, soft.w,
+                                               soft.owner, 4)
             ok &= try_soft & ~inputs.violated(U_s)
             ok &= ~speed.violated(U_s)
             ok &= ~hard.violated(U_s)
@@ -310,7 +310,7 @@ class CbfVoController(Controller):
         else:
             soft_blocks = (soft.G, soft.h, soft.w, soft.offsets_array())
             hard_list = [hard, speed, inputs]
-        status, U_e, _, _ = exact.solve_batch(
+        status, U_e, _, _ = (exact3.solve_batch3 if veh.nu == 3 else exact.solve_batch)(
             U_ref, np.ascontiguousarray(self.k_u[idx]), (soft_blocks[0],), (soft_blocks[1],),
             (soft_blocks[2],), (soft_blocks[3],), tuple(b.G for b in hard_list),
             tuple(b.h for b in hard_list), tuple(b.offsets_array() for b in hard_list), todo)

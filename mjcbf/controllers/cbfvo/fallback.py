@@ -22,6 +22,7 @@ import numpy as np
 
 from ... import qp
 from ...qp.exact import solve_exact
+from ...qp.exact3 import solve_exact3
 from ...qp.solver import SolverPool
 
 _EMPTY = np.empty(0)
@@ -54,12 +55,16 @@ def relaxed_solve(pool: SolverPool, u_ref: np.ndarray, k_u: float,
 
 def certified_infeasible(u_ref: np.ndarray, blocks) -> bool:
     """Do the hard rows ``blocks`` (``(G, h)`` pairs) admit no input at all,
-    by a Farkas certificate of :func:`mjcbf.qp.solve_exact` (2-D inputs
-    only; ``False`` where it cannot tell)?"""
-    if u_ref.shape[0] != 2:
+    by a Farkas certificate of the exact solver (:func:`mjcbf.qp.solve_exact`
+    for 2 inputs, :func:`mjcbf.qp.exact3.solve_exact3` for 3; ``False`` for
+    other input sizes and where it cannot tell)?"""
+    nu = u_ref.shape[0]
+    if nu not in (2, 3):
         return False
-    A = np.ascontiguousarray(np.concatenate([g for g, _ in blocks]))
-    b = np.ascontiguousarray(np.concatenate([h for _, h in blocks]))
-    status = solve_exact(np.ascontiguousarray(u_ref, dtype=float), 1.0, _EMPTY2, _EMPTY,
-                               _EMPTY, A, b)[0]
+    A = np.ascontiguousarray(np.concatenate([g for g, _ in blocks]), dtype=float)
+    b = np.ascontiguousarray(np.concatenate([h for _, h in blocks]), dtype=float)
+    solve = solve_exact if nu == 2 else solve_exact3
+    empty = np.empty((0, nu))
+    status = solve(np.ascontiguousarray(u_ref, dtype=float), 1.0, empty, _EMPTY, _EMPTY,
+                   A, b)[0]
     return status == 1
