@@ -47,7 +47,7 @@ def test_builtin_random_has_no_defaults():
 
 def test_unknown_builtin_lists_the_kinds():
     with pytest.raises(SceneError, match=r"no such file or built-in formation 'spiral' "
-                                         r"\(built-ins: circle, crossing, quad, random"):
+                                         r"\(built-ins: circle, crossing, layers, quad, random, random3d"):
         builtin_scene("spiral")
 
 
@@ -93,8 +93,8 @@ def test_a_formation_registered_from_outside_is_usable(toy_formations):
 
 def test_unknown_kind_names_the_valid_ones(toy_formations):
     with pytest.raises(SceneError, match=r"formation\.kind: unknown value 'spiral' "
-                                         r"\(valid: circle, crossing, quad, random, sphere, toy_bare, "
-                                         r"toy_line\)"):
+                                         r"\(valid: circle, crossing, layers, quad, random, random3d, "
+                                         r"sphere, toy_bare, toy_line\)"):
         load_scene({"formation": {"kind": "spiral", "agents": 2}})
 
 
