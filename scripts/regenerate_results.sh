@@ -102,12 +102,16 @@ for s in "${STEPS[@]}"; do
     formations3d) # results/formations_3d.md (~2 min)
         step "$s"
         python scripts/formations_3d.py --seeds 10 --out results/formations_3d.md ;;
-    exact)      # results/verify_exact.md (~4 min)
+    exact)      # results/verify_exact.md, verify_exact_3d.md (~10 min)
         step "$s"
         { echo '```'; python scripts/verify_exact.py --max-qps 100000; echo '```'; } | headed \
             results/verify_exact.md \
             "The exact 2-D QP solver against PIQP on 100 000 recorded controller QPs" \
-            "python scripts/verify_exact.py --max-qps 100000" ;;
+            "python scripts/verify_exact.py --max-qps 100000"
+        { echo '```'; python scripts/verify_exact.py --dim 3 --max-qps 60000; echo '```'; } \
+            | headed results/verify_exact_3d.md \
+            "The exact 3-D QP solver against PIQP on 60 000 recorded controller QPs" \
+            "python scripts/verify_exact.py --dim 3 --max-qps 60000" ;;
     digests)    # results/digests.json (~2 min)
         step "$s"
         python scripts/digests.py --out results/digests.json ;;
