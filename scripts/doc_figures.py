@@ -579,6 +579,18 @@ FIGURES: list[Figure] = [
            + tuple(Cell("contacts (total)", {"N": n, "method": "vo"}) for n in ("8", "16", "32"))
            + tuple(Cell("outcomes", {"N": n, "method": "ovvo"}, part=1)
                    for n in ("8", "16", "32"))),
+    # docs/scale.md: N = 10 000
+    Figure("docs/scale.md", "loaded machine) | PIQP {} us, exact {} us per agent-step; exact / ORCA "
+           "`doStep` {}; per step `mj_step` {} ms + contact monitor {} ms + exact controller ~{} ms; "
+           "peak RSS {} MB |", "results/bench_10k.md",
+           (Cell("ctrl mean [us/agent-step]", {"N": "10000"}),
+            Cell("ctrl mean, exact", {"N": "10000"}),
+            Cell("exact / ORCA", {"N": "10000"}),
+            Cell("mj_step [ms/step]", {"N": "10000"}),
+            Cell("ContactMonitor [ms/step]", {"N": "10000"}),
+            Calc(lambda r: f"{float(r.cell('ctrl mean, exact', {'N': '10000'})) * 10:.0f}",
+                 "exact us/agent-step x 10 000 agents / 1000"),
+            Cell("peak RSS [MB]", {"N": "10000"}))),
     # docs/safety.md
     Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
     Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,
