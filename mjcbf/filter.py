@@ -88,7 +88,6 @@ class FilterController(CbfVoController):
         self.nominal: list[np.ndarray] = []
         self.given: tuple[list[np.ndarray], np.ndarray, np.ndarray] | None = None
         self.seen: tuple[list[np.ndarray], np.ndarray, np.ndarray] | None = None
-        self.static_seen: dict[int, tuple] = {}
 
     def observe(self, data):
         if self.given is None:
@@ -104,12 +103,6 @@ class FilterController(CbfVoController):
         U = self.nominal[group]
         f = self.reference_filters.get(group)
         return U if f is None else f(X, goals, dt, U)
-
-    def _static_rows(self, idx, p_i, v_i, a, B):
-        out = super()._static_rows(idx, p_i, v_i, a, B)
-        if out is not None:
-            self.static_seen[int(idx[0])] = out
-        return out
 
 
 class SafetyFilter:
@@ -234,7 +227,6 @@ class SafetyFilter:
             full[rows] = nominal[pos]
             c.nominal.append(full)
         c.given = given
-        c.static_seen = {}
         t0 = time.perf_counter()
         try:
             commands = c.compute(data)
@@ -268,13 +260,6 @@ class SafetyFilter:
             if len(step.hard):
                 e = np.einsum("ti,ti->t", step.hard.G, Uk[step.hard.owner]) - step.hard.h
                 np.add.at(active, pos[step.hard.owner], (e >= -ACTIVE_TOL).astype(np.int64))
-            static = c.static_seen.get(int(step.index[0]))
-            if static is not None:
-                for n, ((Gh, hh), (Gs, hs, _)) in enumerate(zip(*static)):
-                    if len(hh):
-                        active[pos[n]] += int(np.count_nonzero(Gh @ Uk[n] - hh >= -ACTIVE_TOL))
-                    if len(hs):
-                        slack[pos[n]] += float(np.maximum(Gs @ Uk[n] - hs, 0.0).sum())
             min_h[pos] = self._min_h(step.index)
         st = c.stats
         return FilterDiagnostics(

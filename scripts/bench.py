@@ -17,6 +17,12 @@ runs for ``--steps`` control steps (or to the goal). Reported per N:
   radius and speed limit: ``do_step`` time per agent-step, collisions (true
   radii, centre distance) and agents not at their goal in the same window.
 
+Obstacle scenes (``--obstacles``, default doorway, corridor, pillars: boxes
+and capsules) run beside circle12 in the same process, each scene and solver
+``--repeats`` times interleaved; the median controller time per agent-step
+and its ratio to circle12's with the same solver are printed and written in
+their own section.
+
 Also: one block-diagonal sparse PIQP problem per step versus the per-agent
 dense solves, on the QPs of a few captured steps (``--block-steps``).
 
@@ -29,7 +35,7 @@ alternating, and the ratio of the median controller times
 Usage::
 
     python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 3]
-                            [--out results/bench.md]
+                            [--obstacles doorway corridor pillars] [--out results/bench.md]
     python scripts/bench.py --against REV [--current REV] [--against-repeats 5]
                             [--against-steps 200] [--max-ratio 1.05]
 
@@ -72,6 +78,43 @@ def scene_for(n: int, steps: int, solver: str = "piqp"):
     doc["name"] = f"crossing{n}"
     doc["formation"]["agents"] = n
     return load_scene(doc, overrides=overrides)
+
+
+def named_scene(name: str, solver: str):
+    from mjcbf.scenefile import load_scene
+
+    return load_scene(ROOT / "scenes" / f"{name}.toml", overrides=[f'params.qp_solver="{solver}"'])
+
+
+def obstacle_runs(names: list[str], steps: int, repeats: int) -> list[dict]:
+    """circle12 and each scene of ``names`` with both solvers, ``repeats``
+    times interleaved; one row per (scene, solver) with the median run's
+    figures and its ratio to circle12's median with the same solver."""
+    scenes = ["circle12"] + [n for n in names if n != "circle12"]
+    runs: dict[tuple[str, str], list[dict]] = {}
+    for _ in range(repeats):
+        for name in scenes:
+            for solver in ("piqp", "exact"):
+                runs.setdefault((name, solver), []).append(
+                    run_cbfvo(named_scene(name, solver), steps))
+    out = []
+    for (name, solver), rs in runs.items():
+        med = sorted(rs, key=lambda x: x["ctrl_mean"])[len(rs) // 2]
+        out.append({"scene": name, "solver": solver, "runs": [x["ctrl_mean"] for x in rs],
+                    **{k: v for k, v in med.items() if k != "captured"}})
+    base = {r["solver"]: r for r in out if r["scene"] == "circle12"}
+    for r in out:
+        b = base[r["solver"]]
+        r["ratio"] = r["ctrl_mean"] / b["ctrl_mean"]
+        r["ratio_cpu"] = r["ctrl_cpu"] / b["ctrl_cpu"]
+        print(f"{r['scene']} [{solver_label(r['solver'])}]: ctrl {r['ctrl_mean']:.1f} "
+              f"us/agent-step (CPU {r['ctrl_cpu']:.1f}), {r['ratio']:.2f}x circle12 "
+              f"(CPU {r['ratio_cpu']:.2f}x)", file=sys.stderr, flush=True)
+    return out
+
+
+def solver_label(solver: str) -> str:
+    return "PIQP" if solver == "piqp" else "exact"
 
 
 def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
@@ -118,6 +161,7 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "ctrl_cpu": float(np.mean(cpu) * 1e6 / max(ctrl.n_controlled, 1)),
         "qp_mean": float(np.mean(st.solve_seconds) * 1e6) if st.solve_seconds else 0.0,
         "closed_form": getattr(ctrl, "closed_form_solves", 0) / max(st.agent_steps, 1),
+        "piqp_share": st.qp_solves / max(st.agent_steps, 1),
         "pairs": getattr(ctrl, "pairs_considered", 0) / max(st.agent_steps, 1),
         "mj_ms": float(np.mean(mj) * 1e3), "monitor_ms": float(np.mean(mon) * 1e3),
         "steps": st.steps, "done": done,
@@ -225,6 +269,8 @@ def main() -> None:
                     help="steps whose QPs are captured for the sparse block-diagonal test")
     ap.add_argument("--repeats", type=int, default=3,
                     help="runs per N (CBF-VO and ORCA); the median run is reported")
+    ap.add_argument("--obstacles", nargs="*", default=["doorway", "corridor", "pillars"],
+                    help="scenes timed beside circle12 (both solvers); none to skip")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
     cmp = ap.add_argument_group("comparison with another revision (replaces the benchmark)")
     cmp.add_argument("--against", metavar="REV",
@@ -281,10 +327,31 @@ def main() -> None:
               f"mj_step {c['mj_ms']:.2f} ms, rss {rss_mb:.0f} MB", file=sys.stderr, flush=True)
         if cap and not block["steps"]:
             print(f"block-QP comparison skipped: {block['why']}", file=sys.stderr)
-    write_md(args, rows, block)
+    obstacles = obstacle_runs(args.obstacles, args.steps, args.repeats) if args.obstacles \
+        else []
+    write_md(args, rows, block, obstacles)
 
 
-def write_md(args, rows, block) -> None:
+def obstacle_md(args, obstacles: list[dict]) -> list[str]:
+    lines = ["", "## Obstacle scenes beside circle12", "",
+             (f"Controller time per agent-step of scenes with boxes and capsules and of "
+              f"circle12, each with both solvers, run {args.repeats} times interleaved in this "
+              f"process (at most {args.steps} steps; the median run by mean controller time); "
+              "the ratio is to circle12 with the same solver."), "",
+             ("| scene | solver | steps | ctrl mean [us/agent-step] | ctrl CPU | / circle12 | "
+              "/ circle12 (CPU) | agent-steps solved by PIQP | contacts | QP fail | "
+              "all at goal | ctrl mean, each run |"), "|" + "---|" * 12]
+    for r in obstacles:
+        lines.append(
+            f"| {r['scene']} | {solver_label(r['solver'])} | {r['steps']} | "
+            f"{r['ctrl_mean']:.1f} | {r['ctrl_cpu']:.1f} | {r['ratio']:.2f} | "
+            f"{r['ratio_cpu']:.2f} | {100 * r['piqp_share']:.0f} % | {r['collisions']} | "
+            f"{r['qp_failures']} | {r['done']} | "
+            + " / ".join(f"{x:.1f}" for x in r["runs"]) + " |")
+    return lines
+
+
+def write_md(args, rows, block, obstacles=()) -> None:
     import mujoco
 
     cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
@@ -359,6 +426,8 @@ def write_md(args, rows, block) -> None:
                   f"| mean over {block['steps']} steps | {block['dense_ms']:.2f} | "
                   f"{block['sparse_ms']:.2f} | {block['max_dx']:.1e} |", "",
                   "The controller keeps the faster of the two (see docs/scale.md)."]
+    if obstacles:
+        lines += obstacle_md(args, obstacles)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)

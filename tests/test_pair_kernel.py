@@ -66,7 +66,16 @@ def _spec(g, dt, with_dist, kappa=None):
     d = np.linalg.norm(pos, axis=1)
     Gg, bg = barriers.guard_row(pos, vel, aa, BB, g["R_guard"][j_] + g["R_guard"][idx[n_]],
                                 g["share"][j_], dt)
-    g_mask = g["use_guard"][idx[n_]] & (d > 1e-12) & (_support(Gg, vq) > bg - TOL)
+    g_mask = g["use_guard"][idx[n_]] & (d > 1e-12)
+    point = np.zeros(len(n_), dtype=bool) if kappa is None else kappa >= 0.0
+    if point.any():
+        # A closest point of a box or capsule: the sampled row with capacity
+        # u_max (share 1) guards the step instead (controllers.cbfvo.static).
+        _, Gs, bs = barriers.sampled_brake_row(pos, vel, aa, BB, r, g["u_max"][n_],
+                                               g["alpha_c"][n_], dt, 1.0)
+        Gg, bg = np.where(point[:, None], Gs, Gg), np.where(point, bs, bg)
+        g_mask = g["use_guard"][idx[n_]] & (point | (d > 1e-12))
+    g_mask &= _support(Gg, vq) > bg - TOL
     tcol = barriers.time_to_collision(pos, vel, r, 0.0)
     hv, dp, dv, valid = barriers.h_vo(pos, vel, r)
     Gv, bv = barriers.cbf_row(hv, dp, dv, vel, aa, BB, g["alpha_vo"][n_])
@@ -79,7 +88,7 @@ def _spec(g, dt, with_dist, kappa=None):
     G_h = np.concatenate([Gc[c_mask], Gg[g_mask]])[order]
     b_h = np.concatenate([bc[c_mask], bg[g_mask]])[order]
     n_h = np.concatenate([n_[c_mask], n_[g_mask]])[order]
-    return dict(hmin=hc.min(), Gc=G_h, bc=b_h, nc=n_h, Gv=Gv[vo_mask], bv=bv[vo_mask],
+    return dict(hmin=hc[~point].min(), Gc=G_h, bc=b_h, nc=n_h, Gv=Gv[vo_mask], bv=bv[vo_mask],
                 nv=n_[vo_mask], wv=g["k_vo"][n_[vo_mask]] / tcol[vo_mask], dist=d)
 
 

@@ -107,14 +107,18 @@ def test_controller_steps_compile_nothing():
     """The warm-up at construction covers every argument type a run uses, so
     no control step (timed) pays for compilation."""
     from mjcbf import qp, sim
-    from mjcbf.qp import pair_kernel, problem, rows, shortcuts
+    from mjcbf.controllers.cbfvo import static
+    from mjcbf.qp import pair_kernel, problem, rows, shortcuts, static_kernel
     from mjcbf.scenefile import load_scene, read_document
+    from mjcbf.shapes import closest
     from mjcbf.vehicles import double_integrator
     from mjcbf.world import World
 
     kernels = [pair_kernel.group_rows, rows.violation, rows.polygon_keep,
-               shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator._pd_law]
+               shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator._pd_law,
+               static_kernel.merge, closest.closest_points, static._distmax]
     qp.warm_up()
+    static.warm_up()                            # (the controller's, when boxes are near)
     World(load_scene("scenes/circle2.toml"))   # a disc vehicle warms its PD kernel
     before = [len(kf.signatures) for kf in kernels]
     assert all(before)

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from mjcbf import barriers
-from mjcbf.sim.contacts import ContactMonitor
-from mjcbf.controllers.cbfvo import CbfVoConfig, CbfVoController
+from mjcbf.controllers.cbfvo import CbfVoConfig, CbfVoController, static_spec
 from mjcbf.controllers.cbfvo.static import StaticRows
 from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
+from mjcbf.sim.contacts import ContactMonitor
 from mjcbf.world import World
 
 R = 0.5          # agent radius, m
@@ -206,9 +206,8 @@ def test_vo_soft_rows_only_when_heading_at_the_obstacle():
     static = StaticRows(world)
     a, B = np.zeros((1, 2)), np.eye(2)[None]
     p = np.array([[-1.5, 0.0]])
-    head_on = static.soft_rows(world.data, np.array([0]), p, np.array([[1.0, 0.0]]), a, B)[0]
-    static._cache_key = None
-    parallel = static.soft_rows(world.data, np.array([0]), p, np.array([[0.0, 1.0]]), a, B)[0]
+    head_on = static_spec.soft_rows(static, np.array([0]), p, np.array([[1.0, 0.0]]), a, B)[0]
+    parallel = static_spec.soft_rows(static, np.array([0]), p, np.array([[0.0, 1.0]]), a, B)[0]
     G, h, w = head_on
     assert len(h) == 1 and len(w) == 1 and w[0] > 0
     assert len(parallel[1]) == 0
@@ -220,7 +219,7 @@ def test_far_obstacles_are_not_queried():
     world = world_with({"shape": "box", "position": [0.0, 0.0], "size": [0.2, 1.0]},
                        agent=(-30.0, 0.0))
     static = StaticRows(world)
-    rows = static.rows(world.data, np.array([0]), np.array([[-30.0, 0.0]]),
+    rows = static_spec.rows(static, np.array([0]), np.array([[-30.0, 0.0]]),
                        np.array([[1.0, 0.0]]), np.zeros((1, 2)), np.eye(2)[None])
     G, h = rows[0]
     assert len(h) == 0 and G.shape == (0, 2) and static.queries == 0
@@ -244,7 +243,7 @@ def test_step_guard_bounds_one_step_of_a_resting_agent_at_a_wall():
     static = StaticRows(world)
     p = np.array([[-0.655, 0.0]])  # h = 0.005 m
     v = np.zeros((1, 2))
-    G, h = static.rows(world.data, np.array([0]), p, v, np.zeros((1, 2)), np.eye(2)[None])[0]
+    G, h = static_spec.rows(static, np.array([0]), p, v, np.zeros((1, 2)), np.eye(2)[None])[0]
     assert len(h) == 1                                # the guard only
     assert _violation(G, h, np.array([1.0, 0.0])) > 0  # full push at the wall
     h0, _ = true_h(static, world, p[0], v[0])

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mjcbf import barriers
-from mjcbf.controllers.cbfvo import CbfVoController
+from mjcbf.controllers.cbfvo import CbfVoController, static_spec
 from mjcbf.controllers.cbfvo.static import StaticRows
 from mjcbf.errors import SceneError
 from mjcbf.scenefile import load_scene
@@ -187,7 +187,7 @@ def test_sampled_row_keeps_h_c_of_the_true_distance_under_the_zero_order_hold(ob
         h = true_h(p, v)
         if h < 0.0:
             continue
-        (G, b), = static.rows(world.data, np.array([0]), p[None], v[None], a, B)
+        (G, b), = static_spec.rows(static, np.array([0]), p[None], v[None], a, B)
         rows += len(b)
         if len(b):
             p_hat = static.nearby(0, p, 0.0, distmax=50.0).p[0]

@@ -16,11 +16,14 @@ from .solver import Solution, SolverPool
 def warm_up() -> float:
     """Compile (or load from numba's cache) every kernel of the package, so no
     control step pays for it; returns the time it took, in [s]."""
-    from . import exact, pair_kernel, problem, rows, shortcuts
+    from ..shapes import closest
+    from . import exact, pair_kernel, problem, rows, shortcuts, static_kernel
 
     t0 = time.perf_counter()
     exact.warm_up()
     pair_kernel.warm_up()
+    static_kernel.warm_up()
+    closest.warm_up()
     rows.warm_up()
     shortcuts.warm_up()
     problem.warm_up()
@@ -34,8 +37,10 @@ def kernels_cached() -> bool:
     from pathlib import Path
 
     here = Path(__file__).resolve().parent
-    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact")]
+    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact",
+                                 "static_kernel")]
     stems.append((here.parent / "vehicles", "double_integrator"))
+    stems.append((here.parent / "shapes", "closest"))
     root = os.environ.get("NUMBA_CACHE_DIR")
     for folder, stem in stems:
         where = Path(root) if root else folder / "__pycache__"

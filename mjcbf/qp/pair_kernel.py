@@ -31,6 +31,15 @@ Per candidate pair ``q`` (agent ``i = idx[n_q]``, object ``j_q``), with
   collision is predicted within the horizon and the sensing radius and where
   it can bind.
 
+A closest point of a box or capsule (``kappa >= 0``) gets the rows of
+:mod:`mjcbf.controllers.cbfvo.static` (specified by
+:mod:`mjcbf.controllers.cbfvo.static_spec`): in place of the guard row, the
+sampled row with capacity ``u_max`` guards the continuous and the stopping
+rows; its stopping row is kept only while the agent moves; ``vo_all`` adds
+no VO row for it; and its ``h_c`` counts in the agent's smallest barrier
+(``hmin_a``) but not in the group's (``hmin``, the run's ``min_h_c`` over
+agents and discs).
+
 Hard rows come out grouped by agent: that agent's braking rows in pair order,
 then its guard rows in pair order (the order the QP sees them).
 """
@@ -80,6 +89,22 @@ def _adot(x, a, n, dim):
     return s
 
 
+@numba.njit(cache=True, inline="always")
+def _sampled_row(G, b, q, ph, proj, d, r, h, um, g, cc, a, B, n, nu, dim, dt):
+    """The sampled-data braking row (:func:`mjcbf.barriers.sampled_brake_row`)
+    into ``G[q], b[q]``, with capacity ``um`` and ``cc = share dt``; returns
+    ``s*``."""
+    rest = d - r - (1.0 - g) * h
+    if rest >= 0.0:
+        sstar = -um * (math.sqrt(dt * dt + 2.0 * max(rest, 0.0) / um) - dt)
+    else:
+        sstar = -rest / dt
+    for c in range(nu):
+        G[q, c] = cc * _bdot(ph, B, n, c, dim)
+    b[q] = proj - cc * _adot(ph, a, n, dim) - sstar
+    return sstar
+
+
 @numba.njit(cache=True)
 def _support(G, q, verts, m, nu):
     """``max_v G_q . verts[m, v]``."""
@@ -103,7 +128,8 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
     Args:
         n_, j_: Pairs (Q,): local agent (sorted) and object index.
         kappa: Curvature term per pair (Q,), in [1/m]; negative for a disc
-            (then ``1/|p|``, computed as a division, as for agents), or an
+            (then ``1/|p|``, computed as a division, as for agents), ``>= 0``
+            for the closest point of a box or capsule (see below); or an
             empty array (every pair a disc).
         idx: Global index of each local agent (k,).
         P_all, V_all: Object positions and velocities (M, d), [m], [m/s],
@@ -138,7 +164,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
 
     Returns:
         ``(hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a)``: the
-        smallest ``h_c`` over all pairs; hard rows (Qc, nu), (Qc,), owners
+        smallest ``h_c`` over all pairs but closest points; hard rows (Qc, nu), (Qc,), owners
         (Qc,), the share of each (Qc,) (2: a controlled neighbour's); VO
         rows (Qv, nu), (Qv,), owners, slack weights ``k_vo / T_col``; agents
         whose ``u_ref`` violates a hard row / a VO row (k,); the smallest
@@ -205,29 +231,22 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
                 h -= _adot(V_all[j], V_all, j, dim) / (2.0 * cap[j])
         else:
             h = d - r - nuv * nuv / (2.0 * um)
-        if h < hmin:
+        static = have_kappa and kappa[q] >= 0.0
+        if h < hmin and not static:  # (the run's min_h_c: agents and discs)
             hmin = h
         if h < hmin_a[n]:
             hmin_a[n] = h
         if use_brake and sampled:
             # -- sampled-data braking row (barriers.sampled_brake_row) ----------
             g = min(1.0, alpha_c[n] * dt)
-            rest = d - r - (1.0 - g) * h
-            if rest >= 0.0:
-                sstar = -um * (math.sqrt(dt * dt + 2.0 * max(rest, 0.0) / um) - dt)
-            else:
-                sstar = -rest / dt
             cc = share[j] * dt
-            for c in range(nu):
-                Gb[q, c] = cc * _bdot(ph, B, n, c, dim)
-            bq_ = proj - cc * _adot(ph, a, n, dim) - sstar
+            sstar = _sampled_row(Gb, bb, q, ph, proj, d, r, h, um, g, cc, a, B, n, nu, dim, dt)
             if have_pin and rec:
                 shift = pin[i] - pin[j]
                 if shift != 0.0:
                     room = proj + cc * um - sstar
                     if room > 0.0:
-                        bq_ += shift * room
-            bb[q] = bq_
+                        bb[q] += shift * room
             keep = d > _EPS
             if keep and have_verts:
                 keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
@@ -242,8 +261,9 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
                 bq_ += _adot(ph, V_all, j, dim)
             bq_ -= _adot(v_i[n], a, n, dim) / ci
             bb[q] = bq_ + (0.5 if rec else 1.0) * alpha_c[n] * h
-            keep = True
-            if have_verts:
+            # Against a box or capsule the row is kept while the agent moves.
+            keep = not static or _vdot(v_i[n], v_i[n], dim) > 0.0
+            if keep and have_verts:
                 keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
             keep_b[q] = keep
         elif use_brake:
@@ -264,7 +284,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
                 keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
             keep_b[q] = keep
             # -- discrete-time guard --------------------------------------------
-            if with_guard and use_guard[i] and d > _EPS:
+            if with_guard and use_guard[i] and d > _EPS and not static:
                 cg = share[j] * dt * dt
                 for c in range(nu):
                     Gg[q, c] = cg * _bdot(ph, B, n, c, dim)
@@ -274,6 +294,13 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
                 if have_verts:
                     keep = _support(Gg, q, verts, m, nu) > bg[q] - tol
                 keep_g[q] = keep
+        if use_brake and static and not sampled and with_guard and use_guard[i]:
+            # -- box or capsule: the sampled row with capacity u_max guards the
+            # step of the continuous and stopping rows (controllers.cbfvo.static).
+            hs = d - r - nuv * nuv / (2.0 * u_max[n])
+            _sampled_row(Gg, bg, q, ph, proj, d, r, hs, u_max[n], min(1.0, alpha_c[n] * dt),
+                         dt, a, B, n, nu, dim, dt)
+            keep_g[q] = not have_verts or _support(Gg, q, verts, m, nu) > bg[q] - tol
         # -- velocity obstacle (barriers.time_to_collision, h_vo) ---------------
         if use_vo:
             if have_dist and not dist[q] <= sensing[n]:
@@ -288,7 +315,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
             if pred:
                 tcol = (-bq - math.sqrt(disc)) / (2.0 * ww)
             if not (pred and tcol > 0.0 and tcol <= horizon[n]):
-                if not vo_all:
+                if not vo_all or static:
                     continue  # no collision predicted within the horizon
                 tcol = math.inf
             s2 = pp - r * r

@@ -171,6 +171,7 @@ def max_violation(G: np.ndarray, h: np.ndarray, u: np.ndarray) -> float:
     return float(max(0.0, np.max(G @ u - h)))
 
 
+@numba.njit(cache=True)
 def polygon_keep(G, h, verts, tol):
     """Rows (k, r) of ``G u <= h`` (G (k, r, nu)) that some vertex of the
     agent's input polygon (k, nv, nu) violates by more than ``-tol``: the

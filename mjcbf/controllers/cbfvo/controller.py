@@ -27,9 +27,9 @@ import numpy as np
 
 from ... import qp
 from ...errors import ParameterError
-from ...qp import exact, pair_kernel, shortcuts
+from ...qp import exact, pair_kernel, shortcuts, static_kernel
 from ...qp.problem import agent_arrays
-from ...qp.rows import RowBlock, max_violation, polygon_keep
+from ...qp.rows import RowBlock, polygon_keep
 from ...world import World
 from ..base import Controller
 from .config import CBFVO, CbfVoConfig
@@ -170,11 +170,11 @@ class CbfVoController(Controller):
         p_i, v_i, a, B = (q[rows] for q in veh.point_dynamics(X_all))
         verts = veh.input_vertices(X_all)
         U_ref = self.reference(gi, X_all, self.goal[gidx], dt)[rows]
-        static = self._static_rows(idx, p_i, v_i, a, B)
-        static_h = self.static.last_min_h.copy() if static is not None \
-            and self.config.use_brake else np.full(len(idx), np.inf)
+        static = self.static.closest(idx, p_i, v_i) if self.static.active else None
+        static_h = self.static.barrier_min(static, idx, v_i) if self.pinning \
+            and static is not None and self.config.use_brake else np.full(len(idx), np.inf)
         return GroupInputs(idx, p_i, v_i, a, B, None if verts is None else verts[rows], U_ref,
-                     static, static_h)
+                           static, static_h)
 
     def _pins(self, prep, allP, allV) -> np.ndarray:
         """Pin of every object (M,) for the uneven split (:mod:`.pinning`)."""
@@ -195,7 +195,6 @@ class CbfVoController(Controller):
     def _group(self, gi, veh, X_all, rows, pr, allP, allV, pin):
         cfg = self.config
         idx, p_i, v_i, a, B, verts, U_ref, static = pr[:8]
-        self._static_h = pr.static_h
         k = len(idx)
         nu = veh.nu
         dt = self.dt
@@ -206,18 +205,24 @@ class CbfVoController(Controller):
         n_, j_, dist = nb.pairs(idx, p_i, allP,
                                 nb.query_radius(idx, v_i, a, B, verts, self.modes[gi]))
         self.pairs_considered += len(n_)
+        c_ = np.ascontiguousarray
+        objs = (allP, allV, self.R, self.R_guard, self.guard_share, self.cap)
+        dist, kappa = _EMPTY if dist is None else c_(dist), _EMPTY
+        if static is not None:
+            # Closest points of boxes and capsules: one more object each.
+            n_, j_, kappa, dist, *objs = static_kernel.merge(
+                c_(n_), c_(j_), dist, static.n, static.p, static.kappa, c_(p_i), *objs)
+        P_o, V_o, R_o, Rg_o, share_o, cap_o = objs
         # Same input polygon for every agent (the usual case).
         uniform = verts is not None and (k == 1 or bool(np.all(verts == verts[:1])))
-        c_ = np.ascontiguousarray
         use_vo = cfg.use_vo and bool(self.k_vo[idx].max() > 0 or cfg.vo_hard)
         hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a = pair_kernel.group_rows(
-            c_(n_), c_(j_), _EMPTY, idx, allP, allV, c_(p_i), c_(v_i), c_(a), c_(B),
-            c_(U_ref), self.R, self.R_guard, self.guard_share, self.use_guard, self.u_max[idx],
+            c_(n_), c_(j_), kappa, idx, P_o, V_o, c_(p_i), c_(v_i), c_(a), c_(B),
+            c_(U_ref), R_o, Rg_o, share_o, self.use_guard, self.u_max[idx],
             self.alpha_c[idx], self.alpha_vo[idx], self.horizon[idx], self.sensing[idx],
-            self.k_vo[idx], _EMPTY if dist is None else c_(dist),
-            np.empty((k, 0, nu)) if verts is None else c_(verts), uniform,
-            cfg.use_brake, bool(self.use_guard[idx].any()) and not sampled, use_vo, dt,
-            ROW_TOL, sampled, self.cap, cfg.vo_all_pairs, stopping, pin)
+            self.k_vo[idx], dist, np.empty((k, 0, nu)) if verts is None else c_(verts),
+            uniform, cfg.use_brake, bool(self.use_guard[idx].any()) and not sampled, use_vo,
+            dt, ROW_TOL, sampled, cap_o, cfg.vo_all_pairs, stopping, pin)
         self._hmin_a = hmin_a
         hard = RowBlock(Gc, bc, nc, k, sc)
         soft = RowBlock(Gv, bv, nv, k, wv)
@@ -226,61 +231,33 @@ class CbfVoController(Controller):
             else None
         speed = RowBlock.per_agent(G_spd, h_spd, spd_keep)
         inputs = RowBlock.per_agent(c_(G_in), c_(h_in))
-        U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static)
-        if self.exact and veh.nu == 2 and static is None and (answer < 0).any():
+        U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs)
+        if self.exact and veh.nu == 2 and (answer < 0).any():
             self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         todo = np.nonzero(answer < 0)[0].tolist()
         if todo:
             # Row offsets of the four blocks, looked up once for every solve.
             offs = (soft._offsets(), hard._offsets(), speed._offsets(), inputs._offsets())
         for n in todo:
-            sr, ss = (static[0][n], static[1][n]) if static is not None else (None, None)
             ranges = tuple(x for off in offs for x in (off[n], off[n + 1]))
             U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                          speed, inputs, sr, ss, ranges)
+                                          speed, inputs, ranges)
         self.closed_form_solves += int(np.count_nonzero(answer <= 1))
         # Hard-row audit of the applied inputs: violation > tol * (1 + max |h|)
         # over the agent's braking and guard rows (pairwise and static).
         viol, hmax = hard.violation(U)
-        if static is not None:
-            for n, (Gs, hs) in enumerate(static[0]):
-                if len(hs):
-                    viol[n] = max(viol[n], max_violation(Gs, hs, U[n]))
-                    hmax[n] = max(hmax[n], float(np.max(np.abs(hs))))
         self.stats.hard_row_violations += int(np.count_nonzero(viol > ROW_TOL * (1.0 + hmax)))
         self.last.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
         return U, hmin
 
     # -- answers ---------------------------------------------------------------------
 
-    def _static_rows(self, idx, p_i, v_i, a, B):
-        """Rows of the non-disc obstacles per agent, ``(hard, soft)`` lists
-        (:class:`.static.StaticRows`), or ``None`` when the scene has none."""
-        if not self.static.active:
-            return None
-        cfg = self.config
-        data = self.world.data
-        nu = B.shape[-1]
-        hard = self.static.rows(data, idx, p_i, v_i, a, B) if cfg.use_brake else None
-        soft = self.static.soft_rows(data, idx, p_i, v_i, a, B) if cfg.use_vo else None
-        k = len(idx)
-        e = (np.zeros((0, nu)), np.zeros(0))
-        return (hard if hard is not None else [e] * k,
-                soft if soft is not None else [e + (np.zeros(0),)] * k)
-
-    def _shortcuts(self, U_ref, idx, bad, soft_bad, hard, soft, speed, inputs, static):
+    def _shortcuts(self, U_ref, idx, bad, soft_bad, hard, soft, speed, inputs):
         """Inputs of the agents an exact shortcut answers; ``answer`` (k,) is -1
         for the others (see :class:`GroupStep`)."""
         bad = bad | speed.violated(U_ref) | inputs.violated(U_ref)
         U = U_ref.copy()
         answer = np.zeros(len(idx), dtype=np.int64)
-        if static is not None:
-            # Static rows: u_ref is the answer where it violates no row at all.
-            for n, ((Gs, hs), (Gf, hf, _)) in enumerate(zip(*static)):
-                if max_violation(Gs, hs, U_ref[n]) > 0.0 or max_violation(Gf, hf, U_ref[n]) > 0.0:
-                    bad[n] = True
-            answer[bad | soft_bad] = -1
-            return U, answer
         # Tried only where u_ref violates nothing but soft rows (a point that
         # moves away from u_ref rarely repairs a hard row it violates).
         try_soft = soft_bad & ~bad
@@ -322,58 +299,53 @@ class CbfVoController(Controller):
             elif status[n] == 1:
                 st.exact_solves += 1
                 U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard,
-                                             soft, speed, inputs, None, None)
+                                             soft, speed, inputs)
 
-    def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss, ranges):
-        """One agent's exact QP with PIQP; the fallback if it fails. ``sr``,
-        ``ss``: its static hard ``(G, h)`` and soft ``(G, h, w)`` rows, or
-        ``None``; ``ranges``: its row ranges in ``soft``, ``hard``, ``speed``,
-        ``inputs`` (8 ints)."""
+    def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, ranges):
+        """One agent's exact QP with PIQP; the fallback if it fails. ``ranges``:
+        its row ranges in ``soft``, ``hard``, ``speed``, ``inputs`` (8 ints)."""
         st = self.stats
         nu = veh.nu
-        (gsr, hsr), (gss, hss, wss) = _static_arrays(sr, ss, nu)
+        E2 = _EMPTY2 if nu == 2 else np.zeros((0, nu))
         v0, v1, c0, c1, s0, s1, i0, i1 = ranges
         P, c, G, h = agent_arrays(u_ref, float(self.k_u[i]), self.config.vo_hard,
-                                  soft.G, soft.h, soft.w, v0, v1, gss, hss, wss,
-                                  hard.G, hard.h, c0, c1, gsr, hsr, speed.G, speed.h, s0, s1,
+                                  soft.G, soft.h, soft.w, v0, v1, E2, _EMPTY, _EMPTY,
+                                  hard.G, hard.h, c0, c1, E2, _EMPTY, speed.G, speed.h, s0, s1,
                                   inputs.G, inputs.h, i0, i1)
-        m = 0 if self.config.vo_hard else v1 - v0 + len(hss)
+        m = 0 if self.config.vo_hard else v1 - v0
         prob = qp.Problem(P, c, G, h, *qp.variable_bounds(nu, m), nu)
         sol = self.pool.solve(prob)
         st.qp_solves += 1
         st.solve_seconds.append(sol.seconds)
         if sol.ok:
             return sol.x[:veh.nu], 2
-        return self._fail(veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss)
+        return self._fail(veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs)
 
-    def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, sr, ss):
+    def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs):
         """An exact QP without a solution: count it, then the fallback."""
         st = self.stats
         nu = veh.nu
         E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
-        (gsr, hsr), (gss, hss, wss) = _static_arrays(sr, ss, nu)
         st.qp_failures += 1
-        h_static = self._static_h[n]
-        if min(self._hmin_a[n], h_static) >= 0.0 and certified_infeasible(
-                u_ref, (hard.rows_of(n)[:2], speed.rows_of(n)[:2], inputs.rows_of(n)[:2],
-                        (gsr, hsr))):
+        # (_hmin_a: every pair's h_c, boxes' and capsules' closest points too.)
+        if self._hmin_a[n] >= 0.0 and certified_infeasible(
+                u_ref, (hard.rows_of(n)[:2], speed.rows_of(n)[:2], inputs.rows_of(n)[:2])):
             st.qp_conflicts += 1
         if self.config.stop_on_infeasible:
             st.infeasible_stop = True
             st.infeasible_agents.append(int(i))
         # Every row but the input set is relaxable (VO rows too, if hard).
-        gv, hv, wv = soft.rows_of(n)
+        vo = soft.rows_of(n)
         gc, hc, share = hard.rows_of(n)
         gs, hs, _ = speed.rows_of(n)
         gi, hi, _ = inputs.rows_of(n)
-        vo = (np.concatenate([gv, gss]), np.concatenate([hv, hss]), np.concatenate([wv, wss]))
-        relax = [(gc, hc), (gsr, hsr)] + ([vo[:2]] if self.config.vo_hard else []) + [(gs, hs)]
+        relax = [(gc, hc)] + ([vo[:2]] if self.config.vo_hard else []) + [(gs, hs)]
         # Rows against objects that do not brake (obstacles, passive agents)
         # are relaxed last: their slack costs FIRM times more than a
         # controlled neighbour's, which takes its own half of the pair's row.
         w = self.slack_w[i]
-        firm = [np.where(share == 2.0, w, FIRM * w), np.full(len(hsr), FIRM * w)]
-        weights = np.concatenate(firm + [np.full(len(b[1]), w) for b in relax[2:]])
+        firm = [np.where(share == 2.0, w, FIRM * w)]
+        weights = np.concatenate(firm + [np.full(len(b[1]), w) for b in relax[1:]])
         soft_rows = (E2, E1, E1) if self.config.vo_hard else vo
         u = relaxed_solve(self.pool, u_ref, self.k_u[i], soft_rows, relax, (gi, hi), weights)
         if u is not None:
@@ -381,13 +353,3 @@ class CbfVoController(Controller):
             return u, 3
         st.fallback_brake += 1
         return veh.brake(X_all)[row], 4
-
-
-def _static_arrays(sr, ss, nu: int):
-    """An agent's static hard ``(G, h)`` and soft ``(G, h, w)`` rows as
-    C-contiguous arrays (empty ones for ``None``)."""
-    E2 = _EMPTY2 if nu == 2 else np.zeros((0, nu))
-    C = np.ascontiguousarray
-    hard = (E2, _EMPTY) if sr is None else (C(sr[0]), C(sr[1]))
-    soft = (E2, _EMPTY, _EMPTY) if ss is None else (C(ss[0]), C(ss[1]), C(ss[2]))
-    return hard, soft

@@ -1,16 +1,21 @@
-"""Static obstacles in the controller: which enter as discs, which as MuJoCo
-distance queries.
+"""Static obstacles in the controller: which enter as discs, which as
+closest points.
 
 Disc obstacles are handled exactly like agents with zero velocity (they join
 the pairwise barrier arrays of :class:`~mjcbf.controllers.cbfvo.CbfVoController`).
-Boxes and capsules are handled by :class:`StaticRows`, which gives each agent one
-braking-CBF row per nearby non-disc obstacle, from MuJoCo's own geometry:
+Boxes and capsules enter through their *closest points*: :meth:`StaticRows.closest`
+gives, for all agents of a vehicle group in one compiled call
+(:func:`mjcbf.shapes.closest.closest_points`, analytic, checked against
+``mujoco.mj_geomDistance``), the vector ``p`` from each agent's centre to the
+closest point ``c`` of each nearby box or capsule and the curvature term
+``kappa`` below. The controller hands every closest point to the compiled
+pair kernel (:func:`mjcbf.qp.pair_kernel.group_rows`) as one more object of
+radius 0 at rest (``kappa >= 0`` marks it), so its rows join the agent's
+pairwise rows in one owner-sorted block; :mod:`.static_spec` builds the same
+rows with :mod:`mjcbf.barriers`, the specification the kernel is tested against.
 
-* ``mujoco.mj_geomDistance(model, data, agent_geom, obstacle_geom, distmax,
-  fromto)`` gives the surface distance ``d`` between the agent's true sphere
-  and the obstacle geom, and the closest point ``c`` on the obstacle
-  (``fromto[3:6]``; its first two entries in the plane). The centre distance is ``D = d + r_i``; the direction is
-  ``p_hat = (c - p_i) / |c - p_i|`` (the paper's ``d_ij`` and ``p_hat_ij``).
+* The centre distance is ``D = |c - p_i|``, the direction
+  ``p_hat = (c - p_i) / D`` (the paper's ``d_ij`` and ``p_hat_ij``).
 * The braking CBF is the paper's ``h_c = D - delta - nu^2 / (2 u_max)`` with
   ``nu = min(0, v_ij . p_hat)``, ``v_ij = -v_i`` (static obstacle) and
   ``delta = r_i (1 + inflation)``.
@@ -48,10 +53,11 @@ is all the row's bound needs (``docs/safety.md``). With ``"continuous"`` the
 braking row above is added while approaching (it does not depend on ``u``
 otherwise, so one step of full acceleration at a wall an agent rests against
 was unconstrained: in the doorway scene agents crept 1 mm into the wall), and
-the same sampled row with capacity ``u_max`` guards the step
-(:meth:`StaticRows._step_guard`, honouring ``params.discrete_guard``).
+the same sampled row with capacity ``u_max`` guards the step (honouring
+``params.discrete_guard``); ``"stopping"`` takes the stopping-distance row
+while the agent moves, with the same guard.
 
-**VO guidance (soft rows, :meth:`StaticRows.soft_rows`).** The VO term for a
+**VO guidance (soft rows).** The VO term for a
 box or capsule uses the *closest point* ``c`` as a disc of radius 0, with the
 agent's inflated radius ``r_i (1 + inflation)``: the rows come from the same
 query as the braking row, are exact for corner-like features, and never close
@@ -66,32 +72,35 @@ row, with ``distmax`` the distance beyond which the row cannot bind:
 ``h_c >= d - r_i infl - |v|^2/(2 u_max)`` and ``|dh/dt| <= |v| (2 +
 |v|^2 kappa_max / u_max)``, so a row with ``alpha_c h_c`` above that bound is
 slack for every input. A centre-distance pre-filter with the obstacle's
-bounding radius skips far obstacles without calling MuJoCo.
+bounding radius skips far obstacles (the surface distance is never smaller).
 
-**In space** (``world.dim == 3``) the same holds with 3-vectors: the agent's
-sphere is placed at its 3-D centre for the query, ``p`` and ``p_hat`` are
-(3,), and disc obstacles are spheres in the pairwise arrays. Only ``kappa``
+**In space** (``world.dim == 3``) the same holds with 3-vectors: ``p`` and
+``p_hat`` are (3,), and disc obstacles are spheres in the pairwise arrays. Only ``kappa``
 changes character: a box edge or a capsule's cylinder curves about one axis,
 which a scalar ``kappa`` cannot express; the shapes return 0 there, the
 conservative choice (``mjcbf/shapes/box.py`` derives it); the default
 sampled row does not use ``kappa`` at all.
 
 Agents whose collision geometry is not one sphere (a vehicle other than the
-disc) cannot be represented by the query above; if any controlled agent is
+disc) cannot be represented by a closest point; if any controlled agent is
 such, every obstacle falls back to its bounding disc (conservative) and
-:attr:`StaticRows.exact` is ``False``.
+:attr:`StaticRows.exact` is ``False``. A non-disc shape the compiled kernel
+does not know (a plug-in) is queried through ``mujoco.mj_geomDistance``, one
+call per pair.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
+import numba
 import numpy as np
 
-from ... import barriers
 from ...shapes import SHAPES
+from ...shapes.closest import closest_points, pack
 
 _EPS = 1e-12
 
@@ -101,6 +110,22 @@ def _norm(x: np.ndarray) -> float:
     if len(x) == 2:
         return float(np.hypot(x[0], x[1]))
     return float(np.linalg.norm(x))
+
+
+class Points(NamedTuple):
+    """Closest points of a vehicle group's agents to their nearby obstacles.
+
+    Attributes:
+        n: Local agent of each point (Q,), sorted (then by obstacle).
+        k: Obstacle index (Q,) in the scene's obstacle list.
+        p: Agent centre to closest obstacle point (Q, d), in [m].
+        kappa: Boundary curvature term ``1 / (D + rho)`` (Q,), in [1/m].
+    """
+
+    n: np.ndarray
+    k: np.ndarray
+    p: np.ndarray
+    kappa: np.ndarray
 
 
 @dataclass
@@ -129,9 +154,8 @@ class StaticRows:
             radius ``disc_radius`` in the pairwise arrays.
         disc_radius: (M,) radius used for those, in [m].
         exact: ``False`` when the bounding-disc fallback is in use.
-        min_h: Smallest braking barrier value seen against a non-disc
-            obstacle, in [m] (``inf`` if none).
-        queries: Number of ``mj_geomDistance`` calls made.
+        queries: Number of (agent, obstacle) closest points computed (past
+            the bounding-sphere pre-filter).
     """
 
     def __init__(self, world):
@@ -147,24 +171,21 @@ class StaticRows:
         self.disc_radius = np.array([o.radius if s.is_disc else o.bounding_radius
                                      for o, s in zip(obstacles, shapes)], dtype=float)
         self.dim = int(world.dim)
-        self.min_h = math.inf
-        self.last_min_h = np.zeros(0)
         self.queries = 0
         self._cap = np.full(world.n, np.inf)
         self._sampled = np.zeros(world.n, dtype=bool)
         self._stopping = np.zeros(world.n, dtype=bool)
         self._k = np.nonzero(~self.as_disc)[0]
-        self._cache_key = None
-        self._cache: list[Nearby] = []
         if len(self._k) == 0:
             return
         obs = [obstacles[k] for k in self._k]
         self._geom = world.obstacle_geoms[self._k].astype(int)
         self._centre = np.array([o.position for o in obs], dtype=float)
         self._bound = np.array([o.bounding_radius for o in obs], dtype=float)
-        self._yaw = np.array([o.yaw for o in obs], dtype=float)
         self._obs = obs
         self._shapes = [shapes[k] for k in self._k]
+        self._packed = pack(obs, self._shapes, self.dim)
+        warm_up()
         self._agent_geom = np.array([int(g[0]) if len(g) else -1 for g in world.agent_geoms])
         self._r = world.radius.astype(float)
         self._infl = world.param_array("inflation").copy() * self._r
@@ -175,10 +196,11 @@ class StaticRows:
         self._horizon = world.param_array("tcol_horizon").copy()
         self._alpha_vo = world.param_array("alpha_vo").copy()
         self._guard = world.param_array("discrete_guard").copy()
-        # A private MjData: the query must see each agent at the controller's
-        # snapshot position (between mj_step calls the live data's geom_xpos
-        # still holds the previous step's kinematics), and the controller must
-        # never write into the simulation's data.
+        # A private MjData for the MuJoCo queries of _mj_nearby: they must see
+        # each agent at the controller's snapshot position (between mj_step
+        # calls the live data's geom_xpos still holds the previous step's
+        # kinematics), and the controller must never write into the
+        # simulation's data.
         self.dt = float(world.scene.timestep)
         self._scratch = mujoco.MjData(model)
         mujoco.mj_kinematics(model, self._scratch)
@@ -204,33 +226,28 @@ class StaticRows:
 
     # ------------------------------------------------------------------------------
 
-    def _query(self, data, idx: np.ndarray, p_i: np.ndarray, v_i: np.ndarray) -> list[Nearby]:
-        """Nearby non-disc obstacles of each agent (cached per snapshot and group)."""
-        key = (id(data), float(data.time), tuple(int(i) for i in idx),
-               p_i.tobytes(), v_i.tobytes())
-        if key == self._cache_key:
-            return self._cache
-        out = []
-        speed = np.linalg.norm(v_i, axis=1)
-        for n, i in enumerate(idx):
-            out.append(self.nearby(int(i), p_i[n], float(speed[n])))
-        self._cache_key, self._cache = key, out
-        return out
+    def _distmax(self, idx: np.ndarray, v_i: np.ndarray) -> np.ndarray:
+        """Surface distance (k,) beyond which the rows of agents ``idx`` (k,)
+        with velocities ``v_i`` (k, d) [m/s] cannot bind, in [m]."""
+        return _distmax(idx, v_i, self._sampled, self._cap, self._u_max, self._r,
+                        self._infl, self._alpha_c, self._sensing, self.dt)
 
-    def _distmax(self, i: int, speed: float) -> float:
-        """Surface distance beyond which agent i's row cannot bind, in [m]."""
-        u = self._u_max[i]
-        delta = self._r[i] + self._infl[i]
-        if self._sampled[i]:
-            gamma = min(1.0, self._alpha_c[i] * self.dt)
-            gap = barriers.sampled_brake_radius(0.0, speed, u, self._cap[i], gamma, self.dt,
-                                                1.0)
-            return float(min(self._infl[i] + gap + 0.1, self._sensing[i]))
-        kappa_max = 1.0 / delta  # the closest point is never nearer than delta while safe
-        rate = speed * (2.0 + speed * speed * kappa_max / u)
-        reach = self._infl[i] + speed * speed / (2.0 * u) \
-            + rate / self._alpha_c[i] + 0.1
-        return float(min(reach, self._sensing[i]))
+    def closest(self, idx: np.ndarray, p_i: np.ndarray, v_i: np.ndarray) -> Points:
+        """Closest points of the nearby non-disc obstacles of a group's agents
+        ``idx`` (k,) at centres ``p_i`` (k, d) [m] and velocities ``v_i`` (k, d)
+        [m/s], within the cut-off :meth:`_distmax`, in one compiled call."""
+        distmax = self._distmax(idx, v_i)
+        if self._packed is None:  # a plug-in shape: one MuJoCo query per pair
+            near = [self._mj_nearby(int(i), p_i[n], float(distmax[n]))
+                    for n, i in enumerate(idx.tolist())]
+            return Points(np.repeat(np.arange(len(idx)), [len(c.k) for c in near]),
+                          np.concatenate([c.k for c in near]),
+                          np.concatenate([c.p for c in near]),
+                          np.concatenate([c.kappa for c in near]))
+        n, m, rel, _, kappa, evaluated = closest_points(
+            p_i, self._r[idx], distmax, *self._packed)
+        self.queries += evaluated
+        return Points(n, self._k[m], rel, kappa)
 
     def nearby(self, i: int, p: np.ndarray, speed: float, distmax: float | None = None
                ) -> Nearby:
@@ -243,11 +260,24 @@ class StaticRows:
             distmax: Surface-distance cut-off, in [m] (default: the distance
                 beyond which the braking row cannot bind).
         """
-        dim = self.dim
         if len(self._k) == 0:
-            return Nearby(np.zeros(0, dtype=np.int64), np.zeros((0, dim)), np.zeros(0))
+            return Nearby(np.zeros(0, dtype=np.int64), np.zeros((0, self.dim)), np.zeros(0))
+        idx = np.array([i], dtype=np.int64)
+        d = self._distmax(idx, np.array([[float(speed)]]))[0] if distmax is None \
+            else float(distmax)
+        p = np.asarray(p, dtype=float)
+        if self._packed is None:
+            return self._mj_nearby(i, p, d)
+        _, m, rel, _, kappa, evaluated = closest_points(
+            p[None], self._r[idx], np.array([d]), *self._packed)
+        self.queries += evaluated
+        return Nearby(self._k[m], rel, kappa)
+
+    def _mj_nearby(self, i: int, p: np.ndarray, distmax: float) -> Nearby:
+        """:meth:`nearby` through ``mujoco.mj_geomDistance`` (shapes the
+        compiled kernel does not know)."""
+        dim = self.dim
         r = self._r[i]
-        distmax = self._distmax(i, speed) if distmax is None else float(distmax)
         gap = np.linalg.norm(self._centre - p, axis=1) - self._bound - r
         cand = np.nonzero(gap <= distmax)[0]
         ks, ps, kappas = [], [], []
@@ -262,12 +292,11 @@ class StaticRows:
             if d >= distmax:
                 continue
             D = d + r
-            closest = self._fromto[3:3 + dim]
-            rel = closest - p
+            rel = self._fromto[3:3 + dim] - p
             norm = _norm(rel)
             if norm > 1e-9 and D > 1e-9:
                 p_hat = rel / norm
-            else:  # centre on (or inside) the boundary: point away from the obstacle centre
+            else:  # centre on (or inside) the boundary: toward the obstacle's centre
                 away = self._centre[c] - p
                 p_hat = away / max(_norm(away), _EPS)
             ks.append(self._k[c])
@@ -277,110 +306,50 @@ class StaticRows:
                       np.asarray(ps, dtype=float).reshape(-1, dim),
                       np.asarray(kappas, dtype=float))
 
-    # ------------------------------------------------------------------------------
-
-    def rows(self, data, idx: np.ndarray, p_i: np.ndarray, v_i: np.ndarray, a: np.ndarray,
-             B: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]] | None:
-        """Braking-CBF rows (hard) per controlled agent of a group (``None``: none).
-
-        Args:
-            data: MjData of the snapshot.
-            idx: Scene indices of the agents (k,).
-            p_i, v_i: Reference-point positions and velocities (k, d), in [m]
-                and [m/s].
-            a, B: Reference-point acceleration map (k, d), (k, d, nu).
-
-        Returns:
-            One ``(G (r, nu), h (r,))`` per agent (braking rows only while approaching),
-            or ``None`` when the scene has no non-disc obstacle.
-        """
-        if len(self._k) == 0:
-            return None
-        nu = B.shape[-1]
-        out = []
-        self.last_min_h = np.full(len(idx), np.inf)
-        for n, con in enumerate(self._query(data, idx, p_i, v_i)):
-            if len(con.k) == 0:
-                out.append((np.zeros((0, nu)), np.zeros(0)))
-                continue
-            i = int(idx[n])
-            v = np.broadcast_to(-v_i[n], con.p.shape)
-            delta = self._r[i] + self._infl[i]
-            if self._sampled[i]:
-                # The obstacle's supporting half-plane at the closest point
-                # contains it (convex), so the point-obstacle bound of the row
-                # holds for the obstacle too (docs/safety.md).
-                h, G, b = barriers.sampled_brake_row(
-                    con.p, v, a[n][None, :], np.broadcast_to(B[n], (len(con.k),) + B[n].shape),
-                    delta, self._cap[i], self._alpha_c[i], self.dt)
-                self.min_h = min(self.min_h, float(h.min()))
-                self.last_min_h[n] = float(h.min())
-                out.append((G, b))
-                continue
-            h, dh_dp, dh_dv, approaching = barriers.h_brake(con.p, v, delta, self._u_max[i],
-                                                            con.kappa)
-            Bs = np.broadcast_to(B[n], (len(h),) + B[n].shape)
-            if self._stopping[i]:
-                # The obstacle does not move: the stopping row, kept where it
-                # depends on u (the agent moves), with the step guard below.
-                h, G, b = barriers.stopping_row(con.p, np.broadcast_to(v_i[n], con.p.shape),
-                                                np.zeros_like(con.p), a[n][None, :], Bs,
-                                                delta, self._cap[i], 1.0, self._alpha_c[i],
-                                                False)
-                approaching = np.full(len(h), bool(np.any(v_i[n] != 0.0)))
-            else:
-                G, b = barriers.cbf_row(h, dh_dp, dh_dv, v, a[n][None, :], Bs,
-                                        self._alpha_c[i])
-            self.min_h = min(self.min_h, float(h.min()))
-            self.last_min_h[n] = float(h.min())
-            if self._guard[i]:
-                Gs, bs = self._step_guard(i, con.p, h, v_i[n], a[n], B[n], delta)
-                out.append((np.concatenate([G[approaching], Gs]),
-                            np.concatenate([b[approaching], bs])))
-            else:
-                out.append((G[approaching], b[approaching]))
+    def barrier_min(self, pts: Points, idx: np.ndarray, v_i: np.ndarray) -> np.ndarray:
+        """Smallest braking barrier ``h_c`` (k,) of each agent against its
+        closest points ``pts`` (``inf`` if none), in [m], with the capacity
+        of its row (sampled) or ``u_max``."""
+        out = np.full(len(idx), np.inf)
+        if len(pts.n):
+            i = idx[pts.n]
+            d = np.sqrt(np.einsum("qi,qi->q", pts.p, pts.p))
+            nu = np.minimum(np.einsum("qi,qi->q", -v_i[pts.n], pts.p) / np.maximum(d, _EPS),
+                            0.0)
+            u = np.where(self._sampled[i], self._cap[i], self._u_max[i])
+            np.minimum.at(out, pts.n, d - self._r[i] - self._infl[i] - nu * nu / (2.0 * u))
         return out
 
-    def _step_guard(self, i: int, p: np.ndarray, h: np.ndarray, v: np.ndarray, a: np.ndarray,
-                    B: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray]:
-        """Sampled-data guard rows ``h(t + dt) >= (1 - gamma) h(t)`` of the
-        continuous barrier: :func:`mjcbf.barriers.sampled_brake_row` with the
-        capacity ``u_max`` (see module doc); ``h`` is recomputed there."""
-        Bs = np.broadcast_to(B, (len(p),) + B.shape)
-        _, G, b = barriers.sampled_brake_row(p, np.broadcast_to(-v, p.shape), a[None, :], Bs,
-                                             delta, self._u_max[i], self._alpha_c[i], self.dt)
-        return G, b
 
-    def soft_rows(self, data, idx: np.ndarray, p_i: np.ndarray, v_i: np.ndarray,
-                  a: np.ndarray, B: np.ndarray
-                  ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
-        """VO guidance rows (soft) and their slack weights per agent.
+@numba.njit(cache=True)
+def _distmax(idx, v, sampled, cap, u_max, r, infl, alpha_c, sensing, dt):
+    """:meth:`StaticRows._distmax` (k,), in [m]: ``alpha_c h_c`` exceeds every
+    possible ``|dh/dt|`` beyond it (the sampled row:
+    :func:`mjcbf.barriers.sampled_brake_radius` with share 1 and
+    ``|a + B u| <= u_max``); plus 0.1 m, and never beyond the sensing radius."""
+    out = np.empty(idx.shape[0])
+    for n in range(idx.shape[0]):
+        i = idx[n]
+        x = 0.0
+        for e in range(v.shape[1]):
+            x += v[n, e] * v[n, e]
+        x, u = math.sqrt(x), u_max[i]
+        if sampled[i]:
+            gamma = min(1.0, alpha_c[i] * dt)
+            e = 1.0 * dt * u
+            gap = 0.0 + ((x + e) ** 2 - (1.0 - gamma) * x * x) / (2.0 * gamma * cap[i]) \
+                + dt * (x + e) / gamma
+            out[n] = min(infl[i] + gap + 0.1, sensing[i])
+        else:
+            kappa_max = 1.0 / (r[i] + infl[i])  # the closest point is never nearer while safe
+            rate = x * (2.0 + x * x * kappa_max / u)
+            out[n] = min(infl[i] + x * x / (2.0 * u) + rate / alpha_c[i] + 0.1, sensing[i])
+    return out
 
-        The closest point of each nearby box/capsule acts as a disc of radius 0
-        (see the module docstring); a row is given where a collision with the
-        inflated agent disc is predicted within ``tcol_horizon``, with weight
-        ``k_vo / T_col`` as for the pairwise VO rows.
 
-        Returns:
-            One ``(G (m, nu), h (m,), weights (m,))`` per agent, or ``None`` when the scene
-            has no non-disc obstacle.
-        """
-        if len(self._k) == 0:
-            return None
-        nu = B.shape[-1]
-        out = []
-        for n, con in enumerate(self._query(data, idx, p_i, v_i)):
-            i = int(idx[n])
-            if len(con.k) == 0 or self._k_vo[i] <= 0:
-                out.append((np.zeros((0, nu)), np.zeros(0), np.zeros(0)))
-                continue
-            v = np.broadcast_to(-v_i[n], con.p.shape)
-            r = self._r[i] + self._infl[i]
-            tcol = barriers.time_to_collision(con.p, v, r, 0.0)
-            hv, dhv_dp, dhv_dv, valid = barriers.h_vo(con.p, v, r)
-            G, b = barriers.cbf_row(hv, dhv_dp, dhv_dv, v, a[n][None, :],
-                                    np.broadcast_to(B[n], (len(hv),) + B[n].shape),
-                                    self._alpha_vo[i])
-            m = valid & np.isfinite(tcol) & (tcol > 0) & (tcol <= self._horizon[i])
-            out.append((G[m], b[m], self._k_vo[i] / tcol[m]))
-        return out
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the cut-off kernel."""
+    one, i = np.ones(1), np.zeros(1, dtype=np.int64)
+    for dim in (1, 2, 3):
+        _distmax(i, np.ones((1, dim)), np.ones(1, dtype=np.bool_), one, one, one, one, one,
+                 one, 0.05)

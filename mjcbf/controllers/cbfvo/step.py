@@ -42,8 +42,8 @@ class GroupInputs(NamedTuple):
             [m/s^2]; input maps (k, d, nu).
         verts: Input polygon vertices (k, nv, nu), or ``None``.
         U_ref: Reference inputs (k, nu).
-        static: Rows against boxes and capsules, ``(hard, soft)`` lists of
-            :meth:`.static.StaticRows.rows` and ``soft_rows``, or ``None``.
+        static: Closest points of the nearby boxes and capsules
+            (:meth:`.static.StaticRows.closest`), or ``None`` (none in the scene).
         static_h: Smallest braking barrier against those per agent (k,), in
             [m] (``inf`` if none).
     """
