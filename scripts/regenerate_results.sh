@@ -4,7 +4,7 @@
 #   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
-# Steps: table fig3 cars scenes soak guarantee readings deadlock hard filter chatter sphere
+# Steps: table fig3 cars scenes soak guarantee readings deadlock hard hardrvo filter chatter sphere
 # table3d formations3d quad exact robustness bench bench10k scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
@@ -21,7 +21,7 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
-[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard filter
+[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard hardrvo filter
                                chatter sphere table3d formations3d quad exact robustness bench bench10k scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
@@ -71,10 +71,12 @@ for s in "${STEPS[@]}"; do
     deadlock)   # results/deadlock.md (~20 min)
         step "$s"
         python scripts/deadlock_compare.py ;;
-    hard)       # results/hard.md, hard.json, hard_rvo.md, hard_rvo.json (~40 min)
+    hard)       # results/hard.md, hard.json (~30 min)
         step "$s"
-        python scripts/hard_suite.py --seeds 5 --methods cbfvo,cbfvo+deadlock,orca --workers 2 \
-            --out results/hard.md
+        python scripts/hard_suite.py --seeds 10 --methods cbfvo,cbfvo+deadlock,orca --workers 2 \
+            --out results/hard.md ;;
+    hardrvo)    # results/hard_rvo.md, hard_rvo.json (RVO's sampling: 20-1400 s per run)
+        step "$s"
         python scripts/hard_suite.py --seeds 1 --methods rvo \
             --rows circle16_r3,random20,cross4_fast,radii8,doorway,doorway_narrow --workers 2 \
             --out results/hard_rvo.md ;;
@@ -150,7 +152,7 @@ for s in "${STEPS[@]}"; do
         rm -rf "$tmp" ;;
     *)
         echo "regenerate_results.sh: unknown step '$s' (steps: table fig3 cars scenes soak" \
-             "guarantee readings deadlock hard filter chatter sphere table3d quad exact" \
+             "guarantee readings deadlock hard hardrvo filter chatter sphere table3d quad exact" \
              "robustness" \
              "bench scale" \
              "render frame" \
