@@ -1,4 +1,5 @@
-"""The 3-D formations ``layers`` and ``random3d``: CBF-VO and RVO, 10 seeds.
+"""The 3-D formations ``layers`` and ``random3d`` and the obstacle scene
+``sphere_gate``: CBF-VO and RVO, 10 seeds.
 
 Usage::
 
@@ -6,7 +7,9 @@ Usage::
 
 Each cell runs the built-in scene (``mjcbf run layers --agents 16``,
 ``mjcbf run random3d --agents 20``) with ``seed = s`` (layers: start noise;
-random3d: the whole placement). Contacts are MuJoCo's on the true spheres;
+random3d: the whole placement); ``scenes/sphere_gate.toml`` lists its agents,
+so seed ``s`` jitters every start by N(0, 0.05^2) m per axis
+(``default_rng(s)``), as ``scripts/scenes_table.py`` does in the plane. Contacts are MuJoCo's on the true spheres;
 floor contacts the geometric count of ``metrics.json`` (``floor_contacts``).
 """
 
@@ -21,7 +24,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = (("layers", 16), ("random3d", 20))
+CASES = (("layers", 16), ("random3d", 20), ("sphere_gate", 12))
+SCENE_FILES = {"sphere_gate"}
+JITTER = 0.05
+"""Start jitter of the scene-file cases, in [m] (std per axis)."""
 METHODS = ("cbfvo", "rvo")
 
 
@@ -30,17 +36,30 @@ def one(job):
     from mjcbf.scenefile import load_scene, scene_source
     from mjcbf.sim import run
 
-    src, ov = scene_source(kind, n, [f"seed={seed}"])
-    m = run(load_scene(src, overrides=ov, method=method)).metrics
+    if kind in SCENE_FILES:
+        from dataclasses import replace
+
+        from mjcbf.scenefile import with_agents
+
+        scene = load_scene(ROOT / "scenes" / f"{kind}.toml", overrides=[f"seed={seed}"],
+                           method=method)
+        rng = np.random.default_rng(seed)
+        scene = with_agents(scene, [replace(a, position=tuple(
+            float(c + rng.normal(0.0, JITTER)) for c in a.position)) for a in scene.agents])
+    else:
+        src, ov = scene_source(kind, n, [f"seed={seed}"])
+        scene = load_scene(src, overrides=ov, method=method)
+    m = run(scene).metrics
     return {"kind": kind, "n": n, "method": method, "seed": seed,
-            **{k: m[k] for k in ("success", "episode_time", "collisions", "floor_contacts",
+            **{k: m[k] for k in ("success", "episode_time", "collisions", "obstacle_collisions",
+                                 "floor_contacts",
                                  "qp_failures", "min_h_c", "min_clearance", "outcome")}}
 
 
 def table(rows) -> str:
-    out = ["| scene | method | success | contacts (runs) | floor contacts | episode time [s] "
-           "mean (max) | QP failures | min h_c [m] | min clearance [m] |",
-           "|---|---|---|---|---|---|---|---|---|"]
+    out = ["| scene | method | success | contacts (runs) | obstacle contacts | floor contacts "
+           "| episode time [s] mean (max) | QP failures | min h_c [m] | min clearance [m] |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for kind, n in CASES:
         for method in METHODS:
             rs = [r for r in rows if r["kind"] == kind and r["method"] == method]
@@ -52,10 +71,13 @@ def table(rows) -> str:
             cc = sum(r["collisions"] for r in rs)
             cr = sum(r["collisions"] > 0 for r in rs)
             fc = sum(r["floor_contacts"] or 0 for r in rs)
+            oc = sum(r["obstacle_collisions"] for r in rs)
             qp = str(sum(r["qp_failures"] for r in rs)) if method == "cbfvo" else "–"
             hc = f"{min(r['min_h_c'] for r in rs):.4f}" if method == "cbfvo" else "–"
             mc = min(r["min_clearance"] for r in rs)
-            out.append(f"| {kind}{n} | {method} | {len(ok)}/{len(rs)} | {cc} ({cr}) | {fc} | {et}"
+            label = kind if kind in SCENE_FILES else f"{kind}{n}"
+            out.append(f"| {label} | {method} | {len(ok)}/{len(rs)} | {cc} ({cr}) | {oc} | {fc}"
+                       f" | {et}"
                        f" | {qp} | {hc} | {mc:.3f} |")
     return "\n".join(out)
 
@@ -76,11 +98,13 @@ def main(argv=None) -> int:
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                             capture_output=True, text=True).stdout.strip() or "unknown"
     cmd = "python scripts/formations_3d.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = ["# 3-D formations: two layers crossing, random starts in a box", "",
+    text = ["# 3-D formations and the 3-D obstacle scene: two layers crossing, random starts "
+            "in a box, a gate with pillars", "",
             f"Command: `{cmd.strip()}`", "",
             f"{args.seeds} seeds per row (seed s = the scene seed); commit {commit}; "
             f"{len(jobs)} runs, {wall:.0f} s wall with {args.workers} worker(s) on a shared "
             "2-core machine. Contacts: MuJoCo contact onsets between agents (true spheres), "
+            "obstacle contacts those between agents and obstacles, "
             "'(runs)' = runs with at least one. Floor contacts: `floor_contacts` of "
             "metrics.json. Episode time over successful runs.", "", table(rows)]
     args.out.parent.mkdir(parents=True, exist_ok=True)
