@@ -591,7 +591,7 @@ FIGURES: list[Figure] = [
             Calc(lambda r: f"{float(r.cell('ctrl mean, exact', {'N': '10000'})) * 10:.0f}",
                  "exact us/agent-step x 10 000 agents / 1000"),
             Cell("peak RSS [MB]", {"N": "10000"}))),
-    Figure("docs/scale.md", "doorway / corridor / pillars | PIQP {} / {} / {}; exact {} / {} / {} (before",
+    Figure("docs/scale.md", "doorway / corridor / pillars | PIQP {} / {} / {}; exact {} / {} / {} | issue",
            "results/bench.md",
            tuple(Cell("/ circle12", {"scene": sc, "solver": so})
                  for so in ("PIQP", "exact") for sc in ("doorway", "corridor", "pillars"))),
