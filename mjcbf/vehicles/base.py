@@ -126,6 +126,11 @@ class Vehicle(abc.ABC):
             the reference point exactly as ``v+ = v + dt (a + B u)``,
             ``p+ = p + dt v+`` (no damping, contact-free, control period =
             timestep), so ``params.barrier = "sampled"`` is exact for it.
+        within_radius: Every collision geom lies inside the ball of the
+            agent's ``radius`` about its reference point, whatever the
+            attitude, so distances from that ball to an obstacle are lower
+            bounds of the true ones (the controller's static rows then use
+            the ball; a single sphere geom is such a ball already).
 
     Args:
         model: The compiled world model.
@@ -141,6 +146,7 @@ class Vehicle(abc.ABC):
     needs_gravity: ClassVar[bool] = False
     dim: ClassVar[int] = 2
     zoh_exact: ClassVar[bool] = False
+    within_radius: ClassVar[bool] = False
 
     def __init__(self, model: mujoco.MjModel, prefixes: Sequence[str],
                  params: Sequence[Params]):

@@ -124,6 +124,7 @@ class Quadrotor(DoubleIntegrator3D):
     dim = 3
     nu = 3
     zoh_exact = False
+    within_radius = True  # the frame box's corners are BOX_CORNER < radius from the centre
     needs_gravity = True
     model_file = "quadrotor.xml"
     tilt_max: float = 30.0

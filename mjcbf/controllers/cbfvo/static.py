@@ -81,10 +81,11 @@ which a scalar ``kappa`` cannot express; the shapes return 0 there, the
 conservative choice (``mjcbf/shapes/box.py`` derives it); the default
 sampled row does not use ``kappa`` at all.
 
-Agents whose collision geometry is not one sphere (a vehicle other than the
-disc) cannot be represented by a closest point; if any controlled agent is
-such, every obstacle falls back to its bounding disc (conservative) and
-:attr:`StaticRows.exact` is ``False``. A non-disc shape the compiled kernel
+Agents whose collision geometry is not one sphere are represented by the
+ball of their radius when their vehicle declares ``within_radius`` (the
+quadrotor: its frame lies inside it), which only lowers the distances;
+otherwise, if any controlled agent is such, every obstacle falls back to its
+bounding disc (conservative) and :attr:`StaticRows.exact` is ``False``. A non-disc shape the compiled kernel
 does not know (a plug-in) is queried through ``mujoco.mj_geomDistance``, one
 call per pair.
 """
@@ -164,9 +165,19 @@ class StaticRows:
         model = world.model
         shapes = [SHAPES.get(o.shape)() for o in obstacles]
         sphere = mujoco.mjtGeom.mjGEOM_SPHERE
-        self.exact = all(len(world.agent_geoms[i]) == 1
-                         and model.geom_type[world.agent_geoms[i][0]] == sphere
-                         for i in world.controlled)
+        one_sphere = [len(world.agent_geoms[i]) == 1
+                      and model.geom_type[world.agent_geoms[i][0]] == sphere
+                      for i in range(world.n)]
+        bounded = np.zeros(world.n, dtype=bool)
+        for g in world.groups:
+            bounded[g.index] = g.vehicle.within_radius
+        # Agents bounded by their radius use the analytic closest points of
+        # that ball (conservative); the MuJoCo query of a plug-in shape needs
+        # one sphere geom.
+        non_disc = [k for k, s in enumerate(shapes) if not s.is_disc]
+        compiled = not non_disc or pack([obstacles[k] for k in non_disc],
+                                        [shapes[k] for k in non_disc], world.dim) is not None
+        self.exact = all(one_sphere[i] or (bounded[i] and compiled) for i in world.controlled)
         self.as_disc = np.array([s.is_disc or not self.exact for s in shapes], dtype=bool)
         self.disc_radius = np.array([o.radius if s.is_disc else o.bounding_radius
                                      for o, s in zip(obstacles, shapes)], dtype=float)
