@@ -7,9 +7,10 @@ Usage::
 
 Each cell runs the built-in scene (``mjcbf run layers --agents 16``,
 ``mjcbf run random3d --agents 20``) with ``seed = s`` (layers: start noise;
-random3d: the whole placement); ``scenes/sphere_gate.toml`` lists its agents,
+random3d: the whole placement); ``scenes/sphere_gate.toml`` and ``scenes/quad_gate.toml`` list their agents,
 so seed ``s`` jitters every start by N(0, 0.05^2) m per axis
-(``default_rng(s)``), as ``scripts/scenes_table.py`` does in the plane. Contacts are MuJoCo's on the true spheres;
+(``default_rng(s)``; the quadrotors, on the floor, in x and y only), as
+``scripts/scenes_table.py`` does in the plane. Contacts are MuJoCo's on the true spheres;
 floor contacts the geometric count of ``metrics.json`` (``floor_contacts``).
 """
 
@@ -24,11 +25,15 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = (("layers", 16), ("random3d", 20), ("sphere_gate", 12))
-SCENE_FILES = {"sphere_gate"}
+CASES = (("layers", 16), ("random3d", 20), ("sphere_gate", 12), ("quad_gate", 4))
+SCENE_FILES = {"sphere_gate": 3, "quad_gate": 2}
+"""Scene-file cases and how many leading coordinates of each start are
+jittered (the quadrotors start on the floor: x and y only)."""
 JITTER = 0.05
 """Start jitter of the scene-file cases, in [m] (std per axis)."""
 METHODS = ("cbfvo", "rvo")
+ONLY = {"quad_gate": ("cbfvo",)}
+"""Cases some methods cannot run (the sampling baselines refuse the quadrotor)."""
 
 
 def one(job):
@@ -44,8 +49,10 @@ def one(job):
         scene = load_scene(ROOT / "scenes" / f"{kind}.toml", overrides=[f"seed={seed}"],
                            method=method)
         rng = np.random.default_rng(seed)
+        axes = SCENE_FILES[kind]
         scene = with_agents(scene, [replace(a, position=tuple(
-            float(c + rng.normal(0.0, JITTER)) for c in a.position)) for a in scene.agents])
+            float(c + rng.normal(0.0, JITTER)) if e < axes else float(c)
+            for e, c in enumerate(a.position))) for a in scene.agents])
     else:
         src, ov = scene_source(kind, n, [f"seed={seed}"])
         scene = load_scene(src, overrides=ov, method=method)
@@ -90,7 +97,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from mjcbf.experiments import run_tasks
 
-    jobs = [(k, n, m, s) for k, n in CASES for m in METHODS for s in range(args.seeds)]
+    jobs = [(k, n, m, s) for k, n in CASES for m in ONLY.get(k, METHODS)
+            for s in range(args.seeds)]
     t0 = time.perf_counter()
     rows = run_tasks(one, [(j,) for j in jobs], workers=args.workers, progress=True,
                      name="formations_3d", labels=[f"{k}{n} {m} seed {s}" for k, n, m, s in jobs])
@@ -98,8 +106,8 @@ def main(argv=None) -> int:
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                             capture_output=True, text=True).stdout.strip() or "unknown"
     cmd = "python scripts/formations_3d.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = ["# 3-D formations and the 3-D obstacle scene: two layers crossing, random starts "
-            "in a box, a gate with pillars", "",
+    text = ["# 3-D formations and the 3-D obstacle scenes: two layers crossing, random starts "
+            "in a box, spheres and quadrotors through gates", "",
             f"Command: `{cmd.strip()}`", "",
             f"{args.seeds} seeds per row (seed s = the scene seed); commit {commit}; "
             f"{len(jobs)} runs, {wall:.0f} s wall with {args.workers} worker(s) on a shared "
