@@ -34,6 +34,8 @@ import math
 import numba
 import numpy as np
 
+from .rows import gather_blocks, scatter_blocks
+
 KKT_TOL = 1e-9
 """Largest certified KKT measure of an optimal answer (relative)."""
 _VIOL = 1e-13    # a row is violated beyond this (relative): Seidel's test
@@ -303,27 +305,6 @@ def solve_exact(u_ref, k_u, Gs, hs, ws, A, b):
 
 
 @numba.njit(cache=True)
-def _gather(n, Gb, hb, wb, offb):
-    """Agent ``n``'s rows ``(G, h, w)`` of the blocks, stacked."""
-    m = 0
-    for off in offb:
-        m += off[n + 1] - off[n]
-    G = np.empty((m, 2))
-    h = np.empty(m)
-    w = np.empty(m)
-    t = 0
-    for bl in range(len(offb)):
-        off, Gq, hq, wq = offb[bl], Gb[bl], hb[bl], wb[bl]
-        for q in range(off[n], off[n + 1]):
-            G[t, 0] = Gq[q, 0]
-            G[t, 1] = Gq[q, 1]
-            h[t] = hq[q]
-            w[t] = wq[q]
-            t += 1
-    return G, h, w
-
-
-@numba.njit(cache=True)
 def solve_batch(U_ref, k_u, soft_G, soft_h, soft_w, soft_off, hard_G, hard_h, hard_off, todo):
     """:func:`solve_exact` for every agent ``n`` with ``todo[n]``, in one call.
 
@@ -352,18 +333,11 @@ def solve_batch(U_ref, k_u, soft_G, soft_h, soft_w, soft_off, hard_G, hard_h, ha
     for n in range(k):
         if not todo[n]:
             continue
-        Gs, hs, ws = _gather(n, soft_G, soft_h, soft_w, soft_off)
-        A, bb, _ = _gather(n, hard_G, hard_h, hard_h, hard_off)
+        Gs, hs, ws = gather_blocks(n, soft_G, soft_h, soft_w, soft_off)
+        A, bb, _ = gather_blocks(n, hard_G, hard_h, hard_h, hard_off)
         st, u, la, kk = solve_exact(U_ref[n], k_u[n], Gs, hs, ws, A, bb)
         status[n], U[n], kkt[n] = st, u, kk
-        t = 0
-        base = 0
-        for bl in range(len(hard_off)):
-            off = hard_off[bl]
-            for q in range(off[n], off[n + 1]):
-                lam[base + q] = la[t]
-                t += 1
-            base += hard_h[bl].shape[0]
+        scatter_blocks(lam, la, n, hard_off, hard_h)
     return status, U, lam, kkt
 
 

@@ -54,6 +54,7 @@ import numpy as np
 
 from .exact import _NEWTON, _PAR, _VIOL, KKT_TOL, solve_exact
 from .kkt3 import _d, _farkas3, _kkt3, certificate3
+from .rows import gather_blocks, scatter_blocks
 from .shortcuts import solve_spd3
 
 
@@ -260,28 +261,6 @@ def solve_exact3(u_ref, k_u, Gs, hs, ws, A, b):
 
 
 @numba.njit(cache=True)
-def _gather3(n, Gb, hb, wb, offb):
-    """Agent ``n``'s rows ``(G (m, 3), h, w)`` of the blocks, stacked."""
-    m = 0
-    for off in offb:
-        m += off[n + 1] - off[n]
-    G = np.empty((m, 3))
-    h = np.empty(m)
-    w = np.empty(m)
-    t = 0
-    for bl in range(len(offb)):
-        off, Gq, hq, wq = offb[bl], Gb[bl], hb[bl], wb[bl]
-        for q in range(off[n], off[n + 1]):
-            G[t, 0] = Gq[q, 0]
-            G[t, 1] = Gq[q, 1]
-            G[t, 2] = Gq[q, 2]
-            h[t] = hq[q]
-            w[t] = wq[q]
-            t += 1
-    return G, h, w
-
-
-@numba.njit(cache=True)
 def solve_batch3(U_ref, k_u, soft_G, soft_h, soft_w, soft_off, hard_G, hard_h, hard_off, todo):
     """:func:`solve_exact3` for every agent ``n`` with ``todo[n]``, in one call:
     :func:`mjcbf.qp.exact.solve_batch` for ``nu = 3`` (same arguments and
@@ -297,18 +276,11 @@ def solve_batch3(U_ref, k_u, soft_G, soft_h, soft_w, soft_off, hard_G, hard_h, h
     for n in range(k):
         if not todo[n]:
             continue
-        Gs, hs, ws = _gather3(n, soft_G, soft_h, soft_w, soft_off)
-        A, bb, _ = _gather3(n, hard_G, hard_h, hard_h, hard_off)
+        Gs, hs, ws = gather_blocks(n, soft_G, soft_h, soft_w, soft_off)
+        A, bb, _ = gather_blocks(n, hard_G, hard_h, hard_h, hard_off)
         st, u, la, kk = solve_exact3(U_ref[n], k_u[n], Gs, hs, ws, A, bb)
         status[n], U[n], kkt[n] = st, u, kk
-        t = 0
-        base = 0
-        for bl in range(len(hard_off)):
-            off = hard_off[bl]
-            for q in range(off[n], off[n + 1]):
-                lam[base + q] = la[t]
-                t += 1
-            base += hard_h[bl].shape[0]
+        scatter_blocks(lam, la, n, hard_off, hard_h)
     return status, U, lam, kkt
 
 

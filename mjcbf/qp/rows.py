@@ -163,6 +163,44 @@ def _compact(G, h, keep):
 
 
 @numba.njit(cache=True)
+def gather_blocks(n, Gb, hb, wb, offb):
+    """Agent ``n``'s rows ``(G (m, nu), h, w)`` of owner-sorted blocks given
+    as tuples (``G`` (Q_b, nu), ``h``, ``w`` (Q_b,), offsets ``offb`` (k + 1,)
+    per block), stacked in block order."""
+    m = 0
+    for off in offb:
+        m += off[n + 1] - off[n]
+    nu = Gb[0].shape[1]
+    G = np.empty((m, nu))
+    h = np.empty(m)
+    w = np.empty(m)
+    t = 0
+    for bl in range(len(offb)):
+        off, Gq, hq, wq = offb[bl], Gb[bl], hb[bl], wb[bl]
+        for q in range(off[n], off[n + 1]):
+            for c in range(nu):
+                G[t, c] = Gq[q, c]
+            h[t] = hq[q]
+            w[t] = wq[q]
+            t += 1
+    return G, h, w
+
+
+@numba.njit(cache=True)
+def scatter_blocks(lam, la, n, hard_off, hard_h):
+    """Write agent ``n``'s multipliers ``la`` (its stacked hard rows) into
+    ``lam``, the multipliers of every row of the hard blocks stacked."""
+    t = 0
+    base = 0
+    for bl in range(len(hard_off)):
+        off = hard_off[bl]
+        for q in range(off[n], off[n + 1]):
+            lam[base + q] = la[t]
+            t += 1
+        base += hard_h[bl].shape[0]
+
+
+@numba.njit(cache=True)
 def polygon_keep(G, h, verts, tol):
     """Rows (k, r) of ``G u <= h`` (G (k, r, nu)) that some vertex of the
     agent's input polygon (k, nv, nu) violates by more than ``-tol``: the

@@ -16,6 +16,41 @@ import numba
 import numpy as np
 
 
+@numba.njit(cache=True, inline="always")
+def _residual(G, q, U, n, h):
+    """``G_q . U_n - h_q``, summed from the first term (any ``nu``)."""
+    s = G[q, 0] * U[n, 0]
+    for c in range(1, G.shape[1]):
+        s += G[q, c] * U[n, c]
+    return s - h[q]
+
+
+@numba.njit(cache=True)
+def _initial_active(U_ref, G, h, owner):
+    """The rows ``u_ref`` violates (Q,): the active set the Newton starts from."""
+    active = np.empty(h.shape[0], dtype=np.bool_)
+    for q in range(h.shape[0]):
+        active[q] = _residual(G, q, U_ref, owner[q], h) > 0.0
+    return active
+
+
+@numba.njit(cache=True)
+def _update_active(G, h, U, n, q0, q1, active):
+    """Residuals of agent ``n``'s rows ``q0:q1`` at ``U[n]``: ``(consistent,
+    changed)``, consistent when the set ``U[n]`` was computed with matches
+    them; ``active`` becomes the set of rows with a positive residual."""
+    consistent = True
+    changed = False
+    for q in range(q0, q1):
+        res = _residual(G, q, U, n, h)
+        if (active[q] and res < 0.0) or (not active[q] and res > 0.0):
+            consistent = False
+        if active[q] != (res > 0.0):
+            changed = True
+            active[q] = res > 0.0
+    return consistent, changed
+
+
 @numba.njit(cache=True)
 def soft_minimiser_2d(U_ref, k_u, G, h, w, owner, max_iter):
     """Slack-eliminated minimiser of each agent's objective, ``nu = 2``.
@@ -44,10 +79,7 @@ def soft_minimiser_2d(U_ref, k_u, G, h, w, owner, max_iter):
     Q = h.shape[0]
     U = np.empty((k, 2))
     ok = np.ones(k, dtype=np.bool_)
-    active = np.empty(Q, dtype=np.bool_)
-    for q in range(Q):
-        n = owner[q]
-        active[q] = (G[q, 0] * U_ref[n, 0] + G[q, 1] * U_ref[n, 1]) - h[q] > 0.0
+    active = _initial_active(U_ref, G, h, owner)
     q0 = 0
     for n in range(k):
         q1 = q0
@@ -77,15 +109,7 @@ def soft_minimiser_2d(U_ref, k_u, G, h, w, owner, max_iter):
             u1 = (a * r1 - b * r0) / det
             U[n, 0] = u0
             U[n, 1] = u1
-            consistent = True
-            changed = False
-            for q in range(q0, q1):
-                res = G[q, 0] * u0 + G[q, 1] * u1 - h[q]
-                if (active[q] and res < 0.0) or (not active[q] and res > 0.0):
-                    consistent = False
-                if active[q] != (res > 0.0):
-                    changed = True
-                    active[q] = res > 0.0
+            consistent, changed = _update_active(G, h, U, n, q0, q1, active)
             ok[n] = consistent
             if not changed:
                 break
@@ -130,11 +154,7 @@ def soft_minimiser_3d(U_ref, k_u, G, h, w, owner, max_iter):
     Q = h.shape[0]
     U = np.empty((k, 3))
     ok = np.ones(k, dtype=np.bool_)
-    active = np.empty(Q, dtype=np.bool_)
-    for q in range(Q):
-        n = owner[q]
-        active[q] = (G[q, 0] * U_ref[n, 0] + G[q, 1] * U_ref[n, 1]
-                     + G[q, 2] * U_ref[n, 2]) - h[q] > 0.0
+    active = _initial_active(U_ref, G, h, owner)
     q0 = 0
     for n in range(k):
         q1 = q0
@@ -163,15 +183,7 @@ def soft_minimiser_3d(U_ref, k_u, G, h, w, owner, max_iter):
             U[n, 0] = u0
             U[n, 1] = u1
             U[n, 2] = u2
-            consistent = True
-            changed = False
-            for q in range(q0, q1):
-                res = G[q, 0] * u0 + G[q, 1] * u1 + G[q, 2] * u2 - h[q]
-                if (active[q] and res < 0.0) or (not active[q] and res > 0.0):
-                    consistent = False
-                if active[q] != (res > 0.0):
-                    changed = True
-                    active[q] = res > 0.0
+            consistent, changed = _update_active(G, h, U, n, q0, q1, active)
             ok[n] = consistent
             if not changed:
                 break

@@ -177,8 +177,8 @@ class CbfVoController(Controller):
                            static, static_h)
 
     def _pins(self, prep, allP, allV) -> np.ndarray:
-        """Pin of every object (M,) for the uneven split (:mod:`.pinning`)."""
-        n = self.world.n
+        """Pin of every object (M,) for the uneven split (:mod:`.pinning`);
+        0 for obstacles and agents outside sampled groups."""
         pin = np.zeros(self.M)
         others = self._nonbraking
         for gi, pr in enumerate(prep):
@@ -189,7 +189,6 @@ class CbfVoController(Controller):
                 allP[i], allV[i], self.R[i], self.cap[i], allP[others], allV[others],
                 self.R[others]))
             pin[i] = pinning.pins(h, self.pin_range[i], self.pin_share[i])
-        pin[n:] = 0.0
         return pin
 
     def _group(self, gi, veh, X_all, rows, pr, allP, allV, pin):
@@ -282,7 +281,7 @@ class CbfVoController(Controller):
         todo = answer < 0
         k = len(idx)
         if self.config.vo_hard:
-            soft_blocks = (_EMPTY2, _EMPTY, _EMPTY, np.zeros(k + 1, dtype=np.int64))
+            soft_blocks = (np.zeros((0, veh.nu)), _EMPTY, _EMPTY, np.zeros(k + 1, dtype=np.int64))
             hard_list = [hard, soft, speed, inputs]
         else:
             soft_blocks = (soft.G, soft.h, soft.w, soft.offsets_array())
