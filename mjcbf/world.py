@@ -25,6 +25,7 @@ from .shapes import SHAPES
 from .vehicles import Vehicle, get_vehicle, params_array
 from .params import Params
 from .spec import AgentSpec, ObstacleSpec, Scene
+from .state import Snapshot
 
 OBSTACLE_RGBA = (0.45, 0.45, 0.45, 1.0)
 PASSIVE_RGBA = (0.15, 0.15, 0.15, 1.0)
@@ -272,14 +273,10 @@ class World:
             g.vehicle.set_initial_state(self.data, [self.scene.agents[i] for i in g.index])
         mujoco.mj_forward(self.model, self.data)
 
-    def read(self, data: mujoco.MjData | None = None
-             ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
-        """States of every group and the reference points of all agents.
-
-        Returns:
-            ``(states, P, V)``: per-group state arrays, positions (N, d) in [m]
-            and velocities (N, d) in [m/s] (``d`` = :attr:`dim`).
-        """
+    def snapshot(self, data: mujoco.MjData | None = None) -> Snapshot:
+        """Every agent's state in ``data`` (default: :attr:`data`), read once
+        (:class:`mjcbf.state.Snapshot`: per-group states, positions and
+        velocities (N, d) of the reference points, in [m] and [m/s])."""
         data = self.data if data is None else data
         states = []
         P = np.empty((self.n, self.dim))
@@ -290,7 +287,12 @@ class World:
             P[g.index] = p
             V[g.index] = v
             states.append(X)
-        return states, P, V
+        return Snapshot(float(data.time), tuple(states), P, V)
+
+    def read(self, data: mujoco.MjData | None = None
+             ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+        """``(states, P, V)`` of :meth:`snapshot` (read-only arrays)."""
+        return self.snapshot(data).unpack()
 
     def at_goal(self, P: np.ndarray) -> np.ndarray:
         """Mask (N,) of agents whose positions ``P`` (N, d), in [m], are within

@@ -103,7 +103,7 @@ def run_one(seed: int) -> dict:
     fail_times: list[float] = []
     last = [0]
 
-    def on_step(world, data, step):
+    def on_step(world, data, step, snapshot):
         # A step whose controller call saw a new QP failure (time of the command).
         f = result_stats[0].qp_failures if result_stats else 0
         if f > last[0]:

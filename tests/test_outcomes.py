@@ -58,7 +58,7 @@ def test_diverged_wheeled_car_reports_the_time_it_diverged():
 
 
 def test_interrupted():
-    def stop(world, data, step):
+    def stop(world, data, step, snapshot):
         if step == 10:
             raise KeyboardInterrupt
 

@@ -124,7 +124,7 @@ def test_passive_agent_keeps_its_velocity_and_is_avoided():
 
 
 def test_unstable_simulation_stops_the_run_and_is_marked_diverged(circle4):
-    def poison(world, data, step):
+    def poison(world, data, step, snapshot):
         if step == 5:
             data.qvel[0] = float("nan")
 

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from ..errors import ParameterError
+from ..state import Snapshot
 from ..world import World
 
 
@@ -131,15 +132,20 @@ class Controller(abc.ABC):
         self.stats = ControllerStats()
         self._last_time: float | None = None
         self._last: list[np.ndarray] | None = None
+        self._snapshot: Snapshot | None = None
         self._ctrl_rows = [np.nonzero(~world.passive[g.index])[0] for g in world.groups]
         self.n_controlled = int(len(world.controlled))
         self.observation_filters: list[ObservationFilter] = []
         self.reference_filters: dict[int, ReferenceFilter] = {}
 
     def observe(self, data: mujoco.MjData) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
-        """``(states, P, V)`` of the snapshot ``data`` as the controller sees it
-        (:meth:`mjcbf.world.World.read`, then :attr:`observation_filters`)."""
-        states, P, V = self.world.read(data)
+        """``(states, P, V)`` of this step as the controller sees it: the
+        snapshot :meth:`act` was given (else one read from ``data``), then
+        :attr:`observation_filters`."""
+        snap = self._snapshot
+        if snap is None or snap.time != data.time:
+            snap = self.world.snapshot(data)
+        states, P, V = snap.unpack()
         for f in self.observation_filters:
             states, P, V = f(states, P, V)
         return states, P, V
@@ -152,11 +158,26 @@ class Controller(abc.ABC):
         return U if f is None else f(X, goals, dt, U)
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.act(data)
+
+    def act(self, data: mujoco.MjData, snapshot: Snapshot | None = None) -> None:
+        """Compute and write this step's commands into ``data.ctrl``.
+
+        Args:
+            data: The simulation state (``ctrl`` is written).
+            snapshot: The state of ``data`` read already
+                (:meth:`mjcbf.world.World.snapshot`, same ``data.time``), so
+                that the controller does not read it again; ``None`` reads it.
+        """
         if self._last is not None and data.time == self._last_time:
             self._write(data, self._last)
             return
         t0 = time.perf_counter()
-        commands = self.compute(data)
+        self._snapshot = snapshot
+        try:
+            commands = self.compute(data)
+        finally:
+            self._snapshot = None
         self._write(data, commands)
         self.stats.step_seconds.append(time.perf_counter() - t0)
         self.stats.steps += 1

@@ -1,10 +1,11 @@
 """The simulation loop: one run of a scene.
 
-Each step reads one snapshot of every agent's state; the controller computes
-all commands from it and writes all of ``ctrl`` (simultaneous update),
-``mj_step`` integrates, the :class:`~mjcbf.sim.contacts.ContactMonitor` reads
-MuJoCo's contacts, and the recorder and the optional ``on_step`` hook (the
-video) take the same snapshot. Perturbations (:mod:`.perturbation`) and
+Each step reads one :class:`~mjcbf.state.Snapshot` of every agent's state
+(:meth:`mjcbf.world.World.snapshot`, once per step): the recorder and the
+optional ``on_step`` hook (the video) take it, and the controller computes
+all commands of the next step from it and writes all of ``ctrl``
+(simultaneous update); ``mj_step`` integrates and the
+:class:`~mjcbf.sim.contacts.ContactMonitor` reads MuJoCo's contacts. Perturbations (:mod:`.perturbation`) and
 deadlock handling (:mod:`.deadlock`) act through the controller's explicit
 observation and reference hooks (:class:`mjcbf.controllers.base.Controller`).
 """
@@ -20,6 +21,7 @@ import numpy as np
 
 from ..controllers import Controller, make_controller
 from ..spec import Scene
+from ..state import Snapshot
 from ..tables.record import RECORD_DTYPES
 from ..world import World
 from . import deadlock, perturbation
@@ -50,7 +52,9 @@ class RunResult:
 _UNSTABLE = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                               mujoco.mjtWarning.mjWARN_BADQVEL)]
 
-StepHook = Callable[[World, mujoco.MjData, int], None]
+StepHook = Callable[[World, mujoco.MjData, int, Snapshot], None]
+"""``on_step(world, data, step, snapshot)``: called after every step with the
+step's snapshot."""
 
 
 def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
@@ -63,7 +67,9 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
         use_callback: Install the controller with ``mujoco.set_mjcb_control``
             and let ``mj_step`` call it (the result is identical).
         progress: Show a progress bar (only on a terminal).
-        on_step: Called after every step as ``on_step(world, data, step)``.
+        on_step: Called after every step as ``on_step(world, data, step, snapshot)``
+            (``snapshot``: the state after the step, as the recorder and the
+            next control step see it).
         world: A world built from ``scene`` already (else one is built).
 
     Returns:
@@ -81,8 +87,9 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                              clearance_every=rec.clearance_every,  # type: ignore[attr-defined]
                              dim=world.dim)
     recorder = Recorder(world, rec.every, RECORD_DTYPES[rec.dtype])  # type: ignore[attr-defined]
-    _, P, V = world.read(data)
-    recorder.record(data, P, V, monitor.in_contact, force=True)
+    snap = world.snapshot(data)
+    P = snap.P
+    recorder.record(data, P, snap.V, monitor.in_contact, force=True)
     episode_time = None
     steps = scene.steps
     bar = _progress(steps, progress, f"{scene.name} [{scene.method}]")
@@ -96,7 +103,7 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
     try:
         for step in range(1, steps + 1):
             if not use_callback:
-                acting(model, data)
+                acting.act(data, snap)
             mujoco.mj_step(model, data)
             if any(data.warning[w].number > 0 for w in _UNSTABLE):
                 # MuJoCo found the state at sim_time unstable and reset it (time
@@ -106,15 +113,16 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
             sim_time = float(data.time)
             monitor.update(data)
             P_prev = P
-            _, P, V = world.read(data)
+            snap = world.snapshot(data)
+            P = snap.P
             path_length += np.linalg.norm(P - P_prev, axis=1)
             at_goal = world.at_goal(P)
             done = bool(np.all(at_goal[world.controlled])) if len(world.controlled) else False
             last = step == steps or (done and scene.stop_at_goal) or \
                 controller.stats.infeasible_stop
-            recorder.record(data, P, V, monitor.in_contact, force=last)
+            recorder.record(data, P, snap.V, monitor.in_contact, force=last)
             if on_step is not None:
-                on_step(world, data, step)
+                on_step(world, data, step, snap)
             if bar is not None:
                 bar.update(1)
             if not np.all(np.isfinite(P)):

@@ -179,6 +179,12 @@ class Perturbed:
         return out, P, V
 
     def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.act(data)
+
+    def act(self, data: mujoco.MjData, snapshot=None) -> None:
+        """As :meth:`mjcbf.controllers.Controller.act`. With position noise
+        the wrapped controller reads the noisy ``data`` itself (``snapshot``
+        is the true state)."""
         if self._applied is not None and data.time == self._last_time:
             data.ctrl[:] = self._applied
             if self._force is not None:
@@ -195,11 +201,11 @@ class Perturbed:
             true_qpos = data.qpos[self._qpos].copy()
             data.qpos[self._qpos] = true_qpos + dq
             try:
-                inner(model, data)
+                inner.act(data)
             finally:
                 data.qpos[self._qpos] = true_qpos
         else:
-            inner(model, data)
+            inner.act(data, snapshot)
         command = data.ctrl.copy()
         if p.delay_steps > 0:
             self._queue.append(command)

@@ -181,19 +181,19 @@ class VideoJob:
         monitor = ContactMonitor(world.model, world.agent_geoms, world.obstacle_geoms,
                                  clearance_every=2**62)
 
-        def state_of(data: mujoco.MjData, contact: np.ndarray) -> FrameState:
-            _, P, V = world.read(data)
-            return FrameState(float(data.time), data.qpos.copy(), P, V, contact.copy())
+        def state_of(data: mujoco.MjData, snap, contact: np.ndarray) -> FrameState:
+            return FrameState(float(data.time), data.qpos.copy(), snap.P, snap.V, contact.copy())
 
-        video.push(state_of(world.data, np.zeros(world.n, dtype=bool)))
+        video.push(state_of(world.data, world.snapshot(world.data),
+                            np.zeros(world.n, dtype=bool)))
         self._render = time.perf_counter() - t_video
 
         in_hook = [0.0]  # [s] wall time spent in the hook (rendering and its bookkeeping)
 
-        def hook(w: World, data: mujoco.MjData, step: int) -> None:
+        def hook(w: World, data: mujoco.MjData, step: int, snap) -> None:
             t0 = time.perf_counter()
             monitor.update(data)
-            video.push(state_of(data, monitor.in_contact))
+            video.push(state_of(data, snap, monitor.in_contact))
             in_hook[0] += time.perf_counter() - t0
 
         try:

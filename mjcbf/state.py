@@ -1,0 +1,41 @@
+"""One snapshot of every agent's state, read once per step and shared.
+
+The simulation loop reads a :class:`Snapshot` after each ``mj_step`` and
+hands the same object to the controller (for the next command), the
+recorder and the ``on_step`` hook (the video), so every consumer of a step
+sees one state. Its arrays are read-only: a consumer that wants to change
+what it sees (observation noise, :attr:`mjcbf.controllers.Controller.observation_filters`)
+makes its own copy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The state of every agent at one instant.
+
+    Attributes:
+        time: ``MjData.time`` it was read at, in [s].
+        states: One state array per vehicle group, (k_g, nx_g), in the
+            group's own units (:meth:`mjcbf.vehicles.Vehicle.read_state`).
+        P: Reference-point positions of all agents (N, d), in [m].
+        V: Reference-point velocities of all agents (N, d), in [m/s].
+    """
+
+    time: float
+    states: tuple[np.ndarray, ...]
+    P: np.ndarray
+    V: np.ndarray
+
+    def __post_init__(self) -> None:
+        for a in (*self.states, self.P, self.V):
+            a.flags.writeable = False
+
+    def unpack(self) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+        """``(states, P, V)`` as :meth:`mjcbf.world.World.read` returns them."""
+        return list(self.states), self.P, self.V

@@ -1,0 +1,59 @@
+"""One state snapshot per step, shared by the controller, recorder and hooks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mjcbf
+from mjcbf.scenefile import load_scene
+from mjcbf.sim import run
+from mjcbf.world import World
+
+
+def _counting(world: World) -> list[int]:
+    reads = [0]
+    for g in world.groups:
+        inner = g.vehicle.read_state
+
+        def read_state(data, inner=inner):
+            reads[0] += 1
+            return inner(data)
+        g.vehicle.read_state = read_state
+    return reads
+
+
+def test_the_loop_reads_the_state_once_per_step():
+    scene = load_scene("scenes/circle4.toml", overrides=["duration=2.0"])
+    world = World(scene)
+    reads = _counting(world)
+    seen = []
+    res = run(scene, world=world, on_step=lambda w, d, k, s: seen.append(s))
+    steps = res.metrics["steps"]
+    assert steps == len(seen) > 10
+    # One read per step, one of the start state and one at the controller's
+    # setup (its input polygon): the controller and the hook get the loop's
+    # snapshot (one group: one read_state per snapshot).
+    assert reads[0] == steps + 2
+    assert all(s.time == pytest.approx((k + 1) * scene.timestep) for k, s in enumerate(seen))
+    np.testing.assert_array_equal(seen[-1].P, res.trajectory["pos"][-1])
+
+
+def test_the_callback_path_reads_for_itself_and_gives_the_same_run():
+    scene = load_scene("scenes/circle4.toml", overrides=["duration=2.0"])
+    a = run(scene).trajectory
+    world = World(scene)
+    reads = _counting(world)
+    b = run(scene, world=world, use_callback=True)
+    assert reads[0] > b.metrics["steps"] + 1
+    for key in ("pos", "vel", "ctrl"):
+        np.testing.assert_array_equal(a[key], b.trajectory[key])
+
+
+def test_a_snapshot_is_read_only():
+    world = World(load_scene("scenes/circle4.toml"))
+    snap = world.snapshot()
+    for arr in (snap.P, snap.V, *snap.states):
+        with pytest.raises(ValueError):
+            arr[0] = 0.0
+    assert isinstance(snap, mjcbf.state.Snapshot)
