@@ -1,5 +1,26 @@
-"""Controller parameters as a frozen dataclass.
+"""Parameters, split by who reads them, composed into one scene table.
 
+Each owner's parameters are one frozen dataclass (a *section*) that
+validates its own fields:
+
+=====================  ==========================================================
+section                read by
+=====================  ==========================================================
+:class:`CbfVoGains`    the CBF-VO controller's rows (:mod:`mjcbf.controllers.cbfvo`)
+:class:`QpSettings`    who solves the QPs, the fallback, neighbour culling
+:class:`Limits`        every vehicle's input and speed rows
+:class:`Task`          every reference law and the goal test
+:class:`PdReference`   the point-mass reference law (double integrators, quadrotor)
+:class:`CarModel`      the cars' steering geometry
+:class:`CarReference`  the cars' reference law
+=====================  ==========================================================
+
+A scene's ``[params]`` table (and an agent's ``params``) sets any of them by
+name: :class:`Params` is the composition of every section, flat, so that
+``params.alpha_c`` and ``--set params.alpha_c=5`` need no section prefix.
+An owner takes its typed view with :meth:`Params.section`, and
+:attr:`Vehicle.param_sections <mjcbf.vehicles.Vehicle.param_sections>` and the
+controllers' ``param_sections`` say which sections each one reads.
 Defaults are the authors' double-integrator configuration (reference notes,
 section 2); vehicles may override them (a car has other speed and input
 limits), and a scene's ``[params]`` table overrides both.
@@ -10,7 +31,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping, TypeVar
 
 from .errors import ParameterError
 
@@ -21,55 +42,86 @@ QP_SOLVERS = ("piqp", "exact")
 BARRIERS = ("sampled", "continuous", "stopping")
 """Values of ``params.barrier``."""
 
+_CHOICES = {"qp_solver": QP_SOLVERS, "barrier": BARRIERS}
+_FLAGS = ("discrete_guard",)
+
+
+class _Section:
+    """Validation shared by every section: numbers are finite where they must
+    be, integers written for float fields are stored as floats (one dtype per
+    parameter array, one signature per compiled kernel)."""
+
+    owner: ClassVar[str] = ""
+    positive: ClassVar[tuple[str, ...]] = ()      # > 0 (and finite unless in may_be_inf)
+    may_be_inf: ClassVar[tuple[str, ...]] = ()
+    non_negative: ClassVar[tuple[str, ...]] = ()  # finite and >= 0
+
+    def __post_init__(self) -> None:
+        self._check_section()
+
+    def _check_fields(self, names: tuple[str, ...]) -> None:
+        types = {f.name: f.type for f in fields(self)}  # type: ignore[arg-type]
+        for name in names:
+            value = getattr(self, name)
+            if name in _FLAGS:
+                if not isinstance(value, bool):
+                    raise ParameterError(f"params.{name}: must be true or false, got {value!r}")
+                continue
+            if name in _CHOICES:
+                if value not in _CHOICES[name]:
+                    what = "solver" if name == "qp_solver" else name
+                    raise ParameterError(f"params.{name}: unknown {what} {value!r} "
+                                         f"(valid: {', '.join(_CHOICES[name])})")
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"params.{name}: must be a number, got {value!r}")
+            if math.isnan(value):
+                raise ParameterError(f"params.{name}: must be a number, got NaN")
+            if types[name] == "float" and not isinstance(value, float):
+                object.__setattr__(self, name, float(value))
+
+    def _check_section(self, cls: type | None = None) -> None:
+        cls = cls or type(self)
+        own = tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
+        # Choices and flags first: their messages name the value, not "number".
+        self._check_fields(tuple(n for n in own if n in _CHOICES or n in _FLAGS))
+        self._check_fields(tuple(n for n in own if n not in _CHOICES and n not in _FLAGS))
+        for name in cls.positive:
+            value = getattr(self, name)
+            if not value > 0:
+                raise ParameterError(f"params.{name}: must be > 0, got {value!r}")
+            if math.isinf(value) and name not in cls.may_be_inf:
+                raise ParameterError(f"params.{name}: must be finite, got {value!r}")
+        for name in cls.non_negative:
+            value = getattr(self, name)
+            if value < 0 or math.isinf(value):
+                raise ParameterError(f"params.{name}: must be finite and >= 0, got {value!r}")
+        extra = getattr(cls, "_extra_checks", None)
+        if extra is not None:
+            extra(self)
+
 
 @dataclass(frozen=True)
-class Params:
-    """Parameters of the CBF-VO controller and of the reference law.
+class CbfVoGains(_Section):
+    """The CBF-VO QP's gains and barrier (:mod:`mjcbf.controllers.cbfvo`).
 
     Attributes:
         alpha_vo: Class-K gain of the VO guidance row, in [1/s].
         alpha_c: Class-K gain of the braking CBF row, in [1/s].
         k_u: Weight of the reference-tracking term (dimensionless).
         k_vo: Weight of the VO slack term (dimensionless).
-        v_pref: Preferred cruise speed of the reference law, in [m/s].
-        v_max: Speed limit, in [m/s] (rows on the next-step velocity).
-        u_max: Input bound |u| <= u_max, in [m/s^2] (double integrator), and
-            the braking deceleration assumed by the braking CBF.
-        p_gain: Proportional gain of the PD reference law, in [1/s].
-        d_gain: Derivative gain of the PD reference law (acts on the change
-            of the position error), in [1/s].
-        goal_tolerance: An agent is at its goal within this distance, in [m].
         inflation: Radii are inflated by this fraction inside the controller
             only (the paper's 10 % geometric tolerance).
         t_overlap: Time to collision used when inflated discs already
             overlap, in [s] (the authors' 0.001).
         tcol_horizon: Conflicts predicted further ahead than this are ignored
             by the VO term, in [s]. ``inf`` (the paper) keeps all of them.
-        input_sides: Number of sides of the regular polygon inscribed in the
-            input disc |u| <= u_max (and in the speed disc |v| <= v_max) that
-            the QP uses as linear rows.
-        steer_max: Bound on tan(phi) for car-like vehicles (dimensionless).
-        wheelbase: Car wheelbase L, in [m].
-        p_steer: Steering gain of the car reference law (dimensionless).
-        p_speed: Speed gain of the car reference law, in [1/s].
-        d_speed: Derivative gain on the goal distance of the car law, in [1/s].
-        hard_slack_weight: Weight of the slack that the fallback QP gives the
-            hard rows when the exact QP fails (dimensionless).
-        sensing_radius: Objects farther than this (centre distance, in [m])
-            get no VO row in an agent's QP. ``inf`` (default) keeps all of them,
-            as the paper. Braking rows are never culled by it: they are culled
-            only where no admissible input can violate them
-            (:func:`mjcbf.controllers.cbfvo.brake_radius`).
         guard_fraction: Where the discrete-time guard row holds the next-step
             distance: at the true sum of radii plus this fraction of the
             inflation margin (0: true contact, 1: inflated sum). See
             :mod:`mjcbf.controllers.cbfvo`.
         discrete_guard: Add the guard row (``False`` gives the paper's QP
             exactly).
-        qp_solver: Who solves the exact QPs that no shortcut answers:
-            ``"piqp"`` (the default) or ``"exact"`` (:mod:`mjcbf.qp.exact`,
-            the compiled 2-D active-set solver with a KKT certificate on every
-            answer; it hands degenerate cases to PIQP). One value per scene.
         barrier: The braking barrier's row. ``"sampled"`` (the default for
             vehicles whose zero-order hold is exact, the double integrator):
             ``h_c`` with the input polygon's braking capacity, and the row
@@ -91,81 +143,202 @@ class Params:
             to a free neighbour, in [0, 1].
     """
 
+    owner: ClassVar[str] = "the CBF-VO controller's rows"
+    positive: ClassVar[tuple[str, ...]] = ("alpha_vo", "alpha_c", "k_u", "t_overlap",
+                                           "tcol_horizon")
+    may_be_inf: ClassVar[tuple[str, ...]] = ("tcol_horizon",)
+    non_negative: ClassVar[tuple[str, ...]] = ("k_vo", "inflation", "pin_range")
+
     alpha_vo: float = 100.0
     alpha_c: float = 10.0
     k_u: float = 1.0
     k_vo: float = 1000.0
-    v_pref: float = 1.0
-    v_max: float = 2.0
-    u_max: float = 1.0
-    p_gain: float = 1.0
-    d_gain: float = 0.5
-    goal_tolerance: float = 0.5
     inflation: float = 0.1
     t_overlap: float = 0.001
     tcol_horizon: float = math.inf
-    input_sides: int = 16
-    steer_max: float = 2.0
-    wheelbase: float = 1.0
-    p_steer: float = 0.2
-    p_speed: float = 0.5
-    d_speed: float = 0.1
-    hard_slack_weight: float = 1.0e6
-    sensing_radius: float = math.inf
     guard_fraction: float = 0.5
     discrete_guard: bool = True
-    qp_solver: str = "piqp"
     barrier: str = "sampled"
     pin_range: float = 0.0
     pin_share: float = 0.5
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.discrete_guard, bool):
-            raise ParameterError(
-                f"params.discrete_guard: must be true or false, got {self.discrete_guard!r}")
-        if self.qp_solver not in QP_SOLVERS:
-            raise ParameterError(f"params.qp_solver: unknown solver {self.qp_solver!r} "
-                                 f"(valid: {', '.join(QP_SOLVERS)})")
-        if self.barrier not in BARRIERS:
-            raise ParameterError(f"params.barrier: unknown barrier {self.barrier!r} "
-                                 f"(valid: {', '.join(BARRIERS)})")
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("discrete_guard", "qp_solver", "barrier"):
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(f"params.{f.name}: must be a number, got {value!r}")
-            if math.isnan(value):
-                raise ParameterError(f"params.{f.name}: must be a number, got NaN")
-            if f.type == "float" and not isinstance(value, float):
-                # An integer written in a scene (alpha_vo = 100) is stored as a
-                # float: the arrays built from Params then have one dtype (and
-                # the compiled kernels one signature).
-                object.__setattr__(self, f.name, float(value))
-        positive = ("alpha_vo", "alpha_c", "k_u", "v_max", "u_max", "goal_tolerance",
-                    "t_overlap", "tcol_horizon", "steer_max", "wheelbase",
-                    "hard_slack_weight", "sensing_radius")
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise ParameterError(f"params.{name}: must be > 0, got {getattr(self, name)!r}")
-            if math.isinf(getattr(self, name)) and name not in ("tcol_horizon", "sensing_radius"):
-                raise ParameterError(f"params.{name}: must be finite, got {getattr(self, name)!r}")
-        for name in ("k_vo", "v_pref", "p_gain", "d_gain", "inflation", "p_steer", "p_speed",
-                     "d_speed", "pin_range"):
-            value = getattr(self, name)
-            if value < 0 or math.isinf(value):
-                raise ParameterError(f"params.{name}: must be finite and >= 0, got {value!r}")
+    def _extra_checks(self) -> None:
         if not 0.0 <= self.pin_share <= 1.0:
             raise ParameterError(f"params.pin_share: must be in [0, 1], got {self.pin_share!r}")
         if not 0.0 <= self.guard_fraction <= 1.0:
             raise ParameterError(
                 f"params.guard_fraction: must be in [0, 1], got {self.guard_fraction!r}")
-        if self.v_pref > self.v_max:
-            raise ParameterError(
-                f"params.v_pref: must be <= v_max ({self.v_max}), got {self.v_pref}")
+
+
+@dataclass(frozen=True)
+class QpSettings(_Section):
+    """Who solves the QPs, what the fallback costs, which pairs are built
+    (:mod:`mjcbf.qp`, :mod:`mjcbf.controllers.cbfvo.fallback`,
+    :mod:`mjcbf.controllers.cbfvo.neighbours`).
+
+    Attributes:
+        qp_solver: Who solves the exact QPs that no shortcut answers:
+            ``"piqp"`` (the default) or ``"exact"`` (:mod:`mjcbf.qp.exact`,
+            the compiled active-set solver with a KKT certificate on every
+            answer; it hands degenerate cases to PIQP). One value per scene.
+        hard_slack_weight: Weight of the slack that the fallback QP gives the
+            hard rows when the exact QP fails (dimensionless).
+        sensing_radius: Objects farther than this (centre distance, in [m])
+            get no VO row in an agent's QP. ``inf`` (default) keeps all of them,
+            as the paper. Braking rows are never culled by it: they are culled
+            only where no admissible input can violate them
+            (:func:`mjcbf.controllers.cbfvo.brake_radius`).
+    """
+
+    owner: ClassVar[str] = "the QP solver, the fallback and neighbour culling"
+    positive: ClassVar[tuple[str, ...]] = ("hard_slack_weight", "sensing_radius")
+    may_be_inf: ClassVar[tuple[str, ...]] = ("sensing_radius",)
+
+    qp_solver: str = "piqp"
+    hard_slack_weight: float = 1.0e6
+    sensing_radius: float = math.inf
+
+
+@dataclass(frozen=True)
+class Limits(_Section):
+    """Every vehicle's input and speed rows (:meth:`mjcbf.vehicles.Vehicle.input_rows`).
+
+    Attributes:
+        v_max: Speed limit, in [m/s] (rows on the next-step velocity).
+        u_max: Input bound |u| <= u_max, in [m/s^2] (double integrator), and
+            the braking deceleration assumed by the braking CBF.
+        input_sides: Number of sides of the regular polygon inscribed in the
+            input disc |u| <= u_max (and in the speed disc |v| <= v_max) that
+            the QP uses as linear rows.
+    """
+
+    owner: ClassVar[str] = "every vehicle's input and speed rows"
+    positive: ClassVar[tuple[str, ...]] = ("v_max", "u_max")
+
+    v_max: float = 2.0
+    u_max: float = 1.0
+    input_sides: int = 16
+
+    def _extra_checks(self) -> None:
         if int(self.input_sides) != self.input_sides or self.input_sides < 4:
             raise ParameterError(
                 f"params.input_sides: must be an integer >= 4, got {self.input_sides!r}")
+
+
+@dataclass(frozen=True)
+class Task(_Section):
+    """The goal: every reference law's cruise speed and the goal test.
+
+    Attributes:
+        v_pref: Preferred cruise speed of the reference law, in [m/s]
+            (at most ``v_max``).
+        goal_tolerance: An agent is at its goal within this distance, in [m].
+    """
+
+    owner: ClassVar[str] = "every reference law and the goal test"
+    positive: ClassVar[tuple[str, ...]] = ("goal_tolerance",)
+    non_negative: ClassVar[tuple[str, ...]] = ("v_pref",)
+
+    v_pref: float = 1.0
+    goal_tolerance: float = 0.5
+
+
+@dataclass(frozen=True)
+class PdReference(_Section):
+    """The point-mass PD reference law (double integrators, quadrotor).
+
+    Attributes:
+        p_gain: Proportional gain of the PD reference law, in [1/s].
+        d_gain: Derivative gain of the PD reference law (acts on the change
+            of the position error), in [1/s].
+    """
+
+    owner: ClassVar[str] = "the point-mass reference law"
+    non_negative: ClassVar[tuple[str, ...]] = ("p_gain", "d_gain")
+
+    p_gain: float = 1.0
+    d_gain: float = 0.5
+
+
+@dataclass(frozen=True)
+class CarModel(_Section):
+    """The cars' steering geometry (bicycle and wheeled car).
+
+    Attributes:
+        steer_max: Bound on tan(phi) for car-like vehicles (dimensionless).
+        wheelbase: Car wheelbase L, in [m].
+    """
+
+    owner: ClassVar[str] = "the cars' steering geometry"
+    positive: ClassVar[tuple[str, ...]] = ("steer_max", "wheelbase")
+
+    steer_max: float = 2.0
+    wheelbase: float = 1.0
+
+
+@dataclass(frozen=True)
+class CarReference(_Section):
+    """The cars' reference law.
+
+    Attributes:
+        p_steer: Steering gain of the car reference law (dimensionless).
+        p_speed: Speed gain of the car reference law, in [1/s].
+        d_speed: Derivative gain on the goal distance of the car law, in [1/s].
+    """
+
+    owner: ClassVar[str] = "the cars' reference law"
+    non_negative: ClassVar[tuple[str, ...]] = ("p_steer", "p_speed", "d_speed")
+
+    p_steer: float = 0.2
+    p_speed: float = 0.5
+    d_speed: float = 0.1
+
+
+SECTIONS: tuple[type[_Section], ...] = (CbfVoGains, QpSettings, Limits, Task, PdReference,
+                                        CarModel, CarReference)
+"""Every section, in the order :class:`Params` lists their fields."""
+
+METHOD_SECTIONS: tuple[type[_Section], ...] = (CbfVoGains, QpSettings)
+"""Sections the methods read (the CBF-VO family all of them; the baselines
+some, e.g. ``inflation`` and ``sensing_radius``); the others are read by the
+vehicles that list them in ``Vehicle.param_sections``."""
+
+S = TypeVar("S", bound=_Section)
+
+
+@dataclass(frozen=True)
+class Params(CarReference, CarModel, PdReference, Task, Limits, QpSettings, CbfVoGains):
+    """Every section's parameters, flat (one ``[params]`` table).
+
+    Each field is documented in its section (:class:`CbfVoGains`,
+    :class:`QpSettings`, :class:`Limits`, :class:`Task`,
+    :class:`PdReference`, :class:`CarModel`, :class:`CarReference`); a
+    section's checks run here too, plus ``v_pref <= v_max`` (across two).
+    """
+
+    def __post_init__(self) -> None:
+        for cls in SECTIONS:
+            self._check_section(cls)
+        if self.v_pref > self.v_max:
+            raise ParameterError(
+                f"params.v_pref: must be <= v_max ({self.v_max}), got {self.v_pref}")
+
+    def section(self, cls: type[S]) -> S:
+        """The typed view of one owner: ``params.section(CarModel).wheelbase``."""
+        return cls(**{f.name: getattr(self, f.name) for f in fields(cls)})  # type: ignore[arg-type]
+
+    @staticmethod
+    def section_of(name: str) -> type[_Section]:
+        """The section a parameter belongs to.
+
+        Raises:
+            ParameterError: ``params.<name>: unknown parameter (valid: ...)``.
+        """
+        for cls in SECTIONS:
+            if name in {f.name for f in fields(cls)}:  # type: ignore[arg-type]
+                return cls
+        raise ParameterError(
+            f"params.{name}: unknown parameter (valid: {', '.join(sorted(Params.names()))})")
 
     def replace(self, **changes: Any) -> "Params":
         """Return a copy with some fields changed (validated)."""

@@ -9,6 +9,7 @@ entry-point group), each a :class:`~mjcbf.cli.common.Command`.
 from __future__ import annotations
 
 import os
+import warnings
 import sys
 from typing import Sequence
 
@@ -40,8 +41,20 @@ def build_parser() -> Parser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    # Warnings meant for the user (UserWarning) read as the errors do: one
+    # line naming the field, without a source location.
+    if issubclass(category, UserWarning):
+        return f"mjcbf: warning: {message}\n"
+    return _default_format(message, category, filename, lineno, line)
+
+
+_default_format = warnings.formatwarning
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
+    warnings.formatwarning = _one_line_warning
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -26,6 +26,7 @@ Example::
 from __future__ import annotations
 
 import copy
+import warnings
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -35,7 +36,7 @@ import numpy as np
 from ..errors import ParameterError, SceneError
 from ..fields import Fields, kind_of as _kind
 from ..formations import FORMATIONS, get_formation
-from ..params import Params
+from ..params import METHOD_SECTIONS, Params
 from ..shapes import SHAPES
 from ..shapes.space import read_vector
 from ..spec import MAX_AGENTS, AgentSpec, ObstacleSpec, Scene
@@ -127,6 +128,7 @@ def _parse(doc: Mapping[str, Any], source: str) -> Scene:
         raise top.error("params", f"must be a table, got {_kind(raw_params)}")
     base = get_dynamics(dynamics).default_params()
     params = Params.from_mapping(base, raw_params)
+    _warn_unread(raw_params, {get_dynamics(a.dynamics) for a in agents})
 
     tables = {}
     for key in doc:
@@ -141,6 +143,19 @@ def _parse(doc: Mapping[str, Any], source: str) -> Scene:
                  agents=tuple(agents), obstacles=tuple(obstacles), params=params,
                  param_overrides=dict(raw_params), formation=formation, tables=tables,
                  description=description, source=source)
+
+
+def _warn_unread(raw_params: Mapping[str, Any], vehicles: set) -> None:
+    """Warn about ``[params]`` keys of a vehicle-owned section that no vehicle
+    of the scene reads (``p_steer`` in a scene of double integrators): they
+    would change nothing."""
+    read = {sec for v in vehicles for sec in v.param_sections} | set(METHOD_SECTIONS)
+    for key in raw_params:
+        sec = Params.section_of(key)
+        if sec not in read:
+            names = ", ".join(sorted(v.name for v in vehicles))
+            warnings.warn(f"params.{key}: read by {sec.owner} only; no vehicle of this "
+                          f"scene ({names}) reads it (ignored)", UserWarning, stacklevel=3)
 
 
 def _parse_agent(f: Fields, default_dynamics: str, valid_dynamics: list[str]) -> AgentSpec:

@@ -41,7 +41,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from ..params import Params
+from ..params import Limits, Params, Task
 from ..spec import AgentSpec
 
 
@@ -126,6 +126,9 @@ class Vehicle(abc.ABC):
             the reference point exactly as ``v+ = v + dt (a + B u)``,
             ``p+ = p + dt v+`` (no damping, contact-free, control period =
             timestep), so ``params.barrier = "sampled"`` is exact for it.
+        param_sections: The :mod:`mjcbf.params` sections this vehicle reads
+            (its limits, the task, its reference law's gains); a scene that
+            sets a parameter no vehicle or method of it reads is warned.
         within_radius: Every collision geom lies inside the ball of the
             agent's ``radius`` about its reference point, whatever the
             attitude, so distances from that ball to an obstacle are lower
@@ -147,6 +150,7 @@ class Vehicle(abc.ABC):
     dim: ClassVar[int] = 2
     zoh_exact: ClassVar[bool] = False
     within_radius: ClassVar[bool] = False
+    param_sections: ClassVar[tuple[type, ...]] = (Limits, Task)
 
     def __init__(self, model: mujoco.MjModel, prefixes: Sequence[str],
                  params: Sequence[Params]):

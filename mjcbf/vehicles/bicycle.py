@@ -55,7 +55,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from ..params import Params
+from ..params import CarModel, CarReference, Limits, Params, Task
 from ..spec import AgentSpec
 from .base import InputRows, PointDynamics, Vehicle, params_array
 
@@ -117,6 +117,7 @@ class BicycleCar(Vehicle):
     """Kinematic bicycle cars (see the module docstring)."""
 
     name = "bicycle"
+    param_sections = (Limits, Task, CarModel, CarReference)
     nu = 2
     model_file = "bicycle_car.xml"
     forward_only: bool = True

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from dm_control import mjcf
 
-from ..params import Params
+from ..params import Limits, Params, PdReference, Task
 from ..spec import AgentSpec
 from .base import InputRows, PointDynamics, Vehicle, params_array, polygon_rows
 
@@ -71,6 +71,7 @@ class DoubleIntegrator(Vehicle):
 
     name = "double_integrator"
     zoh_exact = True
+    param_sections = (Limits, Task, PdReference)
     nu = 2
     model_file = "disc_agent.xml"
 

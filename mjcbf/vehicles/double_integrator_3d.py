@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from ..params import Params
+from ..params import Limits, Params, PdReference, Task
 from ..spec import AgentSpec
 from .base import InputRows, PointDynamics, Vehicle, params_array
 
@@ -92,6 +92,7 @@ class DoubleIntegrator3D(Vehicle):
     dim = 3
     nu = 3
     zoh_exact = True
+    param_sections = (Limits, Task, PdReference)
     model_file = "sphere_agent.xml"
 
     def __init__(self, model: mujoco.MjModel, prefixes: Sequence[str],
