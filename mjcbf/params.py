@@ -134,6 +134,11 @@ class CbfVoGains(_Section):
             ``h_s = d - delta - |v_i|^2 / (2 u_max) - |v_j|^2 / (2 u_max_j)``
             (:func:`mjcbf.barriers.stopping_row`), valid for a vehicle that
             brakes along its own velocity only (cars), plus the guard row.
+            On the cars (``bicycle``, ``ackermann``; their default is
+            ``"continuous"``) ``"sampled"`` gives the kinematic bicycle's
+            sampled-data row instead (:mod:`mjcbf.barriers.bicycle`:
+            ``h = d - delta - sigma(v_i) - sigma(v_j)``, exact for one
+            zero-order-hold step, no guard row; ``docs/safety.md``).
         pin_range: Uneven split of the sampled row between two controlled
             agents (:mod:`mjcbf.controllers.cbfvo.pinning`), in [m]: an agent
             whose braking barrier against a non-braking object (obstacle,

@@ -534,6 +534,16 @@ FIGURES: list[Figure] = [
                  for v in ("bicycle", "ackermann")
                  for src in ("results/table_cars_stopping.md", "results/table_cars.md")
                  for n in (2, 4, 8))),
+    *[Figure(S, f"| {v} | {n} | {{}} / {{}} | {{}} | {{}} / {{}} | {{}} | {{}} |",
+             "results/table_cars_sampled.md",
+             (Cell("S.R.", {"vehicle": v, "N": str(n)}),
+              Cell("S.R.", {"vehicle": v, "N": str(n)}, src="results/table_cars.md"),
+              Cell("contact events / run", {"vehicle": v, "N": str(n)}, part=0, fmt="r2"),
+              Cell("QP failures (total)", {"vehicle": v, "N": str(n)}),
+              Cell("QP failures (total)", {"vehicle": v, "N": str(n)}, src="results/table_cars.md"),
+              Cell("QP conflicts", {"vehicle": v, "N": str(n)}),
+              Cell("min h_c (m)", {"vehicle": v, "N": str(n)})))
+      for v in ("bicycle", "ackermann") for n in (2, 4, 8)],
     Figure("docs/api.md", "| without filter | {} | {} | {} | - | - | {} |", "results/filter_greedy.md",
            tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": "without filter"})
                  for col in ("contacts (total)", "runs with contacts", "success",

@@ -48,11 +48,13 @@ for s in "${STEPS[@]}"; do
             dirs="$dirs runs/sweep/code/$m/n$n-s000"; done; done
         # shellcheck disable=SC2086
         mjcbf plot $dirs --cols 7 --out results/fig3.png --overwrite ;;
-    cars)   # results/table_cars.md (~1 min)
+    cars)   # results/table_cars.md, table_cars_stopping.md, table_cars_sampled.md (~2 min)
         step "$s"
         python scripts/reproduce_cars.py --seeds 10 --workers 2
         python scripts/reproduce_cars.py --seeds 10 --workers 2 --barrier stopping \
-            --out results/table_cars_stopping.md ;;
+            --out results/table_cars_stopping.md
+        python scripts/reproduce_cars.py --seeds 10 --workers 2 --barrier sampled \
+            --out results/table_cars_sampled.md ;;
     scenes) # results/scenes.md, results/scenes_pinned.md (~8 min)
         step "$s"
         python scripts/scenes_table.py --seeds 10 --jobs 2 --out results/scenes.md

@@ -11,8 +11,14 @@ the scene's duration), MuJoCo contact events per run (agent-agent onsets on
 the true geometry, counted by ContactMonitor), episode time, minimum
 clearance (true geometry: sphere gaps for the bicycle, mj_geomDistance
 between chassis hulls for the wheeled car), controller time per agent-step
-and QP failures (exact QPs PIQP did not solve; each was answered by the
-relaxed QP or braking).
+QP failures (exact QPs PIQP did not solve; each was answered by the
+relaxed QP or braking), the QP conflicts among them (every pair had h >= 0 and
+a Farkas certificate shows no admissible input), the fallbacks (relaxed QP /
+braking) and the smallest barrier value ``min_h_c`` of the run's braking row.
+
+``--barrier sampled`` gives the cars the kinematic bicycle's sampled-data
+row (``docs/safety.md``; writes e.g. results/table_cars_sampled.md with
+``--out``).
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ def one(job: tuple[str, int, int, str | None]) -> dict:
             "episode_time": m["episode_time"], "collisions": m["collisions"],
             "obstacle_collisions": m["obstacle_collisions"],
             "min_clearance": m["min_clearance"], "qp_failures": m["qp_failures"],
+            "qp_conflicts": m.get("qp_conflicts", 0), "fallback_relaxed": m["fallback_relaxed"],
             "fallback_brake": m["fallback_brake"],
             "hard_row_violations": m["hard_row_violations"], "min_h_c": m["min_h_c"],
             "ctrl_us": m["controller_time_us"]["mean"], "sim_time": m["sim_time"]}
@@ -94,9 +101,9 @@ def main(argv=None) -> int:
         f"{args.seeds - 1} per row.",
         "",
         "| vehicle | N | S.R. | contact events / run | episode time (s) | min clearance (m), "
-        "min / mean | controller µs per agent-step | QP failures (total) | brake fallbacks | "
-        "min h_c (m) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "min / mean | controller µs per agent-step | QP failures (total) | QP conflicts | "
+        "fallbacks, relaxed / brake | min h_c (m) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for vehicle, prefix in VEHICLES:
         for n in SIZES:
@@ -109,6 +116,8 @@ def main(argv=None) -> int:
                 f"{min(clear):.3f} / {np.mean(clear):.3f} | "
                 f"{np.mean([r['ctrl_us'] for r in rs]):.0f} | "
                 f"{sum(r['qp_failures'] for r in rs)} | "
+                f"{sum(r['qp_conflicts'] for r in rs)} | "
+                f"{sum(r['fallback_relaxed'] for r in rs)} / "
                 f"{sum(r['fallback_brake'] for r in rs)} | "
                 f"{min(r['min_h_c'] for r in rs if r['min_h_c'] is not None):.3f} |")
     fails = [r for r in rows if not r["success"] or r["collisions"]]

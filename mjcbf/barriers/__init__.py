@@ -23,10 +23,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .bicycle import bicycle_brake_row
 from .capacity import brake_capacity, polytope_capacity
 from .stopping import stopping_row
 
-__all__ = ["brake_capacity", "cbf_row", "guard_row", "h_brake", "h_dot", "h_vo",
+__all__ = ["bicycle_brake_row", "brake_capacity", "cbf_row", "guard_row", "h_brake", "h_dot",
+           "h_vo",
            "polytope_capacity", "sampled_brake_radius", "sampled_brake_row", "stopping_row",
            "time_to_collision"]
 

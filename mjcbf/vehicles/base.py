@@ -129,6 +129,10 @@ class Vehicle(abc.ABC):
         param_sections: The :mod:`mjcbf.params` sections this vehicle reads
             (its limits, the task, its reference law's gains); a scene that
             sets a parameter no vehicle or method of it reads is warned.
+        bicycle_barrier: The reference point moves as the kinematic bicycle
+            (heading, forward speed, bounded curvature), so
+            ``params.barrier = "sampled"`` gives the bicycle's sampled-data
+            row (:mod:`mjcbf.barriers.bicycle`).
         within_radius: Every collision geom lies inside the ball of the
             agent's ``radius`` about its reference point, whatever the
             attitude, so distances from that ball to an obstacle are lower
@@ -151,6 +155,7 @@ class Vehicle(abc.ABC):
     zoh_exact: ClassVar[bool] = False
     within_radius: ClassVar[bool] = False
     param_sections: ClassVar[tuple[type, ...]] = (Limits, Task)
+    bicycle_barrier: ClassVar[bool] = False
 
     def __init__(self, model: mujoco.MjModel, prefixes: Sequence[str],
                  params: Sequence[Params]):

@@ -122,6 +122,7 @@ class BicycleCar(Vehicle):
     model_file = "bicycle_car.xml"
     forward_only: bool = True
     """Speeds are >= 0 (:meth:`with_velocity_noise` keeps them so)."""
+    bicycle_barrier = True
 
     def __init__(self, model: mujoco.MjModel, prefixes: Sequence[str],
                  params: Sequence[Params]):

@@ -10,7 +10,8 @@ snapshot of ``MjData``, the agent's QP (``docs/method.md``, ``docs/safety.md``):
   (``params.barrier = "sampled"``, exact for one zero-order-hold step; two
   controlled agents split it, evenly or as :mod:`.pinning` says), or the
   paper's continuous row with the discrete-time guard row (cars), or the
-  stopping-distance row;
+  stopping-distance row, or the bicycle's sampled-data row (cars with
+  ``"sampled"``: :class:`.barrier.BicycleRows`);
 * **input set and speed limit** (hard): the vehicle's polygon rows.
 
 Rows that no admissible input can violate are dropped. Candidate pairs:
@@ -33,7 +34,7 @@ from ...qp.rows import RowBlock, polygon_keep
 from ...world import World
 from ..base import Controller
 from .config import CBFVO, CbfVoConfig
-from .barrier import barrier_of_groups
+from .barrier import BicycleRows, barrier_of_groups
 from .fallback import certified_infeasible, relaxed_solve
 from . import pinning
 from .neighbours import Neighbours
@@ -117,7 +118,8 @@ class CbfVoController(Controller):
         mode = np.array(["continuous"] * n, dtype=object)
         for g, m in zip(world.groups, self.modes):
             mode[g.index] = m
-        self.static.set_capacity(cap, mode == "sampled", mode == "stopping")
+        self.static.set_capacity(cap, mode == "sampled", mode == "stopping", mode == "bicycle")
+        self.bike = BicycleRows(world, self.modes, self.M) if "bicycle" in self.modes else None
         # Uneven split: objects that do not brake (passive agents, disc
         # obstacles; boxes and capsules come from the static rows).
         self.pin_range = world.param_array("pin_range").copy()
@@ -201,8 +203,12 @@ class CbfVoController(Controller):
         nb = self.neighbours
         sampled = self.modes[gi] == "sampled"
         stopping = self.modes[gi] == "stopping"
-        n_, j_, dist = nb.pairs(idx, p_i, allP,
-                                nb.query_radius(idx, v_i, a, B, verts, self.modes[gi]))
+        bike = self.modes[gi] == "bicycle" and cfg.use_brake  # (rows: self.bike.rows)
+        radius = nb.query_radius(idx, v_i, a, B, verts, self.modes[gi])
+        if bike:
+            radius = max(radius, self.bike.radius(idx, float(self.R[idx].max() + self.R.max()),
+                                                  nb.speed_max))
+        n_, j_, dist = nb.pairs(idx, p_i, allP, radius)
         self.pairs_considered += len(n_)
         c_ = np.ascontiguousarray
         objs = (allP, allV, self.R, self.R_guard, self.guard_share, self.cap)
@@ -220,8 +226,14 @@ class CbfVoController(Controller):
             c_(U_ref), R_o, Rg_o, share_o, self.use_guard, self.u_max[idx],
             self.alpha_c[idx], self.alpha_vo[idx], self.horizon[idx], self.sensing[idx],
             self.k_vo[idx], dist, np.empty((k, 0, nu)) if verts is None else c_(verts),
-            uniform, cfg.use_brake, bool(self.use_guard[idx].any()) and not sampled, use_vo,
+            uniform, cfg.use_brake and not bike,
+            bool(self.use_guard[idx].any()) and not (sampled or bike), use_vo,
             dt, ROW_TOL, sampled, cap_o, cfg.vo_all_pairs, stopping, pin)
+        if bike:
+            hmin, Gc, bc, nc, sc, bad_b, hmin_a = self.bike.rows(
+                veh, X_all[rows], rows, idx, (c_(n_), c_(j_), kappa),
+                (P_o, V_o, R_o, share_o, cap_o), p_i, U_ref, self.cap[idx], ROW_TOL)
+            bad = bad | bad_b
         self._hmin_a = hmin_a
         hard = RowBlock(Gc, bc, nc, k, sc)
         soft = RowBlock(Gv, bv, nv, k, wv)

@@ -100,6 +100,7 @@ import mujoco
 import numba
 import numpy as np
 
+from ...barriers import bicycle
 from ...shapes import SHAPES
 from ...shapes.closest import closest_points, pack
 
@@ -186,6 +187,7 @@ class StaticRows:
         self._cap = np.full(world.n, np.inf)
         self._sampled = np.zeros(world.n, dtype=bool)
         self._stopping = np.zeros(world.n, dtype=bool)
+        self._bicycle = np.zeros(world.n, dtype=bool)
         self._k = np.nonzero(~self.as_disc)[0]
         if len(self._k) == 0:
             return
@@ -219,16 +221,22 @@ class StaticRows:
         self._fromto = np.zeros(6)
 
     def set_capacity(self, cap: np.ndarray, sampled: np.ndarray,
-                     stopping: np.ndarray | None = None) -> None:
+                     stopping: np.ndarray | None = None,
+                     bicycle: np.ndarray | None = None) -> None:
         """Use the sampled-data braking row (:func:`mjcbf.barriers.sampled_brake_row`,
         capacity ``cap`` (N,) in [m/s^2]) for the agents with ``sampled`` (N,)
         true, instead of the continuous row and the step guard, and the
         stopping-distance row (:func:`mjcbf.barriers.stopping_row`) in place
-        of the continuous row for those with ``stopping`` (N,) true."""
+        of the continuous row for those with ``stopping`` (N,) true. Agents
+        with ``bicycle`` (N,) true get the bicycle's sampled-data row (built
+        by the controller, :mod:`mjcbf.barriers.bicycle`); their cut-off is
+        also at least that row's (:meth:`_distmax`)."""
         self._cap = np.asarray(cap, dtype=float)
         self._sampled = np.asarray(sampled, dtype=bool)
         if stopping is not None:
             self._stopping = np.asarray(stopping, dtype=bool)
+        if bicycle is not None:
+            self._bicycle = np.asarray(bicycle, dtype=bool)
 
     @property
     def active(self) -> bool:
@@ -239,9 +247,21 @@ class StaticRows:
 
     def _distmax(self, idx: np.ndarray, v_i: np.ndarray) -> np.ndarray:
         """Surface distance (k,) beyond which the rows of agents ``idx`` (k,)
-        with velocities ``v_i`` (k, d) [m/s] cannot bind, in [m]."""
-        return _distmax(idx, v_i, self._sampled, self._cap, self._u_max, self._r,
-                        self._infl, self._alpha_c, self._sensing, self.dt)
+        with velocities ``v_i`` (k, d) [m/s] cannot bind, in [m]. For a
+        bicycle agent at least ``infl + sigma(x) + W / gamma + 0.1`` (``x =
+        |v_i|``, ``W`` of :func:`mjcbf.barriers.bicycle.bicycle_brake_radius`
+        for an object at rest), never capped by the sensing radius."""
+        out = _distmax(idx, v_i, self._sampled, self._cap, self._u_max, self._r,
+                       self._infl, self._alpha_c, self._sensing, self.dt)
+        bike = self._bicycle[idx]
+        if bike.any():
+            dt, u, cap = self.dt, self._u_max[idx], self._cap[idx]
+            x = np.sqrt(np.einsum("ki,ki->k", v_i, v_i))
+            sg = bicycle.sigma(x, cap, dt)
+            W = x * dt + 0.5 * u * dt * dt + bicycle.sigma(x + u * dt, cap, dt) - sg
+            gamma = np.minimum(1.0, self._alpha_c[idx] * dt)
+            out = np.where(bike, np.maximum(out, self._infl[idx] + sg + W / gamma + 0.1), out)
+        return out
 
     def closest(self, idx: np.ndarray, p_i: np.ndarray, v_i: np.ndarray) -> Points:
         """Closest points of the nearby non-disc obstacles of a group's agents
