@@ -544,6 +544,16 @@ FIGURES: list[Figure] = [
               Cell("QP conflicts", {"vehicle": v, "N": str(n)}),
               Cell("min h_c (m)", {"vehicle": v, "N": str(n)})))
       for v in ("bicycle", "ackermann") for n in (2, 4, 8)],
+    Figure("docs/deadlock.md", "take longer: `circle16_r3-paper` mean episode {} s against {} s,\n"
+           "`circle32_r6-paper` {} s against {} s", "results/hard_yield.md",
+           tuple(Cell("episode time [s] mean (max)", {"row": r, "method": m}, part=0, src=src)
+                 for r in ("circle16_r3-paper", "circle32_r6-paper")
+                 for m, src in (("cbfvo+deadlock+yield", None),
+                                ("cbfvo+deadlock", "results/hard.md")))),
+    Figure("docs/deadlock.md", "`random20`\ngoes from {} to {} (seeds", "results/hard_yield.md",
+           (Cell("success", {"row": "random20", "method": "cbfvo+deadlock"},
+                 src="results/hard.md"),
+            Cell("success", {"row": "random20", "method": "cbfvo+deadlock+yield"}))),
     Figure("docs/api.md", "| without filter | {} | {} | {} | - | - | {} |", "results/filter_greedy.md",
            tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": "without filter"})
                  for col in ("contacts (total)", "runs with contacts", "success",

@@ -44,9 +44,11 @@ import numpy as np
 from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("cbfvo", "cbfvo+deadlock", "rvo", "orca")
+METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+yield", "rvo", "orca")
 DEADLOCK = ("deadlock.enabled=true",)
 """Overrides of the ``+deadlock`` methods: the issue's one switch."""
+YIELD = ("deadlock.yield_distance=3.0",)
+"""Overrides of ``+yield``: parked agents within 3 m give way to blocked ones."""
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""
 
@@ -130,7 +132,8 @@ def load(row: Row, method: str, seed: int, duration: float | None = None):
     its start jitter, and the duration capped at ``duration`` (``None``: not)."""
     from mjcbf.scenefile import load_scene, with_agents
 
-    overrides = list(row.overrides) + (list(DEADLOCK) if method.endswith("+deadlock") else [])
+    overrides = list(row.overrides) + (list(DEADLOCK) if "+deadlock" in method else []) \
+        + (list(YIELD) if method.endswith("+yield") else [])
     scene = load_scene(ROOT / row.scene, overrides=overrides, seed=seed,
                        method=method.split("+")[0])
     if duration is not None and duration < scene.duration:

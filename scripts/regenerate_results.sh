@@ -73,10 +73,12 @@ for s in "${STEPS[@]}"; do
     deadlock)   # results/deadlock.md (~20 min)
         step "$s"
         python scripts/deadlock_compare.py ;;
-    hard)       # results/hard.md, hard.json (~30 min)
+    hard)       # results/hard.md, hard.json, hard_yield.md (~50 min)
         step "$s"
         python scripts/hard_suite.py --seeds 10 --methods cbfvo,cbfvo+deadlock,orca --workers 2 \
-            --out results/hard.md ;;
+            --out results/hard.md
+        python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+yield --workers 2 \
+            --out results/hard_yield.md ;;
     hardrvo)    # results/hard_rvo.md, hard_rvo.json (RVO's sampling: 20-1400 s per run)
         step "$s"
         python scripts/hard_suite.py --seeds 1 --methods rvo \

@@ -67,6 +67,7 @@ import numpy as np
 from ..registry import Registry
 from ..spec import Scene
 from ..tables.deadlock import DIRECTIONS, TRIGGERS, DeadlockConfig  # noqa: F401
+from .deadlock_yield import Yielding
 from .deadlock_common import RedirectedReference, SchemeFilter, StallTrigger, rotate, turn_signs
 
 SchemeFactory = Callable[..., SchemeFilter]
@@ -165,9 +166,14 @@ def install(controller, scene: Scene) -> list[SchemeFilter]:
     out: list[SchemeFilter] = []
     if cfg.enabled:
         rng = np.random.default_rng([scene.seed, 0x5EED])
-        for gi in range(len(controller.world.groups)):
-            out.append(factory(controller.world, gi, cfg, rng))
-            controller.reference_filters[gi] = out[-1]
+        world = controller.world
+        for gi, g in enumerate(world.groups):
+            f = factory(world, gi, cfg, rng)
+            if cfg.yield_distance > 0 and world.dim == 2:
+                infl = 1.0 + world.param_array("inflation")[g.index]
+                f = Yielding(f, world.radius[g.index] * infl, f.tol, cfg)
+            out.append(f)
+            controller.reference_filters[gi] = f
     controller.deadlock_filters = out
     controller.symmetry_breakers = out
     return out

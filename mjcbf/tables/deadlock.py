@@ -66,7 +66,13 @@ class DeadlockConfig(Table):
         waypoint_angle: Right-hand rule: angle from the goal direction to the
             temporary goal's direction, toward ``direction``, in [rad].
         waypoint_timeout: Right-hand rule: the temporary goal is dropped after
-            this long even if not reached, in [s].
+            this long even if not reached, in [s]; also the longest a parked
+            agent yields to one blocked agent.
+        yield_distance: Parked agents within this distance of a blocked
+            agent step off its path (:mod:`mjcbf.sim.deadlock_yield`), in
+            [m]; 0 (the default) turns yielding off. Planar scenes only.
+        yield_margin: How far beyond the inflated radii a yielding agent
+            clears the blocked agent's path, in [m].
     """
 
     enabled: bool = False
@@ -85,6 +91,8 @@ class DeadlockConfig(Table):
     waypoint_distance: float = 2.0
     waypoint_angle: float = math.pi / 2
     waypoint_timeout: float = 4.0
+    yield_distance: float = 0.0
+    yield_margin: float = 0.2
 
     @classmethod
     def from_fields(cls, f: Fields) -> DeadlockConfig:
@@ -113,6 +121,9 @@ class DeadlockConfig(Table):
             waypoint_angle=f.number("waypoint_angle", d.waypoint_angle, minimum=0.0,
                                     maximum=math.pi),
             waypoint_timeout=f.number("waypoint_timeout", d.waypoint_timeout, positive=True),
+            yield_distance=f.number("yield_distance", d.yield_distance, minimum=0.0,
+                                    maximum=1.0e3),
+            yield_margin=f.number("yield_margin", d.yield_margin, minimum=0.0, maximum=1.0e3),
         )
         f.finish()
         return cfg

@@ -1,0 +1,56 @@
+"""Parked agents yield to a blocked agent ([deadlock] yield_distance)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mjcbf.errors import MjcbfError
+from mjcbf.scenefile import load_scene
+from mjcbf.sim import run
+from mjcbf.sim.deadlock_yield import _on_path
+
+
+def _ring(yield_distance: float) -> dict:
+    # Agent 0's goal is the centre of a ring of six agents parked at their
+    # goals, 0.3 m apart: narrower than its diameter, so it cannot get in
+    # unless one of them steps aside.
+    agents = [{"position": [-5.0, 0.0], "goal": [0.0, 0.0], "radius": 0.5}]
+    for k in range(6):
+        p = [1.3 * math.cos(math.pi * k / 3), 1.3 * math.sin(math.pi * k / 3)]
+        agents.append({"position": p, "goal": p, "radius": 0.5})
+    return {"name": "ring", "timestep": 0.05, "duration": 40.0, "agents": agents,
+            "deadlock": {"enabled": True, "yield_distance": yield_distance}}
+
+
+def test_a_walled_in_goal_is_reached_only_when_parked_agents_yield():
+    stuck = run(load_scene(_ring(0.0)))
+    assert not stuck.metrics["success"]
+    res = run(load_scene(_ring(3.0)))
+    m, st = res.metrics, res.controller.stats
+    assert m["success"] and m["collisions"] == 0
+    # Only u_ref changed: every exact QP solved, no fallback, h_c >= 0.
+    assert st.qp_failures == 0 and st.hard_row_violations == 0 and st.min_h_c >= 0.0
+    f = res.controller.deadlock_filters[0]
+    assert f.yields >= 1 and f.yield_steps > 0
+    # Everyone is back at its own goal at the end.
+    final = res.trajectory["pos"][-1]
+    assert np.all(np.linalg.norm(final - res.trajectory["goal"], axis=1) <= 0.5)
+
+
+def test_on_path_geometry():
+    a = np.array([[0.0, 0.0], [0.0, 0.0]])
+    b = np.array([[4.0, 0.0], [4.0, 0.0]])
+    q = np.array([[1.0, -0.5], [2.0, 0.0]])
+    lam, e, n = _on_path(a, b, q)
+    np.testing.assert_allclose(lam, [0.25, 0.5])
+    np.testing.assert_allclose(e, [0.5, 0.0])
+    np.testing.assert_allclose(n, [[0.0, -1.0], [0.0, 1.0]])  # on the path: its left
+
+
+def test_bad_yield_settings_are_one_line_errors():
+    doc = _ring(-1.0)
+    with pytest.raises(MjcbfError, match=r"deadlock\.yield_distance"):
+        load_scene(doc)
