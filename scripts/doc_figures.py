@@ -681,7 +681,9 @@ FIGURES: list[Figure] = [
               "relaxed QP and {} by braking,", "results/table_cars.md",
            (Cell("QP failures (total)", {"vehicle": "ackermann", "N": "8"}),
             Calc(lambda r: (lambda c: "none" if c == "0" else c)(
-                r.cell("brake fallbacks", {"vehicle": "ackermann", "N": "8"})), "brake fallbacks"))),
+                TOKEN.findall(r.cell("fallbacks, relaxed / brake",
+                                     {"vehicle": "ackermann", "N": "8"}))[1]),
+                 "fallbacks, relaxed / brake: the brake count"))),
     # docs/obstacles.md
     Figure(O, "(2-core machine, {} s for the {} runs;", "results/scenes.md",
            (Match(r"Total wall time (\d+) s"),
