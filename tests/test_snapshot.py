@@ -57,3 +57,10 @@ def test_a_snapshot_is_read_only():
         with pytest.raises(ValueError):
             arr[0] = 0.0
     assert isinstance(snap, mjcbf.state.Snapshot)
+
+
+def test_a_three_argument_hook_is_still_called():
+    scene = load_scene("scenes/circle4.toml", overrides=["duration=0.5"])
+    steps = []
+    res = run(scene, on_step=lambda world, data, step: steps.append(step))
+    assert steps == list(range(1, res.metrics["steps"] + 1))

@@ -12,6 +12,7 @@ observation and reference hooks (:class:`mjcbf.controllers.base.Controller`).
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -69,7 +70,8 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
         progress: Show a progress bar (only on a terminal).
         on_step: Called after every step as ``on_step(world, data, step, snapshot)``
             (``snapshot``: the state after the step, as the recorder and the
-            next control step see it).
+            next control step see it); a hook that takes three arguments is
+            called as ``on_step(world, data, step)``.
         world: A world built from ``scene`` already (else one is built).
 
     Returns:
@@ -90,6 +92,7 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
     snap = world.snapshot(data)
     P = snap.P
     recorder.record(data, P, snap.V, monitor.in_contact, force=True)
+    hook = _four_arguments(on_step) if on_step is not None else None
     episode_time = None
     steps = scene.steps
     bar = _progress(steps, progress, f"{scene.name} [{scene.method}]")
@@ -122,7 +125,7 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                 controller.stats.infeasible_stop
             recorder.record(data, P, snap.V, monitor.in_contact, force=last)
             if on_step is not None:
-                on_step(world, data, step, snap)
+                hook(world, data, step, snap)
             if bar is not None:
                 bar.update(1)
             if not np.all(np.isfinite(P)):
@@ -156,6 +159,18 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                        sim_time, wall, path_length, diverged=diverged,
                        interrupted=interrupted)
     return RunResult(compute_metrics(record), traj, world, controller, monitor)
+
+
+def _four_arguments(on_step: Callable) -> StepHook:
+    """``on_step`` as a four-argument hook: one written for the earlier
+    ``on_step(world, data, step)`` is called without the snapshot."""
+    try:
+        inspect.signature(on_step).bind(None, None, None, None)
+    except TypeError:
+        return lambda world, data, step, snap: on_step(world, data, step)
+    except ValueError:  # (no signature: a builtin) pass all four
+        pass
+    return on_step
 
 
 def _progress(total: int, enabled: bool, desc: str):
