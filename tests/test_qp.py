@@ -108,7 +108,7 @@ def test_controller_steps_compile_nothing():
     no control step (timed) pays for compilation."""
     from mjcbf import qp, sim
     from mjcbf.controllers.cbfvo import static
-    from mjcbf.qp import pair_kernel, problem, rows, shortcuts, static_kernel
+    from mjcbf.qp import pair_kernel, problem, rows, shortcuts, static_kernel, step_kernel
     from mjcbf.scenefile import load_scene, read_document
     from mjcbf.shapes import closest
     from mjcbf.vehicles import double_integrator
@@ -116,7 +116,8 @@ def test_controller_steps_compile_nothing():
 
     kernels = [pair_kernel.group_rows, rows.violation, rows.polygon_keep,
                shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator._pd_law,
-               static_kernel.merge, closest.closest_points, static._distmax]
+               static_kernel.merge, closest.closest_points, static._distmax,
+               step_kernel.group_step]
     qp.warm_up()
     static.warm_up()                            # (the controller's, when boxes are near)
     World(load_scene("scenes/circle2.toml"))   # a disc vehicle warms its PD kernel

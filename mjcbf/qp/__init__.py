@@ -18,7 +18,8 @@ def warm_up() -> float:
     """Compile (or load from numba's cache) every kernel of the package, so no
     control step pays for it; returns the time it took, in [s]."""
     from ..shapes import closest
-    from . import exact, exact3, pair_kernel, problem, rows, shortcuts, static_kernel
+    from . import (exact, exact3, pair_kernel, problem, rows, shortcuts, static_kernel,
+                   step_kernel)
 
     t0 = time.perf_counter()
     exact.warm_up()
@@ -29,6 +30,7 @@ def warm_up() -> float:
     rows.warm_up()
     shortcuts.warm_up()
     problem.warm_up()
+    step_kernel.warm_up()
     return time.perf_counter() - t0
 
 
@@ -40,7 +42,7 @@ def kernels_cached() -> bool:
 
     here = Path(__file__).resolve().parent
     stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact",
-                                 "exact3", "kkt3", "static_kernel")]
+                                 "exact3", "kkt3", "static_kernel", "step_kernel")]
     stems.append((here.parent / "vehicles", "double_integrator"))
     stems.append((here.parent / "shapes", "closest"))
     root = os.environ.get("NUMBA_CACHE_DIR")

@@ -105,10 +105,11 @@ def _line_min(px, py, dx, dy, tlo, thi, rx, ry, k, G, h, w):
 def _free_min(rx, ry, k, G, h, w):
     """Minimiser of ``f`` over the plane: Newton steps on the active set of
     the current point, each followed by an exact line search (a descent
-    method, so it cannot cycle), until the step vanishes; the KKT check
-    judges the result."""
+    method, so it cannot cycle but by round-off), until the step vanishes
+    or the point repeats; the KKT check judges the result."""
     ux, uy = rx, ry
-    for _ in range(_NEWTON):
+    px, py = math.nan, math.nan      # the point before (ux, uy)
+    for it in range(_NEWTON):
         a, b, c, r0, r1 = k, 0.0, k, k * rx, k * ry
         for j in range(h.shape[0]):
             if G[j, 0] * ux + G[j, 1] * uy - h[j] > 0.0:
@@ -125,8 +126,23 @@ def _free_min(rx, ry, k, G, h, w):
         if abs(dx) + abs(dy) <= 1e-15 * (1.0 + abs(ux) + abs(uy)):
             break
         t = _line_min(ux, uy, dx, dy, -math.inf, math.inf, rx, ry, k, G, h, w)
-        ux, uy = ux + t * dx, uy + t * dy
+        vx, vy = ux + t * dx, uy + t * dy
+        # Each step depends on the point alone: a point met one or two steps
+        # before repeats the course to the iteration guard, so return what
+        # the guard's last step would (the same bits, without the steps).
+        if _same(vx, ux) and _same(vy, uy):
+            return vx, vy
+        if _same(vx, px) and _same(vy, py):
+            return (vx, vy) if (_NEWTON - it - 1) % 2 == 0 else (ux, uy)
+        px, py = ux, uy
+        ux, uy = vx, vy
     return ux, uy
+
+
+@numba.njit(cache=True, inline="always")
+def _same(x, y):
+    """``x`` and ``y`` are the same float (signed zeros told apart; nan never)."""
+    return x == y and math.copysign(1.0, x) == math.copysign(1.0, y)
 
 
 @numba.njit(cache=True)

@@ -36,7 +36,7 @@ from ..base import Controller
 from .config import CBFVO, CbfVoConfig
 from .barrier import BicycleRows, barrier_of_groups
 from .fallback import certified_infeasible, relaxed_solve
-from . import pinning
+from . import fused, pinning
 from .neighbours import Neighbours
 from .static import StaticRows
 from .step import GroupInputs, GroupStep
@@ -49,6 +49,11 @@ _EMPTY2 = np.empty((0, 2))
 FIRM = 1.0e3
 """How much more the relaxed fallback's slack costs on a row against an
 obstacle or passive agent than on one against a controlled neighbour."""
+
+
+def _plain(a: np.ndarray) -> bool:
+    """C-contiguous float64, as a concatenation would return it."""
+    return a.dtype == np.float64 and a.flags.c_contiguous
 
 
 class CbfVoController(Controller):
@@ -68,6 +73,9 @@ class CbfVoController(Controller):
 
     name = "cbfvo"
     dims = (2, 3)
+    ROW_TOL = ROW_TOL
+    use_fused = True
+    """Groups that allow it take the compiled step of :mod:`.fused` (same results)."""
 
     def __init__(self, world: World, config: CbfVoConfig = CBFVO):
         super().__init__(world)
@@ -131,15 +139,25 @@ class CbfVoController(Controller):
         self.closed_form_solves = 0
         self.pairs_considered = 0
         self.last: list[GroupStep] = []
+        self._plans = fused.plans(self)
+        self._args = fused.Args()
+        self._accel: dict = {}
+        # The step's top speed matters only to finite query radii.
+        self._need_speed = not all(len(r) == 0 or fused.always_infinite(self, g.index[r])
+                                   for g, r in zip(world.groups, self._ctrl_rows))
 
     # ------------------------------------------------------------------------------
 
     def compute(self, data) -> list[np.ndarray]:
         world = self.world
         states, P, V = self.observe(data)
-        allP = np.concatenate([P, self.obs_pos], axis=0)
-        allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
-        self.neighbours.start_step(allV)
+        if len(self.obs_pos) or not _plain(P) or not _plain(V):
+            allP = np.concatenate([P, self.obs_pos], axis=0)
+            allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
+        else:
+            allP, allV = P, V     # (no disc obstacles: the same values, no copy)
+        if self._need_speed:
+            self.neighbours.start_step(allV)
         # Every group's point dynamics and static rows first: the pins of
         # the uneven split need every agent's barriers against obstacles.
         prep = [self._prepare(gi, g.vehicle, X_all, rows, g.index) if len(rows) else None
@@ -167,6 +185,9 @@ class CbfVoController(Controller):
     def _prepare(self, gi, veh, X_all, rows, gidx) -> GroupInputs:
         # Vehicle methods always see the whole group (passive agents included),
         # then the controlled rows are selected.
+        plan = self._plans[gi] if self.use_fused else None
+        if plan is not None:
+            return fused.prepare(self, gi, veh, X_all, plan)
         idx = gidx[rows]
         dt = self.dt
         p_i, v_i, a, B = (q[rows] for q in veh.point_dynamics(X_all))
@@ -194,6 +215,9 @@ class CbfVoController(Controller):
         return pin
 
     def _group(self, gi, veh, X_all, rows, pr, allP, allV, pin):
+        plan = self._plans[gi] if self.use_fused else None
+        if plan is not None:
+            return fused.group_step(self, gi, veh, X_all, pr, plan, allP, allV, pin)
         cfg = self.config
         idx, p_i, v_i, a, B, verts, U_ref, static = pr[:8]
         k = len(idx)

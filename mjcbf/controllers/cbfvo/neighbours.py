@@ -78,6 +78,14 @@ def default_sensing_radius(params: Params, dt: float, radius_i: float,
                          params.alpha_c) + speed * dt)
 
 
+def input_accel(a: np.ndarray, B: np.ndarray, verts: np.ndarray) -> float:
+    """Largest ``|a + B u|`` over the vertices of the input polygons, in
+    [m/s^2]: drifts ``a`` (k, d), input maps ``B`` (k, d, nu), vertices
+    ``verts`` (k, nv, nu)."""
+    acc = a[:, None, :] + np.matmul(verts, np.swapaxes(B, 1, 2))    # (k, nv, d)
+    return float(np.sqrt(np.max(np.sum(acc * acc, axis=2))))
+
+
 class Neighbours:
     """Candidate pairs of one step, for every group of a world.
 
@@ -117,18 +125,20 @@ class Neighbours:
         self.speed_max = float(np.sqrt(np.max(np.einsum("mi,mi->m", allV, allV))))
 
     def query_radius(self, idx: np.ndarray, v_i: np.ndarray, a: np.ndarray, B: np.ndarray,
-                     verts: np.ndarray | None, mode: str = "continuous") -> float:
+                     verts: np.ndarray | None, mode: str = "continuous",
+                     accel: float | None = None) -> float:
         """Radius within which an object can give agent rows (see module doc);
         ``mode``: the group's braking row (``"sampled"``, ``"stopping"``,
-        ``"continuous"``)."""
+        ``"continuous"``); ``accel``: :func:`input_accel` of ``a, B, verts``
+        if the caller has it already."""
         r_vo = float(self.sensing[idx].max()) if self.use_vo else 0.0
         if not self.use_brake or not math.isfinite(r_vo):
             return r_vo  # (inf: every pair is a candidate anyway)
         if verts is None:
             return math.inf  # no bound on |a + B u|: keep every pair
         speed = float(np.sqrt(np.max(np.einsum("ki,ki->k", v_i, v_i)))) + self.speed_max
-        acc = a[:, None, :] + np.matmul(verts, np.swapaxes(B, 1, 2))    # (k, nv, 2)
-        accel = float(np.sqrt(np.max(np.sum(acc * acc, axis=2))))
+        if accel is None:
+            accel = input_accel(a, B, verts)
         delta = float(self.R[idx].max() + self.R.max())
         if mode == "sampled":
             gamma = min(1.0, float(self.alpha_c[idx].min()) * self.dt)
@@ -167,14 +177,7 @@ class Neighbours:
             near[np.arange(k), idx] = False
             n, j = np.nonzero(near)
             return n, j, dist[n, j]
-        if self._tree_step is None or self._tree_step[0] < radius:
-            from scipy.spatial import cKDTree
-
-            tree = cKDTree(allP)
-            ab = tree.query_pairs(radius, output_type="ndarray")
-            self._tree_step = (radius, np.concatenate([ab[:, 0], ab[:, 1]]),
-                               np.concatenate([ab[:, 1], ab[:, 0]]))
-        _, src, dst = self._tree_step
+        src, dst = self.tree_edges(allP, radius)
         local = np.full(M, -1, dtype=np.int64)
         local[idx] = np.arange(k)
         n = local[src]
@@ -186,3 +189,17 @@ class Neighbours:
         n, j, dist = n[keep], j[keep], dist[keep]
         order = np.lexsort((j, n))
         return n[order], j[order], dist[order]
+
+    def tree_edges(self, allP: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Every ordered pair ``(src, dst)`` of objects the step's k-d tree over
+        ``allP`` (M, d) finds within ``radius`` (or a larger radius of an
+        earlier group of the step), both directions; the tree is built once
+        per step unless a group needs a larger radius."""
+        if self._tree_step is None or self._tree_step[0] < radius:
+            from scipy.spatial import cKDTree
+
+            tree = cKDTree(allP)
+            ab = tree.query_pairs(radius, output_type="ndarray")
+            self._tree_step = (radius, np.concatenate([ab[:, 0], ab[:, 1]]),
+                               np.concatenate([ab[:, 1], ab[:, 0]]))
+        return self._tree_step[1], self._tree_step[2]
