@@ -5,7 +5,7 @@
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
 # Steps: table fig3 cars scenes soak guarantee readings deadlock hard hardrvo filter chatter sphere
-# table3d formations3d quad exact robustness bench bench10k scale render frame digests.
+# table3d formations3d quad exact robustness bench bench10k episode scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
 # logs go to $LOGS). At the end, scripts/doc_figures.py --check lists every
@@ -22,7 +22,7 @@ LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
 [ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard hardrvo filter
-                               chatter sphere table3d formations3d quad exact robustness bench bench10k scale render frame digests)
+                               chatter sphere table3d formations3d quad exact robustness bench bench10k episode scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
     { echo "# $2"; echo; echo "Command: \`$3\` (commit $(git rev-parse --short HEAD))"; echo
@@ -134,6 +134,9 @@ for s in "${STEPS[@]}"; do
         step "$s"
         python scripts/bench.py --sizes 10000 --steps 40 --repeats 1 --block-steps 20 \
             --out results/bench_10k.md ;;
+    episode)   # results/episode_wall.md (~10 min: crossing1000, PIQP and exact)
+        step "$s"
+        python scripts/episode_wall.py ;;
     scale)  # measurements for results/scale_runs.md (~20 min; edit the file by hand)
         step "$s"
         for args in "scenes/circle100.toml --out runs/circle100" \
@@ -158,7 +161,7 @@ for s in "${STEPS[@]}"; do
         echo "regenerate_results.sh: unknown step '$s' (steps: table fig3 cars scenes soak" \
              "guarantee readings deadlock hard hardrvo filter chatter sphere table3d quad exact" \
              "robustness" \
-             "bench scale" \
+             "bench bench10k episode scale" \
              "render frame" \
              "digests)" >&2
         exit 2 ;;
