@@ -600,7 +600,7 @@ FIGURES: list[Figure] = [
            + tuple(Cell("outcomes", {"N": n, "method": "ovvo"}, part=1)
                    for n in ("8", "16", "32"))),
     # docs/scale.md: N = 10 000
-    Figure("docs/scale.md", "loaded machine) | PIQP {} us, exact {} us per agent-step; exact / ORCA "
+    Figure("docs/scale.md", "1 run) | PIQP {} us, exact {} us per agent-step; exact / ORCA "
            "`doStep` {}; per step `mj_step` {} ms + contact monitor {} ms + exact controller ~{} ms; "
            "peak RSS {} MB |", "results/bench_10k.md",
            (Cell("ctrl mean [us/agent-step]", {"N": "10000"}),
