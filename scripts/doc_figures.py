@@ -554,6 +554,11 @@ FIGURES: list[Figure] = [
            (Cell("success", {"row": "random20", "method": "cbfvo+deadlock"},
                  src="results/hard.md"),
             Cell("success", {"row": "random20", "method": "cbfvo+deadlock+yield"}))),
+    Figure("docs/scale.md", "| exact solver: {} s wall ({} s simulated, {} contacts); PIQP: {} s wall "
+           "({} s, {} contacts) |", "results/episode_wall.md",
+           tuple(Cell(col, {"scene": "crossing1000", "solver": solver})
+                 for solver in ("exact", "piqp")
+                 for col in ("wall [s]", "simulated [s]", "MuJoCo contacts"))),
     Figure("docs/api.md", "| without filter | {} | {} | {} | - | - | {} |", "results/filter_greedy.md",
            tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": "without filter"})
                  for col in ("contacts (total)", "runs with contacts", "success",
