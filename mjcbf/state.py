@@ -3,9 +3,13 @@
 The simulation loop reads a :class:`Snapshot` after each ``mj_step`` and
 hands the same object to the controller (for the next command), the
 recorder and the ``on_step`` hook (the video), so every consumer of a step
-sees one state. Its arrays are read-only: a consumer that wants to change
-what it sees (observation noise, :attr:`mjcbf.controllers.Controller.observation_filters`)
-makes its own copy.
+sees one state. Consumers must not write into its arrays: one that wants to
+change what it sees (observation noise,
+:attr:`mjcbf.controllers.Controller.observation_filters`) makes its own copy
+(``tests/test_snapshot.py`` checks that a run leaves every snapshot as it
+was read). The arrays are not flagged read-only: numba compiles a separate
+version of every kernel for read-only arrays, which would double the
+first-run compilation or put it inside a timed control step.
 """
 
 from __future__ import annotations
@@ -31,10 +35,6 @@ class Snapshot:
     states: tuple[np.ndarray, ...]
     P: np.ndarray
     V: np.ndarray
-
-    def __post_init__(self) -> None:
-        for a in (*self.states, self.P, self.V):
-            a.flags.writeable = False
 
     def unpack(self) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
         """``(states, P, V)`` as :meth:`mjcbf.world.World.read` returns them."""

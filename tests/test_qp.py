@@ -3,6 +3,9 @@ failure reporting, solver reuse; and the warm-up that keeps compilation out
 of the control steps."""
 
 import dataclasses
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -105,7 +108,15 @@ def test_solver_objects_are_reused_per_size():
 
 def test_controller_steps_compile_nothing():
     """The warm-up at construction covers every argument type a run uses, so
-    no control step (timed) pays for compilation."""
+    no control step (timed) pays for compilation. Run in a fresh process:
+    earlier tests' runs would already have added any signature a step adds."""
+    if os.environ.get("MJCBF_FRESH_PROCESS") != "1":
+        out = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+             f"{__file__}::test_controller_steps_compile_nothing"],
+            env={**os.environ, "MJCBF_FRESH_PROCESS": "1"}, capture_output=True, text=True)
+        assert out.returncode == 0, out.stdout[-3000:]
+        return
     from mjcbf import qp, sim
     from mjcbf.controllers.cbfvo import static
     from mjcbf.qp import pair_kernel, problem, rows, shortcuts, static_kernel, step_kernel

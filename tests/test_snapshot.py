@@ -50,13 +50,20 @@ def test_the_callback_path_reads_for_itself_and_gives_the_same_run():
         np.testing.assert_array_equal(a[key], b.trajectory[key])
 
 
-def test_a_snapshot_is_read_only():
-    world = World(load_scene("scenes/circle4.toml"))
-    snap = world.snapshot()
-    for arr in (snap.P, snap.V, *snap.states):
-        with pytest.raises(ValueError):
-            arr[0] = 0.0
-    assert isinstance(snap, mjcbf.state.Snapshot)
+def test_no_consumer_writes_into_a_snapshot():
+    # Every step's snapshot, kept, still equals a copy taken when it was made:
+    # the recorder, the hook and the next control step only read it.
+    scene = load_scene("scenes/circle4.toml", overrides=["duration=2.0"])
+    kept = []
+    run(scene, on_step=lambda w, d, k, s: kept.append(
+        (s, s.P.copy(), s.V.copy(), [x.copy() for x in s.states])))
+    assert len(kept) > 10
+    for snap, P, V, states in kept:
+        np.testing.assert_array_equal(snap.P, P)
+        np.testing.assert_array_equal(snap.V, V)
+        for x, y in zip(snap.states, states):
+            np.testing.assert_array_equal(x, y)
+    assert isinstance(kept[0][0], mjcbf.state.Snapshot)
 
 
 def test_a_three_argument_hook_is_still_called():
