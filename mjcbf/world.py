@@ -291,7 +291,7 @@ class World:
 
     def read(self, data: mujoco.MjData | None = None
              ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
-        """``(states, P, V)`` of :meth:`snapshot` (read-only arrays)."""
+        """``(states, P, V)`` of :meth:`snapshot`."""
         return self.snapshot(data).unpack()
 
     def at_goal(self, P: np.ndarray) -> np.ndarray:
