@@ -21,10 +21,7 @@ progress toward its goal over the last ``stall_time``) when ``i`` is within
 with ``e_ij`` the distance of ``j``'s goal from ``i``'s path segment, ``n_ij``
 the unit normal from the path to ``g_j`` (the side ``j`` is on; its left
 for a ``j`` exactly on the path) and ``R`` the controller's inflated radii.
-A blocked agent ``j`` gives way in the same way, from where it is, to a
-blocked agent ``i`` of higher priority (lower index) whose path it is on:
-two agents that each stand near the other's goal (``random20`` seed 6) would
-otherwise wait for each other. ``j`` keeps yielding to ``i`` until ``i`` has passed it (``j`` no longer ahead
+``j`` keeps yielding to ``i`` until ``i`` has passed it (``j`` no longer ahead
 of ``i`` on its path), reached its goal, moved farther than twice
 ``yield_distance`` away, or ``waypoint_timeout`` has passed; then it returns
 to its goal.
@@ -65,7 +62,6 @@ class Yielding:
         k = len(self.R)
         self._hist: list[np.ndarray] = []
         self.for_agent = np.full(k, -1)      # whom each parked agent yields to
-        self.anchor = np.zeros((k, 2))       # where it yields from (its goal, or its place)
         self.time_left = np.zeros(k)
         self.redirect = RedirectedReference(inner.vehicle)
         self.yields = 0
@@ -98,32 +94,25 @@ class Yielding:
         away = dist > self.tol
         blocked = self._blocked(dist, away, dt)
         parked = ~away
+        parked[np.setdiff1d(np.arange(len(parked)), self.inner.controlled)] = False
         # End yields that are no longer needed.
         on = self.for_agent >= 0
         if np.any(on):
             j = np.nonzero(on)[0]
             i = self.for_agent[j]
-            lam, _, _ = _on_path(p[i], g[i], self.anchor[j])
+            lam, _, _ = _on_path(p[i], g[i], g[j])
             end = (~away[i]) | (lam <= 0.0) | (self.time_left[j] <= 0) \
                 | (np.linalg.norm(p[i] - p[j], axis=1) > 2.0 * cfg.yield_distance)
             self.for_agent[j[end]] = -1
-        # Start yields for blocked agents: parked agents give way from their
-        # goals; a blocked agent gives way from where it is to a blocked agent
-        # of higher priority (lower index), which ends two agents' standoff
-        # in each other's way.
-        controlled = np.zeros(len(parked), dtype=bool)
-        controlled[self.inner.controlled] = True
-        for i in np.nonzero(blocked & (self.for_agent < 0))[0]:
-            lower = blocked & (np.arange(len(blocked)) > i)
-            near = (parked | lower) & controlled & (self.for_agent < 0) & \
+        # Start yields for blocked agents.
+        for i in np.nonzero(blocked)[0]:
+            near = parked & (self.for_agent < 0) & \
                 (np.linalg.norm(p - p[i], axis=1) <= cfg.yield_distance)
             near[i] = False
             for j in np.nonzero(near)[0]:
-                base = g[j] if parked[j] else p[j]
-                lam, e, _ = _on_path(p[i:i + 1], g[i:i + 1], base[None])
+                lam, e, _ = _on_path(p[i:i + 1], g[i:i + 1], g[j:j + 1])
                 if 0.0 < lam[0] and e[0] < self.R[i] + self.R[j] + cfg.yield_margin:
                     self.for_agent[j] = i
-                    self.anchor[j] = base
                     self.time_left[j] = cfg.waypoint_timeout
                     self.yields += 1
         on = self.for_agent >= 0
@@ -132,10 +121,10 @@ class Yielding:
             return U
         j = np.nonzero(on)[0]
         i = self.for_agent[j]
-        _, e, n = _on_path(p[i], g[i], self.anchor[j])
+        _, e, n = _on_path(p[i], g[i], g[j])
         temp = np.array(goals, dtype=float)
         shift = np.maximum(self.R[i] + self.R[j] + cfg.yield_margin - e, 0.0)
-        temp[j, :2] = self.anchor[j] + shift[:, None] * n
+        temp[j, :2] = g[j] + shift[:, None] * n
         self.time_left[j] -= dt
         self.yield_steps += len(j)
         U = U.copy()
