@@ -16,7 +16,7 @@ from mjcbf.qp import step_kernel
 from mjcbf.scenefile import load_scene
 from mjcbf.world import World
 
-from cbfvo_support import set_state
+from cbfvo_support import random_agents, set_state
 
 TIMINGS = {"step_seconds", "solve_seconds", "setup_seconds"}
 KERNEL = step_kernel.group_step
@@ -26,17 +26,9 @@ def _crowd(n, box, solver, sensing, seed=0, passive=False):
     """``n`` disc agents at least 1.3 m apart in a ``box`` square (m), random
     goals; with ``passive``, every fourth agent passive, two disc obstacles
     and the uneven split of the sampled row (pins) on."""
-    rng = np.random.default_rng(seed)
-    pts = []
-    while len(pts) < n:
-        p = rng.uniform(-box / 2, box / 2, size=2)
-        if all(np.linalg.norm(p - q) > 1.3 for q in pts):
-            pts.append(p)
-    goals = rng.uniform(-box / 2, box / 2, size=(n, 2))
     doc = {"name": "crowd", "timestep": 0.05, "duration": 5.0,
            "params": {"qp_solver": solver, "sensing_radius": sensing},
-           "agents": [{"position": list(map(float, p)), "goal": list(map(float, g)),
-                       "radius": 0.5} for p, g in zip(pts, goals)]}
+           "agents": random_agents(n, box, seed)}
     if passive:
         for a in doc["agents"][::4]:
             a.update(passive=True, velocity=[0.3, -0.2], goal=a["position"])

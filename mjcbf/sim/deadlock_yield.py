@@ -34,6 +34,8 @@ untouched. It acts within one vehicle group (a filter sees its group only).
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 
 from .deadlock_common import RedirectedReference, SchemeFilter
@@ -60,25 +62,31 @@ class Yielding:
         self.tol = np.asarray(goal_tolerance, dtype=float)
         self.config = config
         k = len(self.R)
-        self._hist: list[np.ndarray] = []
+        self._hist: collections.deque[np.ndarray] | None = None  # distances, last stall_time
         self.for_agent = np.full(k, -1)      # whom each parked agent yields to
         self.time_left = np.zeros(k)
         self.redirect = RedirectedReference(inner.vehicle)
         self.yields = 0
         self.yield_steps = 0
 
-    def __getattr__(self, name):
-        # Counters and state of the wrapped scheme (triggers, active_steps, ...).
-        return getattr(self.inner, name)
+    @property
+    def triggers(self) -> int:
+        """The wrapped scheme's :attr:`~.deadlock_common.SchemeFilter.triggers`."""
+        return self.inner.triggers
+
+    @property
+    def active_steps(self) -> int:
+        """The wrapped scheme's :attr:`~.deadlock_common.SchemeFilter.active_steps`."""
+        return self.inner.active_steps
 
     def _blocked(self, dist: np.ndarray, away: np.ndarray, dt: float) -> np.ndarray:
         """Agents (k,) whose distance to goal fell by less than ``stall_progress``
         over the last ``stall_time``."""
-        n = max(1, int(round(self.config.stall_time / dt)))
+        if self._hist is None:
+            n = max(1, int(round(self.config.stall_time / dt)))
+            self._hist = collections.deque(maxlen=n + 1)
         self._hist.append(dist.copy())
-        if len(self._hist) > n + 1:
-            self._hist.pop(0)
-        if len(self._hist) <= n:
+        if len(self._hist) < self._hist.maxlen:
             return np.zeros(len(dist), dtype=bool)
         return away & (self._hist[0] - dist < self.config.stall_progress)
 

@@ -269,19 +269,9 @@ class CbfVoController(Controller):
         U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs)
         if self.exact and veh.nu in (2, 3) and (answer < 0).any():
             self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
-        todo = np.nonzero(answer < 0)[0].tolist()
-        if todo:
-            # Row offsets of the four blocks, looked up once for every solve.
-            offs = (soft._offsets(), hard._offsets(), speed._offsets(), inputs._offsets())
-        for n in todo:
-            ranges = tuple(x for off in offs for x in (off[n], off[n + 1]))
-            U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                          speed, inputs, ranges)
+        self._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         self.closed_form_solves += int(np.count_nonzero(answer <= 1))
-        # Hard-row audit of the applied inputs: violation > tol * (1 + max |h|)
-        # over the agent's braking and guard rows (pairwise and static).
-        viol, hmax = hard.violation(U)
-        self.stats.hard_row_violations += int(np.count_nonzero(viol > ROW_TOL * (1.0 + hmax)))
+        self.stats.hard_row_violations += self._audit(hard, U)
         self.last.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
         return U, hmin
 
@@ -308,6 +298,26 @@ class CbfVoController(Controller):
             bad &= ~ok
         answer[bad] = -1
         return U, answer
+
+    def _solve_rest(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):
+        """PIQP (then the fallback if it fails) for every agent ``answer``
+        (k,) leaves at -1; ``U`` and ``answer`` are updated in place."""
+        todo = np.nonzero(answer < 0)[0].tolist()
+        if not todo:
+            return
+        # Row offsets of the four blocks, looked up once for every solve.
+        offs = (soft._offsets(), hard._offsets(), speed._offsets(), inputs._offsets())
+        for n in todo:
+            ranges = tuple(x for off in offs for x in (off[n], off[n + 1]))
+            U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
+                                          speed, inputs, ranges)
+
+    @staticmethod
+    def _audit(hard: RowBlock, U: np.ndarray) -> int:
+        """Agents whose input ``U`` (k, nu) violates a hard braking or guard
+        row (pairwise, static) by more than ``ROW_TOL * (1 + max |h|)``."""
+        viol, hmax = hard.violation(U)
+        return int(np.count_nonzero(viol > ROW_TOL * (1.0 + hmax)))
 
     def _exact(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):
         """The compiled exact solver for every agent no shortcut answered

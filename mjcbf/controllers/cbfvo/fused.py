@@ -211,15 +211,8 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         for n in np.nonzero(status == 1)[0].tolist():
             U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                          speed, inputs)
-        todo = np.nonzero(answer < 0)[0].tolist()
-        if todo:
-            offs = (soft._offsets(), hard._offsets(), speed._offsets(), inputs._offsets())
-        for n in todo:
-            ranges = tuple(x for off in offs for x in (off[n], off[n + 1]))
-            U[n], answer[n] = ctrl._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                          speed, inputs, ranges)
-        viol, hmax = hard.violation(U)
-        viols = int(np.count_nonzero(viol > ctrl.ROW_TOL * (1.0 + hmax)))
+        ctrl._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
+        viols = ctrl._audit(hard, U)
     ctrl.closed_form_solves += closed
     st.hard_row_violations += viols
     ctrl.last.append(GroupStep(idx, pr.U_ref, U, soft, hard, speed, inputs, answer))
