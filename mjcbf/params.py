@@ -43,7 +43,7 @@ BARRIERS = ("sampled", "continuous", "stopping")
 """Values of ``params.barrier``."""
 
 _CHOICES = {"qp_solver": QP_SOLVERS, "barrier": BARRIERS}
-_FLAGS = ("discrete_guard",)
+_FLAGS = ("discrete_guard", "joint_conflicts")
 
 
 class _Section:
@@ -186,6 +186,10 @@ class QpSettings(_Section):
             ``"piqp"`` (the default) or ``"exact"`` (:mod:`mjcbf.qp.exact`,
             the compiled active-set solver with a KKT certificate on every
             answer; it hands degenerate cases to PIQP). One value per scene.
+        joint_conflicts: When an agent's QP has no solution, first solve one
+            QP over it and its controlled neighbours with their pair rows
+            un-split (:mod:`mjcbf.controllers.cbfvo.joint`); the fallback acts
+            only where that has none either (sampled rows only).
         hard_slack_weight: Weight of the slack that the fallback QP gives the
             hard rows when the exact QP fails (dimensionless).
         sensing_radius: Objects farther than this (centre distance, in [m])
@@ -200,6 +204,7 @@ class QpSettings(_Section):
     may_be_inf: ClassVar[tuple[str, ...]] = ("sensing_radius",)
 
     qp_solver: str = "piqp"
+    joint_conflicts: bool = False
     hard_slack_weight: float = 1.0e6
     sensing_radius: float = math.inf
 

@@ -8,7 +8,8 @@ authors' dt 0.05 s and alpha_vo 100; ``paper``: the paper's Table I overrides
 from mjcbf/experiments/paper_table2.json, as scripts/reproduce_table.py).
 
 Methods: ``cbfvo``, ``cbfvo+deadlock`` (``--set deadlock.enabled=true``),
-``rvo`` and ``orca``. A method that cannot drive a row's vehicles (the
+``+yield`` (``deadlock.yield_distance=3``), ``+joint``
+(``params.joint_conflicts=true``), ``rvo`` and ``orca``. A method that cannot drive a row's vehicles (the
 sampling methods and ORCA need double-integrator agents, so not the cars of
 ``mixed_cars_discs``) is skipped with its one-line reason in the table.
 
@@ -44,11 +45,15 @@ import numpy as np
 from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+yield", "rvo", "orca")
+METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+yield", "cbfvo+joint",
+           "cbfvo+deadlock+joint", "rvo", "orca")
 DEADLOCK = ("deadlock.enabled=true",)
 """Overrides of the ``+deadlock`` methods: the issue's one switch."""
 YIELD = ("deadlock.yield_distance=3.0",)
 """Overrides of ``+yield``: parked agents within 3 m give way to blocked ones."""
+JOINT = ("params.joint_conflicts=true",)
+"""Overrides of ``+joint``: a failed QP is first solved jointly with the
+controlled neighbours (:mod:`mjcbf.controllers.cbfvo.joint`)."""
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""
 
@@ -133,7 +138,8 @@ def load(row: Row, method: str, seed: int, duration: float | None = None):
     from mjcbf.scenefile import load_scene, with_agents
 
     overrides = list(row.overrides) + (list(DEADLOCK) if "+deadlock" in method else []) \
-        + (list(YIELD) if method.endswith("+yield") else [])
+        + (list(YIELD) if method.endswith("+yield") else []) \
+        + (list(JOINT) if method.endswith("+joint") else [])
     scene = load_scene(ROOT / row.scene, overrides=overrides, seed=seed,
                        method=method.split("+")[0])
     if duration is not None and duration < scene.duration:

@@ -90,8 +90,9 @@ def explain(doc: dict, event: tuple[float, int, int], fail_times: np.ndarray,
     return f"UNEXPLAINED: {kind}"
 
 
-def run_one(seed: int) -> dict:
-    """Run one soak scene; never raises (a crash is recorded)."""
+def run_one(seed: int, sets: tuple[str, ...] = ()) -> dict:
+    """Run one soak scene (``sets``: ``--set`` overrides); never raises (a
+    crash is recorded)."""
     import mjcbf  # noqa: F401  (registers everything)
     from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
@@ -113,7 +114,7 @@ def run_one(seed: int) -> dict:
     result_stats: list = []
     t0 = time.perf_counter()
     try:
-        scene = load_scene(doc)
+        scene = load_scene(doc, overrides=list(sets))
         # run() makes the controller; wrap the factory to read its stats per step.
         import mjcbf.sim.loop as sim
 
@@ -224,6 +225,9 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "soak.md")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="scene override for every run (repeatable), e.g. "
+                         "params.joint_conflicts=true")
     args = ap.parse_args(argv)
     command = "python scripts/soak.py" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
@@ -231,7 +235,7 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     seeds = list(range(args.runs))
-    rows = run_tasks(run_one, [(s,) for s in seeds], workers=max(1, args.workers),
+    rows = run_tasks(run_one, [(s, tuple(args.sets)) for s in seeds], workers=max(1, args.workers),
                      progress=True, name="soak", labels=[f"seed {s}" for s in seeds])
     text = summarise(rows, command, time.perf_counter() - t0)
     args.out.parent.mkdir(parents=True, exist_ok=True)

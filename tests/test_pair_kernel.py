@@ -119,7 +119,7 @@ def test_sampled_rows_match_sampled_brake_row(seed, with_pin):
     out = pair_kernel.group_rows(g["n_"], g["j_"], np.empty(0), *(g[x] for x in _ARGS),
                                  np.empty(0), g["verts"], False, True, False, False, dt, TOL,
                                  True, cap, False, False, pin)
-    hmin, Gc, bc, nc, sc, Gv, _, _, _, bad, _, hmin_a = out
+    hmin, Gc, bc, nc, sc, Gv, _, _, _, bad, _, hmin_a, _ = out
     n_, j_, idx = g["n_"], g["j_"], g["idx"]
     pos = g["P"][j_] - g["p_i"][n_]
     vel = g["V"][j_] - g["v_i"][n_]

@@ -98,12 +98,14 @@ def safety_claim(m: dict) -> str:
     """Whether the braking barrier held by construction or only by margin."""
     if m["min_h_c"] is None:
         return "no pair came near (no braking barrier evaluated)"
-    by_construction = (m["qp_failures"] == 0 and m["fallback_relaxed"] == 0
+    joint = m.get("joint_resolved", 0)
+    by_construction = (m["qp_failures"] == joint and m["fallback_relaxed"] == 0
                        and m["fallback_brake"] == 0 and m["hard_row_violations"] == 0
                        and m["min_h_c"] >= 0.0)
     if by_construction:
-        return (f"by construction: every exact QP solved, no fallback, "
-                f"min h_c {m['min_h_c']:.3f} m >= 0")
+        how = (f"every exact QP solved or, {_n(joint, 'time')}, its conflict solved jointly "
+               "with the neighbours" if joint else "every exact QP solved")
+        return f"by construction: {how}, no fallback, min h_c {m['min_h_c']:.3f} m >= 0"
     conflicts = m.get("qp_conflicts", 0)
     contacts = m.get("collisions", 0) + m.get("obstacle_collisions", 0)
     failures = (f", {_n(m['qp_failures'], 'QP failure')}" if m["qp_failures"] else "") \
@@ -137,8 +139,10 @@ def summary(m: dict, out: Path | None = None) -> str:
             f"  QP               {_n(m['qp_solves'], 'PIQP solve')},"
             + (f" {_n(m['exact_solves'], 'exact-solver solve')}," if m.get("exact_solves") else "")
             + f" {m.get('closed_form_solves', 0)} answered by a shortcut;"
-            f" {m['qp_failures']} failed ({m['fallback_relaxed']} relaxed,"
-            f" {m['fallback_brake']} braked); {_n(m['hard_row_violations'], 'hard-row violation')}",
+            f" {m['qp_failures']} failed ("
+            + (f"{m['joint_resolved']} solved jointly, " if m.get("joint_resolved") else "")
+            + f"{m['fallback_relaxed']} relaxed, {m['fallback_brake']} braked);"
+            f" {_n(m['hard_row_violations'], 'hard-row violation')}",
             f"  safety           {safety_claim(m)}",
             f"  controller time  {m['controller_time_us']['mean']:.1f} us mean,"
             f" {m['controller_time_us']['p95']:.1f} us p95 per agent-step;"

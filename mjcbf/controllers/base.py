@@ -39,6 +39,11 @@ class ControllerStats:
             ``h_c >= 0`` at that step: each row alone has an admissible input
             (by construction with ``params.barrier = "sampled"``), but the
             rows of several objects together have none.
+        joint_resolved: Failures answered by a joint QP over the agent and
+            its controlled neighbours (``params.joint_conflicts``), which
+            keeps every pair's barrier condition.
+        joint_failed: Failures for which that joint QP had no solution
+            (then the fallback acts).
         fallback_relaxed: Failures answered by the relaxed QP.
         fallback_brake: Failures answered by maximum braking (relaxed QP
             failed too).
@@ -62,6 +67,8 @@ class ControllerStats:
     exact_solves: int = 0
     qp_failures: int = 0
     qp_conflicts: int = 0
+    joint_resolved: int = 0
+    joint_failed: int = 0
     fallback_relaxed: int = 0
     fallback_brake: int = 0
     hard_row_violations: int = 0

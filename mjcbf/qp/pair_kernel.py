@@ -163,12 +163,13 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
             or empty (the even split).
 
     Returns:
-        ``(hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a)``: the
+        ``(hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a, jc)``: the
         smallest ``h_c`` over all pairs but closest points; hard rows (Qc, nu), (Qc,), owners
         (Qc,), the share of each (Qc,) (2: a controlled neighbour's); VO
         rows (Qv, nu), (Qv,), owners, slack weights ``k_vo / T_col``; agents
         whose ``u_ref`` violates a hard row / a VO row (k,); the smallest
-        ``h_c`` of each agent's pairs (k,).
+        ``h_c`` of each agent's pairs (k,); the object of each hard row (Qc,)
+        (its ``j_``: agents first, then obstacles and closest points).
     """
     Q = n_.shape[0]
     k = idx.shape[0]
@@ -347,6 +348,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
     bc = np.empty(nh)
     nc = np.empty(nh, dtype=np.int64)
     sc = np.empty(nh)
+    jc = np.empty(nh, dtype=np.int64)
     t = 0
     q0 = 0
     while q0 < Q:
@@ -368,11 +370,12 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
                     continue
                 nc[t] = n
                 sc[t] = share[j_[q]]
+                jc[t] = j_[q]
                 if _dot(Gc, t, U_ref, n, nu) > bc[t]:
                     bad[n] = True
                 t += 1
         q0 = q1
-    return hmin, Gc, bc, nc, sc, Gv[:qv], bv[:qv], nv[:qv], wv[:qv], bad, soft_bad, hmin_a
+    return hmin, Gc, bc, nc, sc, Gv[:qv], bv[:qv], nv[:qv], wv[:qv], bad, soft_bad, hmin_a, jc
 
 
 def warm_up() -> None:

@@ -14,6 +14,7 @@ import numba
 import numpy as np
 
 _EMPTY_W = np.zeros(0)
+_EMPTY_I = np.zeros(0, dtype=np.int64)
 _OWNERS: dict[tuple[int, int], np.ndarray] = {}
 """Owner arrays of unmasked per-agent blocks, by (k, r) (never written to)."""
 
@@ -28,17 +29,22 @@ class RowBlock:
             rows the share of each (2 against a controlled neighbour, 1
             otherwise), which orders what the fallback relaxes first.
         k: Number of agents of the group.
+        obj: For the pairwise hard rows, the object of each row (Q,) int64
+            (agents first, as the controller indexes objects), which the
+            joint resolution of conflicts (:mod:`mjcbf.controllers.cbfvo.joint`)
+            reads; empty for other blocks.
     """
 
-    __slots__ = ("G", "h", "owner", "k", "w", "_off")
+    __slots__ = ("G", "h", "owner", "k", "w", "obj", "_off")
 
     def __init__(self, G: np.ndarray, h: np.ndarray, owner: np.ndarray, k: int,
-                 w: np.ndarray = _EMPTY_W):
+                 w: np.ndarray = _EMPTY_W, obj: np.ndarray = _EMPTY_I):
         self.G = G
         self.h = h
         self.owner = owner
         self.k = k
         self.w = w
+        self.obj = obj
         self._off: list[int] | None = None
 
     def _offsets(self) -> list[int]:

@@ -226,7 +226,7 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
     Returns:
         ``(U (k, 2), answer (k,), status (k,), closed_form, exact_solves,
         violations, hmin, hmin_a (k,), pairs, Gc, bc, nc, sc, Gv, bv, nv, wv,
-        Gs, hs, ns, Gi, hi, ni)``: inputs so far; answers as
+        Gs, hs, ns, Gi, hi, ni, jc)``: inputs so far; answers as
         :class:`mjcbf.controllers.cbfvo.step.GroupStep` (-1: PIQP's); the
         exact solver's status (1: certified infeasible, for the fallback;
         -1 not run); agents answered by a shortcut; certified exact answers
@@ -234,8 +234,8 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
         if some agent is left to Python: audit after it); the smallest
         ``h_c`` (group, per agent); the number of candidate pairs (closest
         points not included); the hard, VO (soft), kept speed and input-set
-        rows with their owners (and the hard rows' shares ``sc``, the VO
-        rows' weights ``wv``).
+        rows with their owners (and the hard rows' shares ``sc`` and objects
+        ``jc``, the VO rows' weights ``wv``).
     """
     k = rows.shape[0]
     # Every agent controlled: rows is 0..k-1, and these are only read.
@@ -259,7 +259,7 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
     if have_static:
         n_, j_, kappa, dist, P_o, V_o, R_o, Rg_o, share_o, cap_o = merge(
             n_, j_, dist, n_s, rel_s, kappa_s, p_i, P_all, V_all, R, R_guard, share, cap)
-    hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a = group_rows(
+    hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a, jc = group_rows(
         n_, j_, kappa, idx, P_o, V_o, p_i, v_i, a_i, B_i, U_ref, R_o, Rg_o, share_o,
         use_guard, u_max, alpha_c, alpha_vo, horizon, sensing, k_vo, dist, verts, uniform,
         use_brake, with_guard, use_vo, dt, tol, sampled, cap_o, vo_all, stopping, pin)
@@ -327,7 +327,7 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
             if viol[n] > tol * (1.0 + hmax[n]):
                 viols += 1
     return (U, answer, status, closed, n_exact, viols, hmin, hmin_a, n_pairs, Gc, bc, nc,
-            sc, Gv, bv, nv, wv, Gs, hs, ns, Gi, hi, ni)
+            sc, Gv, bv, nv, wv, Gs, hs, ns, Gi, hi, ni, jc)
 
 
 _DEPENDS = ("exact", "pair_kernel", "rows", "shortcuts", "static_kernel", "step_kernel")

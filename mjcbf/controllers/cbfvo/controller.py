@@ -35,8 +35,8 @@ from ...world import World
 from ..base import Controller
 from .config import CBFVO, CbfVoConfig
 from .barrier import BicycleRows, barrier_of_groups
-from .fallback import certified_infeasible, relaxed_solve
-from . import fused, pinning
+from .fallback import certified_infeasible, relaxed_of_agent
+from . import fused, joint, pinning
 from .neighbours import Neighbours
 from .static import StaticRows
 from .step import GroupInputs, GroupStep
@@ -46,9 +46,7 @@ ROW_TOL = 1e-6
 audit (relative to ``1 + max |h|``)."""
 _EMPTY = np.empty(0)
 _EMPTY2 = np.empty((0, 2))
-FIRM = 1.0e3
-"""How much more the relaxed fallback's slack costs on a row against an
-obstacle or passive agent than on one against a controlled neighbour."""
+_EMPTY_I = np.empty(0, dtype=np.int64)
 
 
 def _plain(a: np.ndarray) -> bool:
@@ -117,6 +115,8 @@ class CbfVoController(Controller):
         if len(solvers) > 1:
             raise ParameterError(f"params.qp_solver: one solver per scene, got {sorted(solvers)}")
         self.exact = solvers == {"exact"}
+        self.joint = any(q.joint_conflicts for q in p)
+        self._failed: list[int] = []   # (local indices of this group's failed QPs)
         self.modes, cap = barrier_of_groups(world)
         # Braking capacity per object: controlled agents of sampled groups
         # their input polygon's; others inf (the pair takes min(cap_i, cap_j)).
@@ -156,6 +156,7 @@ class CbfVoController(Controller):
             allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
         else:
             allP, allV = P, V     # (no disc obstacles: the same values, no copy)
+        self._PV = (allP, allV)
         if self._need_speed:
             self.neighbours.start_step(allV)
         # Every group's point dynamics and static rows first: the pins of
@@ -171,6 +172,7 @@ class CbfVoController(Controller):
             if len(rows) == 0:
                 commands.append(np.zeros((0, g.vehicle.nu)))
                 continue
+            self._failed = []
             U, hmin = self._group(gi, g.vehicle, X_all, rows, prep[gi], allP, allV, pin)
             step_min_h = min(step_min_h, hmin)
             commands.append(U)
@@ -245,7 +247,7 @@ class CbfVoController(Controller):
         # Same input polygon for every agent (the usual case).
         uniform = verts is not None and (k == 1 or bool(np.all(verts == verts[:1])))
         use_vo = cfg.use_vo and bool(self.k_vo[idx].max() > 0 or cfg.vo_hard)
-        hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a = pair_kernel.group_rows(
+        hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a, jc = pair_kernel.group_rows(
             c_(n_), c_(j_), kappa, idx, P_o, V_o, c_(p_i), c_(v_i), c_(a), c_(B),
             c_(U_ref), R_o, Rg_o, share_o, self.use_guard, self.u_max[idx],
             self.alpha_c[idx], self.alpha_vo[idx], self.horizon[idx], self.sensing[idx],
@@ -258,8 +260,9 @@ class CbfVoController(Controller):
                 veh, X_all[rows], rows, idx, (c_(n_), c_(j_), kappa),
                 (P_o, V_o, R_o, share_o, cap_o), p_i, U_ref, self.cap[idx], ROW_TOL)
             bad = bad | bad_b
+            jc = _EMPTY_I   # (the bicycle's rows: no joint resolution)
         self._hmin_a = hmin_a
-        hard = RowBlock(Gc, bc, nc, k, sc)
+        hard = RowBlock(Gc, bc, nc, k, sc, jc)
         soft = RowBlock(Gv, bv, nv, k, wv)
         G_spd, h_spd = c_(G_spd), c_(h_spd)
         spd_keep = polygon_keep(G_spd, h_spd, c_(verts), ROW_TOL) if verts is not None \
@@ -271,7 +274,8 @@ class CbfVoController(Controller):
             self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         self._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         self.closed_form_solves += int(np.count_nonzero(answer <= 1))
-        self.stats.hard_row_violations += self._audit(hard, U)
+        self.stats.hard_row_violations += self._audit(gi, veh, X_all, rows, idx, U, answer, hard,
+                                                      speed, inputs)
         self.last.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
         return U, hmin
 
@@ -312,12 +316,17 @@ class CbfVoController(Controller):
             U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                           speed, inputs, ranges)
 
-    @staticmethod
-    def _audit(hard: RowBlock, U: np.ndarray) -> int:
-        """Agents whose input ``U`` (k, nu) violates a hard braking or guard
-        row (pairwise, static) by more than ``ROW_TOL * (1 + max |h|)``."""
+    def _audit(self, gi, veh, X_all, rows, idx, U, answer, hard, speed, inputs) -> int:
+        """The joint QPs of this step's failures first (if enabled,
+        :mod:`.joint`); then the agents whose input ``U`` (k, nu) violates a
+        hard braking or guard row (pairwise, static) by more than
+        ``ROW_TOL * (1 + max |h|)`` (the joint QPs audit their own members)."""
         viol, hmax = hard.violation(U)
-        return int(np.count_nonzero(viol > ROW_TOL * (1.0 + hmax)))
+        bad = viol > ROW_TOL * (1.0 + hmax)
+        if self._failed and self.joint and self.modes[gi] == "sampled" and len(hard.obj):
+            bad &= ~joint.resolve(self, veh, X_all, rows, idx, U, answer, hard, speed, inputs,
+                                  self._failed, *self._PV)
+        return int(np.count_nonzero(bad))
 
     def _exact(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):
         """The compiled exact solver for every agent no shortcut answered
@@ -369,9 +378,8 @@ class CbfVoController(Controller):
     def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs):
         """An exact QP without a solution: count it, then the fallback."""
         st = self.stats
-        nu = veh.nu
-        E2, E1 = _EMPTY2 if nu == 2 else np.zeros((0, nu)), _EMPTY
         st.qp_failures += 1
+        self._failed.append(n)
         # (_hmin_a: every pair's h_c, boxes' and capsules' closest points too.)
         if self._hmin_a[n] >= 0.0 and certified_infeasible(
                 u_ref, (hard.rows_of(n)[:2], speed.rows_of(n)[:2], inputs.rows_of(n)[:2])):
@@ -379,20 +387,8 @@ class CbfVoController(Controller):
         if self.config.stop_on_infeasible:
             st.infeasible_stop = True
             st.infeasible_agents.append(int(i))
-        # Every row but the input set is relaxable (VO rows too, if hard).
-        vo = soft.rows_of(n)
-        gc, hc, share = hard.rows_of(n)
-        gs, hs, _ = speed.rows_of(n)
-        gi, hi, _ = inputs.rows_of(n)
-        relax = [(gc, hc)] + ([vo[:2]] if self.config.vo_hard else []) + [(gs, hs)]
-        # Rows against objects that do not brake (obstacles, passive agents)
-        # are relaxed last: their slack costs FIRM times more than a
-        # controlled neighbour's, which takes its own half of the pair's row.
-        w = self.slack_w[i]
-        firm = [np.where(share == 2.0, w, FIRM * w)]
-        weights = np.concatenate(firm + [np.full(len(b[1]), w) for b in relax[1:]])
-        soft_rows = (E2, E1, E1) if self.config.vo_hard else vo
-        u = relaxed_solve(self.pool, u_ref, self.k_u[i], soft_rows, relax, (gi, hi), weights)
+        u = relaxed_of_agent(self.pool, u_ref, self.k_u[i], self.slack_w[i], n, hard, soft, speed,
+                             inputs, self.config.vo_hard)
         if u is not None:
             st.fallback_relaxed += 1
             return u, 3

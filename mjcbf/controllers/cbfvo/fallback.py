@@ -27,6 +27,32 @@ from ...qp.solver import SolverPool
 
 _EMPTY = np.empty(0)
 _EMPTY2 = np.empty((0, 2))
+FIRM = 1.0e3
+"""How much more the relaxed fallback's slack costs on a row against an
+obstacle or passive agent than on one against a controlled neighbour."""
+
+
+def relaxed_of_agent(pool: SolverPool, u_ref: np.ndarray, k_u: float, slack_weight: float,
+                     n: int, hard, soft, speed, inputs, vo_hard: bool) -> np.ndarray | None:
+    """:func:`relaxed_solve` of local agent ``n`` of a group, from the
+    group's row blocks (:class:`mjcbf.qp.rows.RowBlock`: braking, VO, speed,
+    input set): every row but the input set is relaxed (VO rows too, if
+    ``vo_hard``)."""
+    nu = u_ref.shape[0]
+    E2 = _EMPTY2 if nu == 2 else np.zeros((0, nu))
+    vo = soft.rows_of(n)
+    gc, hc, share = hard.rows_of(n)
+    gs, hs, _ = speed.rows_of(n)
+    gi, hi, _ = inputs.rows_of(n)
+    relax = [(gc, hc)] + ([vo[:2]] if vo_hard else []) + [(gs, hs)]
+    # Rows against objects that do not brake (obstacles, passive agents) are
+    # relaxed last: their slack costs FIRM times more than a controlled
+    # neighbour's, which takes its own half of the pair's row.
+    w = slack_weight
+    firm = [np.where(share == 2.0, w, FIRM * w)]
+    weights = np.concatenate(firm + [np.full(len(b[1]), w) for b in relax[1:]])
+    soft_rows = (E2, _EMPTY, _EMPTY) if vo_hard else vo
+    return relaxed_solve(pool, u_ref, k_u, soft_rows, relax, (gi, hi), weights)
 
 
 def relaxed_solve(pool: SolverPool, u_ref: np.ndarray, k_u: float,

@@ -190,7 +190,7 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     cfg = ctrl.config
     static = pr.static
     (U, answer, status, closed, n_exact, viols, hmin, hmin_a, n_pairs, Gc, bc, nc, sc, Gv, bv,
-     nv, wv, Gs, hs, ns, Gi, hi, ni) = step_kernel.group_step(
+     nv, wv, Gs, hs, ns, Gi, hi, ni, jc) = step_kernel.group_step(
         rows, idx, mode, radius, src, dst, static is not None, *_static_args(static), allP,
         allV, arg(p), arg(v), arg(a), arg(B),
         U_ref, plan.no_verts if verts is None else arg(verts), verts is not None, arg(G_in),
@@ -200,7 +200,7 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         plan.sampled, plan.stopping, cfg.vo_all_pairs, ctrl.exact, ctrl.dt, ctrl.ROW_TOL)
     ctrl.pairs_considered += n_pairs
     ctrl._hmin_a = hmin_a
-    hard = RowBlock(Gc, bc, nc, k, sc)
+    hard = RowBlock(Gc, bc, nc, k, sc, jc)
     soft = RowBlock(Gv, bv, nv, k, wv)
     speed = RowBlock(Gs, hs, ns, k)
     inputs = RowBlock(Gi, hi, ni, k)
@@ -212,7 +212,7 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
             U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                          speed, inputs)
         ctrl._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
-        viols = ctrl._audit(hard, U)
+        viols = ctrl._audit(gi, veh, X_all, rows, idx, U, answer, hard, speed, inputs)
     ctrl.closed_form_solves += closed
     st.hard_row_violations += viols
     ctrl.last.append(GroupStep(idx, pr.U_ref, U, soft, hard, speed, inputs, answer))

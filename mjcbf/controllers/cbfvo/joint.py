@@ -1,0 +1,180 @@
+"""Conflicts resolved jointly: one QP over an agent whose own QP has no
+solution and its controlled neighbours, with their pair rows un-split
+(``params.joint_conflicts``; sampled braking rows only).
+
+Two controlled agents ``i``, ``j`` split the sampled braking row of their pair
+(:func:`mjcbf.barriers.sampled_brake_row`, share 2): ``i`` keeps
+``G_i u_i <= b_i``, ``j`` keeps ``G_j u_j <= b_j``, and the pair's barrier
+condition is their **sum**, ``G_i u_i + G_j u_j <= b_i + b_j`` (the pair's
+true next-step radial velocity is the mean of the halves, and ``phi`` of
+``docs/safety.md`` is concave, so the mean of the two ``s*`` suffices; the
+uneven split's shifts cancel in the sum). The split asks each agent for its
+half alone. An agent between a wall and a neighbour, or between two
+neighbours, can be asked for more than its input set gives although the
+neighbour could brake more: the certified conflicts of ``docs/safety.md``.
+
+For each cluster (the agents whose QP failed this step and their controlled
+neighbours of the same group with a row against them, merged where they
+share one) this module solves
+
+    min  sum_m k_u,m |u_m - u0_m|^2
+    s.t. each member's hard rows against objects outside the cluster,
+         its speed and input-set rows,
+         the un-split row of every pair inside the cluster with a row,
+
+where ``u0`` are the inputs the step had computed (the fallback's for the
+failed agents). This is the smallest change of those inputs under which every
+pair keeps its barrier condition: pairs inside the cluster through their
+sum, pairs with outsiders through each side's own half (the outsider's own QP
+keeps its half), obstacles and passive agents through the full row. Where it
+has a solution (PIQP, audited against every row) the members take it and the
+fallback's answers are withdrawn; where not, the fallback's answers stay.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ... import qp
+from ...barriers import sampled_brake_row
+from ...qp.rows import RowBlock
+
+ANSWER = 6
+"""``GroupStep.answer`` of the agents a joint QP set."""
+
+
+def clusters(failed: list[int], hard: RowBlock, idx: np.ndarray) -> list[list[int]]:
+    """Clusters (sorted local indices, >= 2 each) of the failed agents
+    ``failed`` (local indices) and their controlled neighbours in the group
+    (``idx``: scene index of each local agent, (k,)): the rows of share 2 in
+    ``hard`` name them."""
+    local = {int(g): n for n, g in enumerate(idx.tolist())}
+    parent = {}
+
+    def root(a):
+        while parent.setdefault(a, a) != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    off = hard._offsets()
+    for n in failed:
+        root(n)
+        t0, t1 = off[n], off[n + 1]
+        mine = hard.obj[t0:t1][hard.w[t0:t1] == 2.0]
+        for j in mine.tolist():
+            m = local.get(int(j))
+            if m is not None and m != n:
+                parent[root(m)] = root(n)
+    comps: dict[int, list[int]] = {}
+    for a in parent:
+        comps.setdefault(root(a), []).append(a)
+    return [sorted(c) for c in sorted(comps.values(), key=min) if len(c) > 1]
+
+
+def _rows_outside(block: RowBlock, n: int, inside: set[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Agent ``n``'s rows of ``block`` against objects not in ``inside``."""
+    t0, t1 = block.range(n)
+    G, h = block.G[t0:t1], block.h[t0:t1]
+    if not inside or block.obj.shape[0] == 0:
+        return G, h
+    keep = np.array([int(j) not in inside for j in block.obj[t0:t1].tolist()], dtype=bool)
+    return G[keep], h[keep]
+
+
+def pair_row(ctrl, a: int, b: int, P: np.ndarray, V: np.ndarray, p: np.ndarray,
+             v: np.ndarray, acc: np.ndarray, B: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The un-split sampled row of the pair of scene agents ``a``, ``b``:
+    ``(G_a (nu,), G_b (nu,), b_a + b_b)`` such that
+    ``G_a u_a + G_b u_b <= b_a + b_b``. ``P``, ``V`` (M, d): the objects'
+    positions [m] and velocities [m/s]; ``p``, ``v``, ``acc``, ``B``: the two
+    agents' reference points (2, d), velocities, drifts (2, d) and input maps
+    (2, d, nu), ``a``'s first."""
+    delta = float(ctrl.R[a] + ctrl.R[b])
+    cap = float(min(ctrl.cap[a], ctrl.cap[b]))
+    _, Ga, ba = sampled_brake_row(P[b] - p[0], V[b] - v[0], acc[0], B[0], delta, cap,
+                                  float(ctrl.alpha_c[a]), ctrl.dt, share=2.0)
+    _, Gb, bb = sampled_brake_row(P[a] - p[1], V[a] - v[1], acc[1], B[1], delta, cap,
+                                  float(ctrl.alpha_c[b]), ctrl.dt, share=2.0)
+    return Ga, Gb, float(ba + bb)
+
+
+def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
+            answer: np.ndarray, hard: RowBlock, speed: RowBlock, inputs: RowBlock,
+            failed: list[int], P: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Solve the clusters of ``failed`` jointly (module doc); ``U`` (k, nu) and
+    ``answer`` (k,) are updated in place for the clusters that have a
+    solution, and the controller's stats count them.
+
+    Returns:
+        (k,) bool: the agents a joint QP set (their split rows against the
+        other members no longer apply; their inputs were audited here).
+    """
+    st = ctrl.stats
+    k, nu = U.shape
+    done = np.zeros(k, dtype=bool)
+    comps = clusters(failed, hard, idx)
+    if not comps:
+        st.joint_failed += len(failed)
+        return done
+    p_all, v_all, acc_all, B_all = veh.point_dynamics(X_all)
+    fails = set(failed)
+    for comp in comps:
+        members = {int(idx[n]): q for q, n in enumerate(comp)}
+        inside = set(members)
+        blocks: list[tuple[int, np.ndarray, np.ndarray]] = []
+        for q, n in enumerate(comp):
+            for blk in (hard, speed, inputs):
+                G, h = _rows_outside(blk, n, inside if blk is hard else set())
+                blocks.append((q, G, h))
+        joint_G, joint_h = [], []
+        seen = set()
+        for n in comp:
+            t0, t1 = hard.range(n)
+            for j, w in zip(hard.obj[t0:t1].tolist(), hard.w[t0:t1].tolist()):
+                a, b = int(idx[n]), int(j)
+                if w != 2.0 or b not in inside or (min(a, b), max(a, b)) in seen:
+                    continue
+                seen.add((min(a, b), max(a, b)))
+                ra, rb = rows[n], rows[comp[members[b]]]
+                Ga, Gb, hab = pair_row(ctrl, a, b, P, V, p_all[[ra, rb]], v_all[[ra, rb]],
+                                       acc_all[[ra, rb]], B_all[[ra, rb]])
+                g = np.zeros(nu * len(comp))
+                g[members[a] * nu:(members[a] + 1) * nu] = Ga
+                g[members[b] * nu:(members[b] + 1) * nu] += Gb
+                joint_G.append(g)
+                joint_h.append(hab)
+        nv = nu * len(comp)
+        G = np.zeros((sum(len(h) for _, _, h in blocks) + len(joint_h), nv))
+        h = np.empty(G.shape[0])
+        t = 0
+        for q, Gq, hq in blocks:
+            G[t:t + len(hq), q * nu:(q + 1) * nu] = Gq
+            h[t:t + len(hq)] = hq
+            t += len(hq)
+        if joint_h:
+            G[t:] = np.array(joint_G)
+            h[t:] = joint_h
+        w = np.repeat(np.asarray(ctrl.k_u[idx[comp]], dtype=float), nu)
+        u0 = U[comp].reshape(-1)
+        prob = qp.Problem(np.diag(2.0 * w), -2.0 * w * u0, G, h, *qp.variable_bounds(nv, 0), nv)
+        sol = ctrl.pool.solve(prob)
+        n_fail = len(fails.intersection(comp))
+        ok = sol.ok and bool(np.all(G @ sol.x[:nv] - h
+                                    <= ctrl.ROW_TOL * (1.0 + np.abs(h).max(initial=0.0))))
+        if not ok:
+            st.joint_failed += n_fail
+            continue
+        for n in comp:
+            if n in fails:   # (the fallback's answer is withdrawn)
+                if answer[n] == 3:
+                    st.fallback_relaxed -= 1
+                elif answer[n] == 4:
+                    st.fallback_brake -= 1
+        U[comp] = sol.x[:nv].reshape(len(comp), nu)
+        answer[comp] = ANSWER
+        done[comp] = True
+        st.joint_resolved += n_fail
+    st.joint_failed += len(fails) - sum(len(fails.intersection(c)) for c in comps)
+    return done
