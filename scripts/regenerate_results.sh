@@ -4,7 +4,7 @@
 #   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
-# Steps: table fig3 cars scenes soak guarantee readings deadlock hard hardrvo filter chatter sphere
+# Steps: table fig3 cars scenes soak guarantee readings deadlock hard joint hardrvo filter chatter sphere
 # table3d formations3d quad exact robustness bench bench10k episode scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
@@ -21,7 +21,7 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
-[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard hardrvo filter
+[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard joint hardrvo filter
                                chatter sphere table3d formations3d quad exact robustness bench bench10k episode scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
@@ -79,6 +79,14 @@ for s in "${STEPS[@]}"; do
             --out results/hard.md
         python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+yield --workers 2 \
             --out results/hard_yield.md ;;
+    joint)      # results/safety_joint.md, scenes_joint.md, soak_joint.md, hard_joint.md (~15 min)
+        step "$s"
+        python scripts/safety_joint.py --seeds 10 --workers 2
+        python scripts/scenes_table.py --seeds 10 --jobs 2 --methods cbfvo,cbfvo+deadlock \
+            --set params.joint_conflicts=true --out results/scenes_joint.md
+        python scripts/soak.py --set params.joint_conflicts=true --out results/soak_joint.md
+        python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+joint --workers 2 \
+            --out results/hard_joint.md ;;
     hardrvo)    # results/hard_rvo.md, hard_rvo.json (RVO's sampling: 20-1400 s per run)
         step "$s"
         python scripts/hard_suite.py --seeds 1 --methods rvo \

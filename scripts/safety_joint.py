@@ -1,6 +1,7 @@
 """Certified conflicts resolved jointly (``params.joint_conflicts``) on the
-paper's circle swaps: both Table II settings, N = 2 / 4 / 8 / 12, ``--seeds``
-seeds, CBF-VO with the fallback alone and with the joint QP first.
+paper's circle swaps: both Table II settings, N = 2 / 4 / 8 / 12, and the 3-D
+sphere swap, N = 8 / 16 / 32 (as ``results/table_3d.md``), ``--seeds`` seeds,
+CBF-VO with the fallback alone and with the joint QP first.
 
 Writes ``--out`` (default ``results/safety_joint.md``): per row S.R., MuJoCo
 contacts, episode time, QP failures (certified conflicts), failures solved
@@ -27,6 +28,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 AGENTS = (2, 4, 8, 12)
+AGENTS_3D = (8, 16, 32)
 MODES = {"fallback": "params.joint_conflicts=false", "joint": "params.joint_conflicts=true"}
 
 
@@ -55,6 +57,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--agents", type=int, nargs="+", default=list(AGENTS))
+    ap.add_argument("--agents-3d", type=int, nargs="*", default=list(AGENTS_3D),
+                    help="sphere-swap sizes (none: no 3-D rows)")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "safety_joint",
                     help="per-run directory (re-run every time)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "safety_joint.md")
@@ -72,6 +76,9 @@ def main(argv=None) -> int:
         for mode, flag in MODES.items():
             specs += sweep.grid(["cbfvo"], args.agents, range(args.seeds), scene=scene,
                                 overrides=(*sets, flag), tag=f"{s}-{mode}")
+    for mode, flag in MODES.items():
+        specs += sweep.grid(["cbfvo"], args.agents_3d, range(args.seeds), scene="sphere",
+                            overrides=(flag,), tag=f"sphere-{mode}")
     t0 = time.time()
     with sweep.open_executor("local", args.workers) as ex:
         res = sweep.run_sweep(specs, args.runs, executor=ex, force=True, progress=True)
@@ -83,11 +90,12 @@ def main(argv=None) -> int:
                          capture_output=True, text=True).stdout.strip()
     command = "python scripts/safety_joint.py " + " ".join(
         shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
-    lines = ["# Conflicts solved jointly on the paper's circle swaps", "",
+    lines = ["# Conflicts solved jointly on the paper's circle swaps and the sphere swap", "",
              f"Command: `{command.strip()}` (commit {rev}; {len(specs)} runs, wall time "
              f"{wall:.0f} s on {args.workers} workers)", "",
              "CBF-VO with the sampled braking row (the default), the Table II settings "
-             "(code: dt 0.05 s, alpha_vo 100; paper: dt 0.01 s and the paper's gains), "
+             "(code: dt 0.05 s, alpha_vo 100; paper: dt 0.01 s and the paper's gains) and "
+             "the 3-D sphere swap (`sphere`, defaults, as results/table_3d.md), "
              f"seeds 0..{args.seeds - 1}. `fallback`: `params.joint_conflicts = false` "
              "(the default; a failed QP takes the relaxed fallback); `joint`: true (a failed "
              "QP is first solved jointly with its controlled neighbours, their pair rows "
@@ -100,8 +108,8 @@ def main(argv=None) -> int:
              "QP failures (certified conflicts) | solved jointly | fallback relaxed / brake "
              "| hard-row violations | min h_c [m] | runs by construction |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for s in settings:
-        for n in args.agents:
+    for s, sizes in [(s, args.agents) for s in settings] + [("sphere", args.agents_3d)]:
+        for n in sizes:
             for mode in MODES:
                 lines.append(row(s, n, mode, by[(f"{s}-{mode}", n)]))
     out.write_text("\n".join(lines) + "\n")

@@ -19,7 +19,8 @@ class GroupStep(NamedTuple):
         soft: VO rows with their slack weights. hard: Braking and guard rows.
         speed: Kept speed rows. inputs: Input-set rows.
         answer: Per agent (k,): 0 ``u_ref``, 1 slack-eliminated minimiser,
-            2 PIQP, 3 relaxed fallback, 4 braking fallback, 5 the exact solver.
+            2 PIQP, 3 relaxed fallback, 4 braking fallback, 5 the exact solver,
+            6 a joint QP with the controlled neighbours (:mod:`.joint`).
     """
 
     index: np.ndarray
