@@ -262,6 +262,45 @@ def scene(name: str, method: str, col: str, part=None, fmt=None) -> Cell:
     return Cell(col, {"scene": name, "method": method}, part=part, fmt=fmt)
 
 
+JOINT = "results/safety_joint.md"
+
+
+def sj(setting: str, n: int, mode: str, col: str, part=0) -> Cell:
+    """A cell of results/safety_joint.md (conflicts solved jointly)."""
+    return Cell(col, {"setting": setting, "N": str(n), "conflicts": mode}, part=part, src=JOINT)
+
+
+def sj_fallbacks(setting: str, n: int) -> Calc:
+    """Relaxed plus braking fallback answers of the joint row."""
+    def f(r):
+        cell = r.cell("fallback relaxed / brake", {"setting": setting, "N": str(n),
+                                                   "conflicts": "joint"})
+        return str(sum(int(x) for x in TOKEN.findall(cell)))
+    return Calc(f, f"relaxed + brake fallbacks, {setting} N={n} joint", src=JOINT)
+
+
+def sj_row(label: str, setting: str, n: int) -> Figure:
+    both = lambda col, part=0: (sj(setting, n, "fallback", col, part),  # noqa: E731
+                                sj(setting, n, "joint", col, part))
+    return Figure(S, f"| {label} | {n} | {{}}/10 / {{}}/10 | {{}} / {{}} | {{}}/10 / {{}}/10 | "
+                     "{} / {} | {} | {} | {} / {} |", JOINT,
+                  (*both("S.R."), *both("contacts"), *both("runs by construction"),
+                   *both("QP failures (certified conflicts)"),
+                   sj(setting, n, "joint", "solved jointly"), sj_fallbacks(setting, n),
+                   *both("episode time [s] mean (max)")))
+
+
+def joint_scene_row(k: str) -> Figure:
+    col = "QP failures (certified conflicts) / relaxed fallbacks"
+    sj_ = lambda c, part=None: Cell(c, {"scene": k, "method": "cbfvo"}, part=part,  # noqa: E731
+                                    src="results/scenes_joint.md")
+    return Figure(S, f"| {k} | {{}} / {{}} | {{}} / {{}} | {{}} / {{}} | {{}}/10 / {{}}/10 |",
+                  "results/scenes.md",
+                  (scene(k, "cbfvo", col, 0), scene(k, "cbfvo", col, 2), sj_(col, 0), sj_(col, 2),
+                   scene(k, "cbfvo", "min h_c [m]"), sj_("min h_c [m]"),
+                   scene(k, "cbfvo", "success", 0), sj_("success", 0)))
+
+
 def rob(level_section: str, method: str, scene_: str, level: str, piece: int, part=None) -> Cell:
     return Cell(level, {"method": method, "scene": scene_}, section=f"### {level_section}",
                 piece=(" / ", piece), part=part)
@@ -596,6 +635,49 @@ FIGURES: list[Figure] = [
            (scene("doorway", "cbfvo+deadlock", "success", 0),
             Cell("success", {"scene": "doorway", "method": "cbfvo+deadlock"}, part=0,
                  src="results/scenes_pinned.md"))),
+    # docs/safety.md: conflicts solved jointly
+    *[sj_row(label, st, n) for label, st, ns in (("code", "code", (2, 4, 8, 12)),
+                                                 ("paper", "paper", (2, 4, 8, 12)),
+                                                 ("sphere (3-D)", "sphere", (8, 16, 32)))
+      for n in ns],
+    *[joint_scene_row(k) for k in ("doorway", "pillars", "crossing4", "doorway_narrow")],
+    Figure(S, "the 140 cooperative runs have {} QP failures either way; in the 60 with passive "
+              "agents (which never brake, and whose starts may break `h_c(0) >= 0`) the relaxed "
+              "fallback answers {} steps with the joint QP and {} without.", "results/soak.md",
+           (Calc(lambda r: same([r.cell("QP failures (runs)",
+                                        {"runs": "cooperative (no passive agents)"}).split()[0],
+                                 Results(ROOT / "results/soak_joint.md").cell(
+                                     "QP failures (runs)",
+                                     {"runs": "cooperative (no passive agents)"}).split()[0]]),
+                 "cooperative QP failures, the same in soak.md and soak_joint.md"),
+            Cell("relaxed / brake fallback steps", {"runs": "with passive agents"}, part=0,
+                 src="results/soak_joint.md"),
+            Cell("relaxed / brake fallback steps", {"runs": "with passive agents"}, part=0))),
+    Figure(S, "doorway_narrow ({} answers, {} without) and in mixed_cars_discs ({}, the cars'",
+           "results/hard_joint.md",
+           (Cell("relaxed fallbacks (runs)", {"row": "doorway_narrow",
+                                              "method": "cbfvo+deadlock+joint"}, part=0),
+            Cell("relaxed fallbacks (runs)", {"row": "doorway_narrow", "method": "cbfvo+deadlock"},
+                 part=0, src="results/hard.md"),
+            Cell("relaxed fallbacks (runs)", {"row": "mixed_cars_discs",
+                                              "method": "cbfvo+deadlock+joint"}, part=0))),
+    Figure(S, "(random20 {}/10 either way, every other row {}/10), and the paper-setting circles "
+              "take {} s and {} s on average ({} s and {} s without).", "results/hard_joint.md",
+           (Calc(lambda r: same([r.cell("success", {"row": "random20",
+                                                    "method": "cbfvo+deadlock+joint"}).split("/")[0],
+                                 Results(ROOT / "results/hard.md").cell(
+                                     "success", {"row": "random20", "method": "cbfvo+deadlock"}
+                                 ).split("/")[0]]), "random20 successes, equal in both files"),
+            Calc(lambda r: same([x["success"].split("/")[0] for x in r.rows(has=("row", "method", "success"))
+                                 if x["row"] != "random20"]
+                                + [x["success"].split("/")[0] for x in Results(
+                                    ROOT / "results/hard.md").rows(has=("row", "method", "success"))
+                                   if x["row"] != "random20" and x["method"] == "cbfvo+deadlock"]),
+                 "successes of every other row, both files (one common value)"),
+            *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock+joint"},
+                   part=0) for c in ("circle16_r3-paper", "circle32_r6-paper")),
+            *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock"}, part=0,
+                   src="results/hard.md") for c in ("circle16_r3-paper", "circle32_r6-paper")))),
     # docs/baselines.md: 3-D
     Figure("docs/baselines.md",
            "RVO succeeds with {} / {} / {} contacts at N = 8 / 16 / 32, VO succeeds with {} / {} / {} "
