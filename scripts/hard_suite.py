@@ -46,7 +46,7 @@ from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+yield", "cbfvo+joint",
-           "cbfvo+deadlock+joint", "rvo", "orca")
+           "cbfvo+deadlock+joint", "cbfvo+deadlock+yield+joint", "rvo", "orca")
 DEADLOCK = ("deadlock.enabled=true",)
 """Overrides of the ``+deadlock`` methods: the issue's one switch."""
 YIELD = ("deadlock.yield_distance=3.0",)
@@ -138,7 +138,7 @@ def load(row: Row, method: str, seed: int, duration: float | None = None):
     from mjcbf.scenefile import load_scene, with_agents
 
     overrides = list(row.overrides) + (list(DEADLOCK) if "+deadlock" in method else []) \
-        + (list(YIELD) if method.endswith("+yield") else []) \
+        + (list(YIELD) if "+yield" in method else []) \
         + (list(JOINT) if method.endswith("+joint") else [])
     scene = load_scene(ROOT / row.scene, overrides=overrides, seed=seed,
                        method=method.split("+")[0])
