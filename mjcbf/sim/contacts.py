@@ -205,17 +205,21 @@ class ContactMonitor:
 
         Exact whenever the minimum gap is below 1 m (all pairs closer than
         ``2 r_max + 1`` are checked); above that, the nearest-centre pairs give
-        it (exact for equal radii).
+        it (exact for equal radii). The pairs closer than ``2 r_max + 0.25``
+        are tried first: in a crowd the gap is that small, and they are about
+        a thousandth of the others (the same pair, so the same value).
         """
         from scipy.spatial import cKDTree
 
         r = self._sphere_r
-        tree = cKDTree(pos)
-        pairs = tree.query_pairs(2.0 * float(r.max()) + 1.0, output_type="ndarray")
-        if len(pairs):
-            d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
-            best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
-            if best < 1.0:
-                return best
+        # (The tree's layout changes how fast it is built, not what it finds.)
+        tree = cKDTree(pos, balanced_tree=False, compact_nodes=False)
+        for extra in (0.25, 1.0):
+            pairs = tree.query_pairs(2.0 * float(r.max()) + extra, output_type="ndarray")
+            if len(pairs):
+                d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+                best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
+                if best < extra:
+                    return best
         d, j = tree.query(pos, k=2)
         return float(np.min(d[:, 1] - r - r[j[:, 1]]))

@@ -1,0 +1,39 @@
+"""The k-d tree clearance of large crowds (ContactMonitor._grid_clearance)
+against brute force: exact whenever the smallest gap is below 1 m, and for
+equal radii always."""
+
+import types
+
+import numpy as np
+
+from mjcbf.sim.contacts import ContactMonitor
+
+
+def _brute(pos, r):
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=2) - r[:, None] - r[None]
+    np.fill_diagonal(d, np.inf)
+    return float(d.min())
+
+
+def test_grid_clearance_is_the_smallest_gap_of_any_pair():
+    rng = np.random.default_rng(3)
+    seen_small = seen_mid = 0
+    for t in range(60):
+        n = int(rng.integers(201, 600))
+        r = rng.uniform(0.2, 0.8, n) if t % 2 else np.full(n, 0.5)
+        if t % 4 < 2:   # scattered: overlaps and small gaps
+            pos = rng.uniform(0.0, float(rng.uniform(15.0, 120.0)), (n, 2))
+        else:           # a jittered grid: gaps from 0.1 to 1.5 m
+            side = int(np.ceil(np.sqrt(n)))
+            grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)
+            pos = grid[:n] * (2.0 * r.max() + rng.uniform(0.2, 1.6)) \
+                + rng.normal(0.0, 0.03, (n, 2))
+        got = ContactMonitor._grid_clearance(types.SimpleNamespace(_sphere_r=r), pos)
+        want = _brute(pos, r)
+        if want < 1.0 or t % 2 == 0:
+            assert got == want, (t, got, want)
+        else:
+            assert got >= want
+        seen_small += want < 0.25
+        seen_mid += 0.25 <= want < 1.0
+    assert seen_small and seen_mid  # both stages of the search were exercised
