@@ -39,3 +39,12 @@ class Snapshot:
     def unpack(self) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
         """``(states, P, V)`` as :meth:`mjcbf.world.World.read` returns them."""
         return list(self.states), self.P, self.V
+
+
+def index_span(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` (k,) as the slice it equals when it is a run ``i0, i0 + 1, ...``
+    (reading or writing a slice costs about half a fancy indexing), else itself."""
+    k = len(index)
+    if k and np.array_equal(index, np.arange(index[0], index[0] + k)):
+        return slice(int(index[0]), int(index[0]) + k)
+    return index

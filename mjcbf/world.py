@@ -12,6 +12,7 @@ that edits the compiled model (mass scaling, lighting for rendering).
 from __future__ import annotations
 
 import colorsys
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -25,7 +26,7 @@ from .shapes import SHAPES
 from .vehicles import Vehicle, get_vehicle, params_array
 from .params import Params
 from .spec import AgentSpec, ObstacleSpec, Scene
-from .state import Snapshot
+from .state import Snapshot, index_span
 
 OBSTACLE_RGBA = (0.45, 0.45, 0.45, 1.0)
 PASSIVE_RGBA = (0.15, 0.15, 0.15, 1.0)
@@ -210,6 +211,11 @@ class Group:
     vehicle: Vehicle
     index: np.ndarray
 
+    @functools.cached_property
+    def span(self) -> slice | np.ndarray:
+        """``index`` as a slice where it is a run (half the cost of fancy indexing)."""
+        return index_span(self.index)
+
 
 class World:
     """A compiled scene: model, data, vehicles and the bookkeeping around them.
@@ -284,8 +290,8 @@ class World:
         for g in self.groups:
             X = g.vehicle.read_state(data)
             p, v, _, _ = g.vehicle.point_dynamics(X)
-            P[g.index] = p
-            V[g.index] = v
+            P[g.span] = p
+            V[g.span] = v
             states.append(X)
         return Snapshot(float(data.time), tuple(states), P, V)
 

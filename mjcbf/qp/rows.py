@@ -98,6 +98,27 @@ class RowBlock:
         return violated(self.owner, self.G, self.h, U, self.k)
 
 
+class LazyRowBlock(RowBlock):
+    """A :class:`RowBlock` whose arrays ``G, h, owner, w`` are made on first
+    use, as ``load(*args)`` returns them (views of a compiled step's packed
+    results: most steps never read a group's rows from Python)."""
+
+    __slots__ = ("_src",)
+
+    def __init__(self, k: int, load, *args):
+        self.k = k
+        self._off = None
+        self._src = (load, args)
+
+    def __getattr__(self, name: str):
+        # (Called only while a slot is unset: after the first load, never.)
+        if name not in ("G", "h", "owner", "w"):
+            raise AttributeError(name)
+        load, args = self._src
+        self.G, self.h, self.owner, self.w = load(*args)
+        return getattr(self, name)
+
+
 @numba.njit(cache=True)
 def violation(owner, G, h, U, k):
     """:meth:`RowBlock.violation` on plain arrays (compiled)."""
@@ -163,6 +184,35 @@ def _compact(G, h, keep):
 
 
 @numba.njit(cache=True)
+def offsets(owner, k):
+    """Row offsets (k + 1,) of an owner-sorted block (``np.searchsorted(owner,
+    np.arange(k + 1))``)."""
+    off = np.empty(k + 1, dtype=np.int64)
+    t = 0
+    Q = owner.shape[0]
+    for n in range(k + 1):
+        while t < Q and owner[t] < n:
+            t += 1
+        off[n] = t
+    return off
+
+
+@numba.njit(cache=True)
+def _per_agent(G, h):
+    """Per-agent rows (k, r, nu), (k, r) as a block ``(G (k r, nu), h, owner,
+    offsets)`` (all rows kept)."""
+    k, r, nu = G.shape
+    owner = np.empty(k * r, dtype=np.int64)
+    off = np.empty(k + 1, dtype=np.int64)
+    for n in range(k):
+        off[n] = n * r
+        for t in range(r):
+            owner[n * r + t] = n
+    off[k] = k * r
+    return G.reshape(k * r, nu), h.reshape(k * r), owner, off
+
+
+@numba.njit(cache=True)
 def gather_blocks(n, Gb, hb, wb, offb):
     """Agent ``n``'s rows ``(G (m, nu), h, w)`` of owner-sorted blocks given
     as tuples (``G`` (Q_b, nu), ``h``, ``w`` (Q_b,), offsets ``offb`` (k + 1,)
@@ -201,12 +251,14 @@ def scatter_blocks(lam, la, n, hard_off, hard_h):
 
 
 @numba.njit(cache=True)
-def polygon_keep(G, h, verts, tol):
-    """Rows (k, r) of ``G u <= h`` (G (k, r, nu)) that some vertex of the
-    agent's input polygon (k, nv, nu) violates by more than ``-tol``: the
-    others hold on the whole input set and can never bind."""
+def polygon_best(G, verts):
+    """``max_v G[n, t] . verts[n, v]`` (k, r) of rows ``G`` (k, r, nu) over the
+    vertices (k, nv, nu) of each agent's input polygon (``-inf`` without
+    vertices): what :func:`polygon_keep` compares with ``h``. It does not
+    depend on ``h``, so a caller whose ``G`` and vertices do not change
+    computes it once."""
     k, r, nu = G.shape
-    keep = np.empty((k, r), dtype=np.bool_)
+    out = np.empty((k, r))
     for n in range(k):
         for t in range(r):
             best = -math.inf
@@ -216,8 +268,28 @@ def polygon_keep(G, h, verts, tol):
                     s += G[n, t, c] * verts[n, v, c]
                 if s > best:
                     best = s
-            keep[n, t] = best > h[n, t] - tol
+            out[n, t] = best
+    return out
+
+
+@numba.njit(cache=True)
+def keep_rows(best, h, tol):
+    """The rows (k, r) of :func:`polygon_keep` from :func:`polygon_best`'s
+    ``best`` (k, r) and the offsets ``h`` (k, r)."""
+    k, r = best.shape
+    keep = np.empty((k, r), dtype=np.bool_)
+    for n in range(k):
+        for t in range(r):
+            keep[n, t] = best[n, t] > h[n, t] - tol
     return keep
+
+
+@numba.njit(cache=True)
+def polygon_keep(G, h, verts, tol):
+    """Rows (k, r) of ``G u <= h`` (G (k, r, nu)) that some vertex of the
+    agent's input polygon (k, nv, nu) violates by more than ``-tol``: the
+    others hold on the whole input set and can never bind."""
+    return keep_rows(polygon_best(G, verts), h, tol)
 
 
 def warm_up() -> None:
@@ -227,4 +299,5 @@ def warm_up() -> None:
     violation(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1)
     violated(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1)
     keep = polygon_keep(np.ones((1, 4, 2)), np.ones((1, 4)), verts, 1e-6)
+    keep_rows(polygon_best(np.ones((1, 4, 2)), verts), np.ones((1, 4)), 1e-6)
     _compact(np.ones((1, 4, 2)), np.ones((1, 4)), keep)

@@ -1,7 +1,9 @@
 """One vehicle group's CBF-VO step in one compiled call (numba).
 
 The controller's unfused path calls each compiled piece from Python, with
-numpy glue between them: candidate pairs, :func:`mjcbf.qp.pair_kernel.group_rows`,
+numpy glue between them: candidate pairs (:mod:`mjcbf.qp.candidates`), the
+closest points of boxes and capsules (:func:`mjcbf.shapes.closest.closest_points`,
+unless pins need them first), :func:`mjcbf.qp.pair_kernel.group_rows`,
 the speed rows' :func:`mjcbf.qp.rows.polygon_keep` and compaction, the
 ``u_ref`` checks (:func:`mjcbf.qp.rows.violated`), the slack-eliminated
 shortcut (:func:`mjcbf.qp.shortcuts.soft_minimiser_2d`), the exact solver
@@ -10,7 +12,11 @@ shortcut (:func:`mjcbf.qp.shortcuts.soft_minimiser_2d`), the exact solver
 compiled functions inside one ``numba.njit`` call, so every floating-point
 operation is the one the unfused path does, in the same order; only the
 Python and dispatch overhead between them is gone (at N = 12 it was most of
-the controller time).
+the controller time). What does not change between steps while the vehicle
+returns the same arrays (the speed rows' largest value on the input polygon
+of the double integrator) is computed once, by :func:`polygon_consts`, and
+the results are returned as few arrays (:func:`unpack`): boxing a returned
+array costs ~0.35 us.
 
 Scope: two inputs (``nu = 2``) in the plane, soft VO rows (not hVO).
 """
@@ -18,15 +24,16 @@ Scope: two inputs (``nu = 2``) in the plane, soft VO rows (not hVO).
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 
 import numba
 import numpy as np
 
+from ..shapes.closest import closest_points
+from .candidates import DENSE, EDGES, EVERY, candidate_pairs
 from .exact import solve_batch
 from .pair_kernel import group_rows
-from .rows import _compact, polygon_keep, violated, violation
+from .rows import _compact, _per_agent, keep_rows, offsets, polygon_best, violated, violation
 from .shortcuts import soft_minimiser_2d
 from .static_kernel import merge
 
@@ -56,146 +63,12 @@ def _take3(x, rows):
 
 
 @numba.njit(cache=True)
-def all_pairs(idx, M):
-    """Every pair ``(n, j)`` (local agent, object), ``j != idx[n]``, sorted by
-    ``n`` then ``j`` (as ``np.nonzero`` of the all-true (k, M) mask without
-    the agents themselves)."""
-    k = idx.shape[0]
-    Q = 0
-    for n in range(k):
-        Q += M - (1 if 0 <= idx[n] < M else 0)
-    n_ = np.empty(Q, dtype=np.int64)
-    j_ = np.empty(Q, dtype=np.int64)
-    q = 0
-    for n in range(k):
-        for j in range(M):
-            if j != idx[n]:
-                n_[q] = n
-                j_[q] = j
-                q += 1
-    return n_, j_
-
-
-EVERY, DENSE, EDGES = 0, 1, 2
-"""Pair modes of :func:`candidate_pairs`."""
-
-
-@numba.njit(cache=True)
-def candidate_pairs(mode, idx, P_all, p_i, radius, src, dst):
-    """Candidate pairs ``(n, j, dist)`` (Q,) sorted by ``n`` then ``j``, as
-    :meth:`mjcbf.controllers.cbfvo.neighbours.Neighbours.pairs` gives them:
-    ``EVERY`` every pair (``dist`` empty); ``DENSE`` every pair with centre
-    distance ``<= radius``; ``EDGES`` those of the k-d tree's ordered object
-    pairs ``(src, dst)`` (E,) that start at an agent of ``idx`` and are
-    within ``radius``. Distances are ``sqrt(dx*dx + dy*dy)`` of
-    ``P_all[j] - p_i[n]`` (what numpy's ``einsum`` gives for two terms)."""
-    k = idx.shape[0]
-    M = P_all.shape[0]
-    if mode == EVERY:
-        n_, j_ = all_pairs(idx, M)
-        return n_, j_, np.empty(0)
-    if mode == DENSE:
-        cap = k * M
-        n_ = np.empty(cap, dtype=np.int64)
-        j_ = np.empty(cap, dtype=np.int64)
-        dist = np.empty(cap)
-        q = 0
-        for n in range(k):
-            for j in range(M):
-                dx = P_all[j, 0] - p_i[n, 0]
-                dy = P_all[j, 1] - p_i[n, 1]
-                d = math.sqrt(dx * dx + dy * dy)
-                if d <= radius and j != idx[n]:
-                    n_[q] = n
-                    j_[q] = j
-                    dist[q] = d
-                    q += 1
-        return n_[:q].copy(), j_[:q].copy(), dist[:q].copy()
-    local = np.full(M, -1, dtype=np.int64)
-    for n in range(k):
-        local[idx[n]] = n
-    E = src.shape[0]
-    owner = np.empty(E, dtype=np.int64)
-    de = np.empty(E)
-    start = np.zeros(k + 1, dtype=np.int64)
-    for e in range(E):
-        n = local[src[e]]
-        owner[e] = -1
-        if n < 0:
-            continue
-        j = dst[e]
-        dx = P_all[j, 0] - p_i[n, 0]
-        dy = P_all[j, 1] - p_i[n, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        if d <= radius:
-            owner[e] = n
-            de[e] = d
-            start[n + 1] += 1
-    for n in range(k):
-        start[n + 1] += start[n]
-    Q = start[k]
-    n_ = np.empty(Q, dtype=np.int64)
-    j_ = np.empty(Q, dtype=np.int64)
-    dist = np.empty(Q)
-    pos = start[:k].copy()
-    for e in range(E):
-        n = owner[e]
-        if n >= 0:
-            q = pos[n]
-            n_[q] = n
-            j_[q] = dst[e]
-            dist[q] = de[e]
-            pos[n] = q + 1
-    # Each agent's pairs by object (distinct: an insertion sort is exact).
-    for n in range(k):
-        for q in range(start[n] + 1, start[n + 1]):
-            jq = j_[q]
-            dq = dist[q]
-            t = q - 1
-            while t >= start[n] and j_[t] > jq:
-                j_[t + 1] = j_[t]
-                dist[t + 1] = dist[t]
-                t -= 1
-            j_[t + 1] = jq
-            dist[t + 1] = dq
-    return n_, j_, dist
-
-
-@numba.njit(cache=True)
-def offsets(owner, k):
-    """Row offsets (k + 1,) of an owner-sorted block (``np.searchsorted(owner,
-    np.arange(k + 1))``)."""
-    off = np.empty(k + 1, dtype=np.int64)
-    t = 0
-    Q = owner.shape[0]
-    for n in range(k + 1):
-        while t < Q and owner[t] < n:
-            t += 1
-        off[n] = t
-    return off
-
-
-@numba.njit(cache=True)
-def _per_agent(G, h):
-    """Per-agent rows (k, r, nu), (k, r) as a block ``(G (k r, nu), h, owner,
-    offsets)`` (all rows kept)."""
-    k, r, nu = G.shape
-    owner = np.empty(k * r, dtype=np.int64)
-    off = np.empty(k + 1, dtype=np.int64)
-    for n in range(k):
-        off[n] = n * r
-        for t in range(r):
-            owner[n * r + t] = n
-    off[k] = k * r
-    return G.reshape(k * r, nu), h.reshape(k * r), owner, off
-
-
-@numba.njit(cache=True)
-def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, kappa_s,
-               P_all, V_all, p, v, a, B, U_ref, verts_all,
-               have_verts, G_in_all, h_in_all, G_spd_all, h_spd_all, R, R_guard, share,
-               use_guard, cap, pin, u_max, alpha_c, alpha_vo, horizon, sensing, k_vo, k_u,
-               use_brake, with_guard, use_vo, sampled, stopping, vo_all, exact_on, dt, tol):
+def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, kappa_s,
+               distmax, obstacles, P_all, V_all, p, v, U_ref, h_spd_all, pin, a, B,
+               verts_all, have_verts, G_in_all, h_in_all, G_spd_all, cached, best_spd,
+               uniform, R, R_guard, share, use_guard, cap, u_max, alpha_c, alpha_vo, horizon,
+               sensing, k_vo, k_u, use_brake, with_guard, use_vo, sampled, stopping, vo_all,
+               exact_on, dt, tol):
     """Rows, shortcuts, exact solves and audit of one group's step.
 
     Args:
@@ -203,19 +76,30 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
         idx: Their scene indices (k,).
         pair_mode, radius, src, dst: Candidate pairs (:func:`candidate_pairs`;
             ``radius`` in [m], ``src``, ``dst`` the k-d tree's pairs or empty).
-        have_static, n_s, rel_s, kappa_s: The scene has boxes or capsules;
-            then the closest points of the agents' nearby ones (S,), (S, 2)
-            [m], (S,) [1/m] (:meth:`mjcbf.controllers.cbfvo.static.StaticRows.closest`),
-            merged as objects (:func:`mjcbf.qp.static_kernel.merge`).
+        static_mode: Closest points of boxes and capsules, merged as objects
+            (:func:`mjcbf.qp.static_kernel.merge`): 0 none (no such obstacle);
+            1 given as ``n_s, rel_s, kappa_s`` (S,), (S, 2) [m], (S,) [1/m]
+            (:meth:`mjcbf.controllers.cbfvo.static.StaticRows.closest`); 2
+            found here, as that method finds them, from the agents' cut-off
+            ``distmax`` (k,) [m] and ``obstacles`` (the agents' radii (k,)
+            [m], then :func:`mjcbf.shapes.closest.pack`'s five arrays).
         P_all, V_all: Every object's position [m] and velocity [m/s] (M, 2).
         p, v, a, B: The whole group's point dynamics: (k_all, 2) [m], [m/s],
             [m/s^2] and (k_all, 2, 2).
         U_ref: Reference inputs of the controlled agents (k, 2).
-        verts_all: Input polygon vertices (k_all, nv, 2) (if ``have_verts``).
-        G_in_all, h_in_all, G_spd_all, h_spd_all: The group's input-set and
-            speed rows (k_all, r, 2), (k_all, r) (:meth:`Vehicle.input_rows`).
-        R, R_guard, share, use_guard, cap, pin: Per object (M,) (pin: or
+        h_spd_all: The whole group's speed-row offsets (k_all, r2) [m/s].
+        pin, R, R_guard, share, use_guard, cap: Per object (M,) (pin: or
             empty), as :func:`mjcbf.qp.pair_kernel.group_rows` takes them.
+        verts_all: Input polygon vertices (k_all, nv, 2) (if ``have_verts``,
+            else (k_all, 0, 2)).
+        G_in_all, h_in_all, G_spd_all: The group's input-set rows (k_all, r1,
+            2), (k_all, r1) and speed-row normals (k_all, r2, 2)
+            (:meth:`Vehicle.input_rows`).
+        cached, best_spd, uniform: With ``cached``, the speed rows' largest
+            value on the controlled agents' polygons (:func:`polygon_best`,
+            (k, r2)) and whether all polygons are one, from an earlier step
+            with the same (unchanging) normals and vertices; else computed
+            here.
         u_max, alpha_c, alpha_vo, horizon, sensing, k_vo, k_u: Per controlled
             agent (k,).
         use_brake, with_guard, use_vo, sampled, stopping, vo_all: Which rows
@@ -224,18 +108,19 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
         dt: Control period [s]. tol: Row tolerance (``ROW_TOL``).
 
     Returns:
-        ``(U (k, 2), answer (k,), status (k,), closed_form, exact_solves,
-        violations, hmin, hmin_a (k,), pairs, Gc, bc, nc, sc, Gv, bv, nv, wv,
-        Gs, hs, ns, Gi, hi, ni)``: inputs so far; answers as
-        :class:`mjcbf.controllers.cbfvo.step.GroupStep` (-1: PIQP's); the
-        exact solver's status (1: certified infeasible, for the fallback;
-        -1 not run); agents answered by a shortcut; certified exact answers
-        (optimal or infeasible); agents whose inputs violate a hard row (-1
-        if some agent is left to Python: audit after it); the smallest
-        ``h_c`` (group, per agent); the number of candidate pairs (closest
-        points not included); the hard, VO (soft), kept speed and input-set
-        rows with their owners (and the hard rows' shares ``sc``, the VO
-        rows' weights ``wv``).
+        ``(U, fb, ib, closed_form, exact_solves, violations, hmin, pairs,
+        queries, Qc, Qv, Qs)``: the inputs so far (k, 2); two packed arrays
+        (:func:`unpack`) of the smallest ``h_c`` per agent (k,), the answers
+        (k,) as :class:`mjcbf.controllers.cbfvo.step.GroupStep`'s (-1:
+        PIQP's), the exact solver's status (k,) (1: certified infeasible, for
+        the fallback; -1 not run) and the hard, VO (soft) and kept speed rows
+        with their owners (the hard rows' shares, the VO rows' weights);
+        agents answered by a shortcut; certified exact answers (optimal or
+        infeasible); agents whose inputs violate a hard row (-1 if some agent
+        is left to Python: audit after it); the group's smallest ``h_c``; the
+        number of candidate pairs (closest points not included); the
+        closest-point queries past the bounding-disc test; the numbers of
+        hard, VO and speed rows.
     """
     k = rows.shape[0]
     # Every agent controlled: rows is 0..k-1, and these are only read.
@@ -246,28 +131,29 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
     a_i = a if full else _take2(a, rows)
     B_i = B if full else _take3(B, rows)
     verts = verts_all if full else _take3(verts_all, rows)
-    uniform = have_verts
-    if have_verts and k != 1:
-        for n in range(1, k):
-            for t in range(verts.shape[1]):
-                for c in range(verts.shape[2]):
-                    if not verts[n, t, c] == verts[0, t, c]:
-                        uniform = False
+    G_spd = G_spd_all if full else _take3(G_spd_all, rows)
+    if not cached:
+        uniform, best_spd = polygon_consts(verts, have_verts, G_spd)
     kappa = np.empty(0)
     n_pairs = n_.shape[0]     # (the controller counts candidate pairs, not closest points)
     P_o, V_o, R_o, Rg_o, share_o, cap_o = P_all, V_all, R, R_guard, share, cap
-    if have_static:
+    queries = 0
+    if static_mode == 2:
+        r_s, kind, centre, rot, ext, bound = obstacles
+        n_q, _, rel_q, _, kappa_q, queries = closest_points(p_i, r_s, distmax, kind, centre,
+                                                            rot, ext, bound)
+        n_s, rel_s, kappa_s = n_q.copy(), rel_q.copy(), kappa_q.copy()
+    if static_mode > 0:
         n_, j_, kappa, dist, P_o, V_o, R_o, Rg_o, share_o, cap_o = merge(
             n_, j_, dist, n_s, rel_s, kappa_s, p_i, P_all, V_all, R, R_guard, share, cap)
     hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a = group_rows(
         n_, j_, kappa, idx, P_o, V_o, p_i, v_i, a_i, B_i, U_ref, R_o, Rg_o, share_o,
         use_guard, u_max, alpha_c, alpha_vo, horizon, sensing, k_vo, dist, verts, uniform,
         use_brake, with_guard, use_vo, dt, tol, sampled, cap_o, vo_all, stopping, pin)
-    # Speed rows that some vertex can violate; every input-set row.
-    G_spd = G_spd_all if full else _take3(G_spd_all, rows)
+    # Speed rows that some vertex can violate (rows.polygon_keep); every input-set row.
     h_spd = h_spd_all if full else _take2(h_spd_all, rows)
     if have_verts:
-        keep = polygon_keep(G_spd, h_spd, verts, tol)
+        keep = keep_rows(best_spd, h_spd, tol)
     else:
         keep = np.ones(h_spd.shape, dtype=np.bool_)
     Gs, hs, ns, off_s = _compact(G_spd, h_spd, keep)
@@ -326,19 +212,82 @@ def group_step(rows, idx, pair_mode, radius, src, dst, have_static, n_s, rel_s, 
         for n in range(k):
             if viol[n] > tol * (1.0 + hmax[n]):
                 viols += 1
-    return (U, answer, status, closed, n_exact, viols, hmin, hmin_a, n_pairs, Gc, bc, nc,
-            sc, Gv, bv, nv, wv, Gs, hs, ns, Gi, hi, ni)
+    fb, ib = _pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(), hs,
+                    Gi.ravel(), hi), (answer, status, nc, nv, ns, ni))
+    return (U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, bc.shape[0],
+            bv.shape[0], hs.shape[0], hi.shape[0])
 
 
-_DEPENDS = ("exact", "pair_kernel", "rows", "shortcuts", "static_kernel", "step_kernel")
-"""Modules whose kernels :func:`group_step` compiles in (with theirs)."""
+@numba.njit(cache=True)
+def polygon_consts(verts, have_verts, G_spd):
+    """Whether every agent has the first one's input polygon (vertices (k,
+    nv, 2)), and the speed rows' (normals (k, r2, 2)) largest value on it,
+    :func:`mjcbf.qp.rows.polygon_best` (k, r2): what :func:`group_step` takes
+    as ``uniform``, ``best_spd``."""
+    k = verts.shape[0]
+    uniform = have_verts
+    if have_verts and k != 1:
+        for n in range(1, k):
+            for t in range(verts.shape[1]):
+                for c in range(verts.shape[2]):
+                    if not verts[n, t, c] == verts[0, t, c]:
+                        uniform = False
+    return uniform, polygon_best(G_spd, verts)
+
+
+@numba.njit(cache=True)
+def _pack(floats, ints):
+    """The arrays of ``floats`` and of ``ints`` (tuples of 1-D arrays) each
+    concatenated into one: a returned array costs ~0.35 us to box, so
+    :func:`group_step` returns two (:func:`unpack` has the layout)."""
+    n = 0
+    for x in floats:
+        n += x.shape[0]
+    fb = np.empty(n)
+    t = 0
+    for x in floats:
+        fb[t:t + x.shape[0]] = x
+        t += x.shape[0]
+    n = 0
+    for x in ints:
+        n += x.shape[0]
+    ib = np.empty(n, dtype=np.int64)
+    t = 0
+    for x in ints:
+        ib[t:t + x.shape[0]] = x
+        t += x.shape[0]
+    return fb, ib
+
+
+def unpack(fb: np.ndarray, ib: np.ndarray, k: int, Qc: int, Qv: int, Qs: int, Qi: int,
+           block: int) -> tuple[np.ndarray, ...]:
+    """Views of :func:`group_step`'s packed results ``fb``, ``ib`` for ``k``
+    agents and ``Qc``, ``Qv``, ``Qs``, ``Qi`` hard, VO, speed and input-set
+    rows: ``block`` 0 ``(hmin_a, answer, status)``; 1, 2, 3, 4 the hard, VO,
+    speed, input-set rows ``(G, h, owner, w)`` (``w``: the hard rows'
+    shares, the VO rows' weights; empty for the others)."""
+    if block == 0:
+        return fb[:k], ib[:k], ib[k:2 * k]
+    f, i = k, 2 * k
+    for Q, w in ((Qc, 1), (Qv, 1), (Qs, 0), (Qi, 0))[:block - 1]:
+        f, i = f + (3 + w) * Q, i + Q
+    Q, w = (Qc, Qv, Qs, Qi)[block - 1], block < 3
+    return (fb[f:f + 2 * Q].reshape(Q, 2), fb[f + 2 * Q:f + 3 * Q], ib[i:i + Q],
+            fb[f + 3 * Q:f + 4 * Q] if w else np.zeros(0))
+
+
+_DEPENDS = ("candidates", "exact", "pair_kernel", "rows", "shortcuts", "static_kernel",
+            "step_kernel", "../shapes/closest")
+"""Modules whose kernels :func:`group_step` compiles in (with theirs), relative
+to this package."""
 
 
 def _refresh_cache() -> None:
-    """Drop :func:`group_step`'s numba cache when a module it compiles in has
-    changed: numba keys a cached function on its own file only, so an edit of
-    e.g. ``pair_kernel.py`` would otherwise leave the fused step running the
-    old rows. The stamp (a hash of those sources) is kept beside the cache."""
+    """Drop the numba cache of :func:`group_step` and :func:`polygon_consts` when
+    a module they compile in has changed: numba keys a cached function on its
+    own file only, so an edit of e.g. ``pair_kernel.py`` would otherwise leave
+    the fused step running the old rows. The stamp (a hash of those sources)
+    is kept beside the cache."""
     cache = getattr(group_step, "_cache", None)
     where = getattr(cache, "cache_path", None)
     if where is None:
@@ -354,6 +303,7 @@ def _refresh_cache() -> None:
     except OSError:
         pass
     cache.flush()
+    polygon_consts._cache.flush()
     try:
         path.write_text(stamp)
     except OSError:
@@ -381,12 +331,14 @@ def warm_up() -> None:
     n_ = np.array([0, 0, 1, 1], dtype=i)
     j_ = np.array([1, 2, 0, 2], dtype=i)
     S = np.zeros(1, dtype=i)
-    for mode, exact_on, static in ((EVERY, True, False), (DENSE, False, True),
-                                   (EDGES, True, True)):
+    obstacles = (k2.copy(), np.ones(1, dtype=i), np.ones((1, 2)), np.eye(2)[None].copy(),
+                 np.ones((1, 2)), np.ones(1))
+    uniform, best = polygon_consts(verts, True, G)
+    for mode, exact_on, static in ((EVERY, True, 0), (DENSE, False, 1), (EDGES, True, 2)):
         group_step(rows, rows.copy(), mode, 5.0, n_, j_, static, S, np.ones((1, 2)),
-                   np.ones(1), P, V, P[:2].copy(),
-                   V[:2].copy(), np.zeros((2, 2)), B, np.array([[1.0, 0.0], [-1.0, 0.0]]),
-                   verts, True, verts.copy(), h.copy(), G, h.copy(), k3, k3.copy(), k3 * 2.0,
-                   np.ones(3, dtype=np.bool_), k3.copy(), np.zeros(0), k2, k2 * 10.0, k2.copy(),
-                   k2 * np.inf, k2 * np.inf, k2.copy(), k2.copy(), True, False, True, True,
-                   False, False, exact_on, 0.05, 1e-6)
+                   np.ones(1), k2.copy(), obstacles, P, V, P[:2].copy(), V[:2].copy(),
+                   np.array([[1.0, 0.0], [-1.0, 0.0]]), h.copy(), np.zeros(0),
+                   np.zeros((2, 2)), B, verts, True, verts.copy(), h.copy(), G, static == 1,
+                   best, uniform, k3, k3.copy(), k3 * 2.0, np.ones(3, dtype=np.bool_),
+                   k3.copy(), k2, k2 * 10.0, k2.copy(), k2 * np.inf, k2 * np.inf, k2.copy(),
+                   k2.copy(), True, False, True, True, False, False, exact_on, 0.05, 1e-6)

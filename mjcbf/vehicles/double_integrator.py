@@ -28,10 +28,12 @@ MASS = 1.0
 def _pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
     """:meth:`DoubleIntegrator.reference` for all agents in one compiled loop
     (same expressions and order as the numpy form it replaced); returns
-    ``(u, err)``, (k, 2) each."""
+    ``u`` and ``err`` in one array (2, k, 2) (one returned array costs
+    ~0.35 us to box; its two halves are C-contiguous views)."""
     k = X.shape[0]
-    u = np.empty((k, 2))
-    err = np.empty((k, 2))
+    out = np.empty((2, k, 2))
+    u = out[0]
+    err = out[1]
     for n in range(k):
         e0 = goals[n, 0] - X[n, 0]
         e1 = goals[n, 1] - X[n, 1]
@@ -46,7 +48,7 @@ def _pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
                         u_max[n])
         u[n, 1] = _clip(p_gain[n] * (v_pref[n] * d1 - X[n, 3]) + d_gain[n] * (e1 - q1) / dt,
                         u_max[n])
-    return u, err
+    return out
 
 
 @numba.njit(cache=True, inline="always")
@@ -64,6 +66,24 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a)
     a.flags.writeable = False
     return a
+
+
+def pair_slice(first: np.ndarray, second: np.ndarray) -> slice | None:
+    """The slice ``[first[0], first[0] + 2 k)`` when addresses ``first`` and
+    ``second`` (k,) interleave as ``f0, s0, f1, s1, ...`` (``second = first +
+    1``, agents one after another: the layout of agents built from one MJCF
+    file), else ``None``. Such a (2 k,) slice of ``qpos``, ``qvel`` or
+    ``ctrl`` is the (k, 2) array of both entries, read or written without
+    fancy indexing."""
+    first = np.asarray(first, dtype=np.int64)
+    second = np.asarray(second, dtype=np.int64)
+    k = first.shape[0]
+    if k == 0 or first[0] < 0 or second.shape != first.shape:
+        return None
+    expect = first[0] + 2 * np.arange(k)
+    if not (np.array_equal(first, expect) and np.array_equal(second, expect + 1)):
+        return None
+    return slice(int(first[0]), int(first[0]) + 2 * k)
 
 
 class DoubleIntegrator(Vehicle):
@@ -108,6 +128,14 @@ class DoubleIntegrator(Vehicle):
         self._h_in = _frozen(self.u_max[:, None] * unit_b[None, :])
         self._verts = _frozen(self.u_max[:, None, None] * self._vertices[None, :, :])
         self._G_spd: dict[float, np.ndarray] = {}  # per time step
+        # v_max cos(pi/r) per row (k, r): the state-independent part of h_spd.
+        self._h_spd0 = _frozen(self.v_max[:, None] * unit_b[None, :])
+        # (2 k,) slices of qpos, qvel, ctrl where the addresses allow (read_state
+        # and write_ctrl then copy one slice instead of four fancy indexings).
+        self._qpos_xy = pair_slice(self.qx, self.qy)
+        self._qvel_xy = pair_slice(self.dx, self.dy)
+        self._ctrl_xy = pair_slice(self.ax, self.ay)
+        self._every = np.arange(k, dtype=np.int64).tobytes()
         # Compile (or load) the PD kernel now, not inside the first timed step.
         z = np.zeros((1, 2))
         _pd_law(np.zeros((1, 4)), z, z, np.ones(1), np.ones(1), np.ones(1), np.ones(1), 1.0)
@@ -137,6 +165,11 @@ class DoubleIntegrator(Vehicle):
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
         X = np.empty((self.k, 4))
+        qs, vs = self._qpos_xy, self._qvel_xy
+        if qs is not None and vs is not None:
+            X[:, 0:2] = data.qpos[qs].reshape(-1, 2)
+            X[:, 2:4] = data.qvel[vs].reshape(-1, 2)
+            return X
         X[:, 0] = data.qpos[self.qx]
         X[:, 1] = data.qpos[self.qy]
         X[:, 2] = data.qvel[self.dx]
@@ -163,7 +196,7 @@ class DoubleIntegrator(Vehicle):
             G_spd = self._G_spd[dt] = _frozen(np.broadcast_to(self._normals * dt,
                                                               self._G_in.shape))
         # Speed limit on the next-step velocity: n . (v + u dt) <= v_max cos(pi/r).
-        h_spd = self.v_max[:, None] * self._unit_b[None, :] - X[:, 2:4] @ self._normals.T
+        h_spd = self._h_spd0 - X[:, 2:4] @ self._normals.T
         return InputRows(self._G_in, self._h_in, G_spd, h_spd)
 
     def input_vertices(self, X: np.ndarray) -> np.ndarray:
@@ -181,9 +214,10 @@ class DoubleIntegrator(Vehicle):
         prev = self._prev_err
         if prev is None or prev.shape != goals.shape:
             prev = goals - X[:, 0:2]  # the first error: no derivative kick
-        u, self._prev_err = _pd_law(X, goals, prev, self.p_gain, self.d_gain,
-                                    self.v_pref, self.u_max, float(dt))
-        return u
+        out = _pd_law(X, goals, prev, self.p_gain, self.d_gain, self.v_pref, self.u_max,
+                      float(dt))
+        self._prev_err = out[1]
+        return out[0]
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         v = X[:, 2:4]
@@ -194,5 +228,10 @@ class DoubleIntegrator(Vehicle):
 
     def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
         """``ctrl`` is the acceleration ``U`` (k', 2) in [m/s^2] (gear = mass)."""
+        cs = self._ctrl_xy
+        if cs is not None and isinstance(rows, np.ndarray) and rows.tobytes() == self._every:
+            # rows = 0..k-1 (int64): one slice, in the order of U's entries.
+            data.ctrl[cs] = np.reshape(U, -1)
+            return
         data.ctrl[self.ax[rows]] = U[:, 0]
         data.ctrl[self.ay[rows]] = U[:, 1]

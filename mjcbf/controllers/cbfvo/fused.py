@@ -9,6 +9,13 @@ floating-point operations in the same order, so the same inputs, answers and
 statistics. Only the agents that need PIQP or the fallback go through the
 controller's Python path, with the same row blocks.
 
+The Python around the call is kept to a few microseconds a step (issue 17):
+constants of a group are built once (:class:`Plan`, and :meth:`Args.consts`
+while the vehicle returns the same frozen arrays), the closest points of
+boxes and capsules are found inside the compiled call, and the row blocks of
+:attr:`~.controller.CbfVoController.last` are views of the packed results,
+made when first read (:class:`mjcbf.qp.rows.LazyRowBlock`).
+
 A group is fused (:func:`eligible`) when its vehicle has two inputs in a
 planar world and the VO rows are soft (every braking row kind, passive
 agents, disc obstacles, boxes and capsules, pins are fine).
@@ -23,13 +30,20 @@ from typing import NamedTuple
 import numpy as np
 
 from ...qp import step_kernel
-from ...qp.rows import RowBlock
+from ...qp.rows import LazyRowBlock
+from ...qp.step_kernel import unpack
+from ...state import index_span
 from . import neighbours as nb_mod
+from . import static as static_mod
 from .step import GroupInputs, GroupStep
 
 _EMPTY = np.empty(0)
 _EMPTY_I = np.empty(0, dtype=np.int64)
 _EMPTY2 = np.empty((0, 2))
+_NO_OBSTACLES = (_EMPTY, _EMPTY_I, _EMPTY2, np.empty((0, 2, 2)), _EMPTY2, _EMPTY)
+"""Stands in for the query's radii and packed obstacles where it is not run."""
+_NO_POINTS = (_EMPTY_I, _EMPTY2, _EMPTY)
+_EMPTY22 = np.empty((0, 0))
 
 
 class Plan(NamedTuple):
@@ -39,6 +53,8 @@ class Plan(NamedTuple):
     idx: np.ndarray
     gidx: np.ndarray
     every_pair: bool            # the query radius is always infinite
+    full: bool                  # every agent of the group is controlled (rows = 0..k-1)
+    goal_at: slice | np.ndarray  # the group's rows of the goals (a slice where they are a run)
     no_verts: np.ndarray        # (k_all, 0, 2): stands in for missing vertices
     inf: np.ndarray             # (k,) inf: static_h (no boxes or capsules)
     u_max: np.ndarray
@@ -52,6 +68,8 @@ class Plan(NamedTuple):
     with_guard: bool
     sampled: bool
     stopping: bool
+    tail: tuple                 # group_step's last arguments (per object, per agent, flags)
+    query: tuple | None         # the compiled step finds the closest points (_query)
 
 
 def eligible(ctrl, veh) -> bool:
@@ -77,32 +95,59 @@ def plans(ctrl) -> list[Plan | None]:
         idx = g.index[rows]
         C = np.ascontiguousarray
         sampled = ctrl.modes[gi] == "sampled"
+        per_agent = [C(a[idx], dtype=float) for a in (ctrl.u_max, ctrl.alpha_c, ctrl.alpha_vo,
+                                                      ctrl.horizon, ctrl.sensing, ctrl.k_vo,
+                                                      ctrl.k_u)]
+        # (use_vo, with_guard, sampled, stopping)
+        flags = (cfg.use_vo and bool(ctrl.k_vo[idx].max() > 0 or cfg.vo_hard),
+                 bool(ctrl.use_guard[idx].any()) and not sampled, sampled,
+                 ctrl.modes[gi] == "stopping")
+        tail = (ctrl.R, ctrl.R_guard, ctrl.guard_share, ctrl.use_guard, ctrl.cap, *per_agent,
+                cfg.use_brake, flags[1], flags[0], *flags[2:], cfg.vo_all_pairs, ctrl.exact,
+                ctrl.dt, ctrl.ROW_TOL)
         out.append(Plan(
             C(rows, dtype=np.int64), C(idx, dtype=np.int64), g.index, always_infinite(ctrl, idx),
-            np.empty((len(g.index), 0, 2)), np.full(len(idx), np.inf),
-            *(C(a[idx], dtype=float) for a in (ctrl.u_max, ctrl.alpha_c, ctrl.alpha_vo,
-                                                ctrl.horizon, ctrl.sensing, ctrl.k_vo,
-                                                ctrl.k_u)),
-            cfg.use_vo and bool(ctrl.k_vo[idx].max() > 0 or cfg.vo_hard),
-            bool(ctrl.use_guard[idx].any()) and not sampled, sampled,
-            ctrl.modes[gi] == "stopping"))
+            len(rows) == len(g.index), index_span(g.index), np.empty((len(g.index), 0, 2)),
+            np.full(len(idx), np.inf), *per_agent, *flags, tail, _query(ctrl, idx)))
     return out
+
+
+def _query(ctrl, idx: np.ndarray) -> tuple | None:
+    """The closest-point query of boxes and capsules as the compiled step runs
+    it, or ``None`` (no such obstacle, a plug-in shape: MuJoCo's query, or
+    pins: they need the points first): what :meth:`.static.StaticRows.closest`
+    passes to its two kernels, ``(the cut-off's arrays after idx, v; the
+    agents' radii (k,), then the packed obstacles)``. (A fused group is never
+    a bicycle group, the one case where ``StaticRows._distmax`` does more.)"""
+    st = ctrl.static
+    if not st.active or st._packed is None or (ctrl.pinning and ctrl.config.use_brake):
+        return None
+    cut = (st._sampled, st._cap, st._u_max, st._r, st._infl, st._alpha_c, st._sensing, st.dt)
+    return cut, (np.ascontiguousarray(st._r[idx], dtype=float), *st._packed)
 
 
 def prepare(ctrl, gi: int, veh, X_all: np.ndarray, plan: Plan) -> GroupInputs:
     """What the unfused ``_prepare`` computes that the fused step needs: the
     reference inputs, and with boxes or capsules the closest points and the
     pins' ``static_h`` (in the same order of calls)."""
-    U_ref = ctrl.reference(gi, X_all, ctrl.goal[plan.gidx], ctrl.dt)[plan.rows]
+    # (A slice of the goals is a view: reference laws and filters only read them.)
+    U_ref = ctrl.reference(gi, X_all, ctrl.goal[plan.goal_at], ctrl.dt)
+    if not plan.full:
+        U_ref = U_ref[plan.rows]
     if not ctrl.static.active:
         return GroupInputs(plan.idx, None, None, None, None, None, U_ref, None, plan.inf)
     idx = plan.idx
-    p, v, _, _ = veh.point_dynamics(X_all)
-    p_i, v_i = p[plan.rows], v[plan.rows]
+    p, v, a, B = veh.point_dynamics(X_all)
+    if plan.full:   # (contiguous copies; group_step takes these dynamics as they are)
+        p_i, v_i = ctrl._args(p), ctrl._args(v)
+    else:
+        p_i, v_i, a, B = p[plan.rows], v[plan.rows], None, None
+    if plan.query is not None:   # (group_step's kernel finds the closest points)
+        return GroupInputs(idx, p_i, v_i, a, B, None, U_ref, None, plan.inf)
     static = ctrl.static.closest(idx, p_i, v_i)
     static_h = ctrl.static.barrier_min(static, idx, v_i) if ctrl.pinning \
         and ctrl.config.use_brake else plan.inf
-    return GroupInputs(idx, p_i, v_i, None, None, None, U_ref, static, static_h)
+    return GroupInputs(idx, p_i, v_i, a, B, None, U_ref, static, static_h)
 
 
 class Args:
@@ -110,17 +155,21 @@ class Args:
 
     Read-only arrays that own their data (vehicles' frozen constants) cannot
     change, so their writable copy is kept and reused while the vehicle
-    returns the same object.
+    returns the same object; so are the step's constants built from them
+    (:meth:`consts`).
     """
 
     def __init__(self):
         self._copies: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._consts: dict[int, tuple[tuple, tuple]] = {}
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         fl = x.flags
-        if fl.writeable and fl.c_contiguous and x.dtype == np.float64:
-            return x
-        if not fl.writeable and fl.owndata:
+        if fl.writeable:
+            if fl.c_contiguous and x.dtype == np.float64:
+                return x
+            return np.ascontiguousarray(x, dtype=np.float64)   # (a copy: writable)
+        if fl.owndata:
             hit = self._copies.get(id(x))
             if hit is not None and hit[0] is x:
                 return hit[1]
@@ -130,6 +179,31 @@ class Args:
             self._copies[id(x)] = (x, y)
             return y
         return np.array(x, dtype=np.float64, order="C")
+
+    def consts(self, gi: int, plan: Plan, a, B, verts, G_in, h_in, G_spd) -> tuple:
+        """:func:`mjcbf.qp.step_kernel.group_step`'s arguments from ``a`` to
+        ``uniform`` for group ``gi``: the vehicle's arrays converted, and while
+        it returns the same frozen ``a``, ``B``, ``verts``, ``G_in``, ``h_in``,
+        ``G_spd`` (the double integrator's are state-independent) the same
+        tuple, with the speed rows' :func:`~mjcbf.qp.step_kernel.polygon_consts`
+        computed once; else a new tuple every step (the kernel computes those)."""
+        hit = self._consts.get(gi)
+        if hit is not None:
+            key = hit[0]
+            if key[0] is a and key[1] is B and key[2] is verts and key[3] is G_in \
+                    and key[4] is h_in and key[5] is G_spd:
+                return hit[1]
+        have = verts is not None
+        out = (self(a), self(B), self(verts) if have else plan.no_verts, have, self(G_in),
+               self(h_in), self(G_spd))
+        key = (a, B, verts, G_in, h_in, G_spd)
+        if not all(x is None or _frozen(x) for x in key):
+            return out + (False, _EMPTY22, False)
+        rows = plan.rows
+        uniform, best = step_kernel.polygon_consts(
+            np.ascontiguousarray(out[2][rows]), have, np.ascontiguousarray(out[6][rows]))
+        self._consts[gi] = (key, out + (True, best, uniform))
+        return self._consts[gi][1]
 
 
 def _frozen(x) -> bool:
@@ -156,7 +230,7 @@ def _accel(ctrl, gi, a, B, verts, rows) -> float | None:
 def _static_args(static) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest points ``(n, rel, kappa)`` for the kernel (empty without)."""
     if static is None:
-        return _EMPTY_I, _EMPTY2, _EMPTY
+        return _NO_POINTS
     c_ = np.ascontiguousarray
     return (c_(static.n, dtype=np.int64), c_(static.p, dtype=float),
             c_(static.kappa, dtype=float))
@@ -170,9 +244,14 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     rows, idx = plan.rows, plan.idx
     k = len(idx)
     U_ref = np.ascontiguousarray(pr.U_ref, dtype=float)
-    p, v, a, B = veh.point_dynamics(X_all)
+    if pr.a is None:
+        p, v, a, B = veh.point_dynamics(X_all)
+        p, v = arg(p), arg(v)
+    else:   # (prepare's, of the whole group: every agent is controlled)
+        p, v, a, B = pr.p_i, pr.v_i, pr.a, pr.B
     verts = veh.input_vertices(X_all)
     G_in, h_in, G_spd, h_spd = veh.input_rows(X_all, ctrl.dt)
+    consts = arg.consts(gi, plan, a, B, verts, G_in, h_in, G_spd)
     mode, radius, src, dst = step_kernel.EVERY, math.inf, _EMPTY_I, _EMPTY_I
     if not plan.every_pair:
         nb = ctrl.neighbours
@@ -187,27 +266,30 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         else:
             mode = step_kernel.EDGES
             src, dst = nb.tree_edges(allP, radius)
-    cfg = ctrl.config
     static = pr.static
-    (U, answer, status, closed, n_exact, viols, hmin, hmin_a, n_pairs, Gc, bc, nc, sc, Gv, bv,
-     nv, wv, Gs, hs, ns, Gi, hi, ni) = step_kernel.group_step(
-        rows, idx, mode, radius, src, dst, static is not None, *_static_args(static), allP,
-        allV, arg(p), arg(v), arg(a), arg(B),
-        U_ref, plan.no_verts if verts is None else arg(verts), verts is not None, arg(G_in),
-        arg(h_in), arg(G_spd), arg(h_spd), ctrl.R, ctrl.R_guard, ctrl.guard_share,
-        ctrl.use_guard, ctrl.cap, pin, plan.u_max, plan.alpha_c, plan.alpha_vo, plan.horizon,
-        plan.sensing, plan.k_vo, plan.k_u, cfg.use_brake, plan.with_guard, plan.use_vo,
-        plan.sampled, plan.stopping, cfg.vo_all_pairs, ctrl.exact, ctrl.dt, ctrl.ROW_TOL)
+    if plan.query is not None:   # (in the kernel, as StaticRows.closest would)
+        smode, obstacles = 2, plan.query[1]
+        distmax = static_mod._distmax(idx, pr.v_i, *plan.query[0])
+    else:
+        smode, distmax, obstacles = (0 if static is None else 1), _EMPTY, _NO_OBSTACLES
+    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = step_kernel.group_step(
+        rows, idx, mode, radius, src, dst, smode,
+        *(_NO_POINTS if static is None else _static_args(static)), distmax, obstacles,
+        allP, allV, p, v, U_ref, arg(h_spd), pin, *consts, *plan.tail)
+    if queries:
+        ctrl.static.queries += queries
     ctrl.pairs_considered += n_pairs
-    ctrl._hmin_a = hmin_a
-    hard = RowBlock(Gc, bc, nc, k, sc)
-    soft = RowBlock(Gv, bv, nv, k, wv)
-    speed = RowBlock(Gs, hs, ns, k)
-    inputs = RowBlock(Gi, hi, ni, k)
+    ctrl._hmin_a, answer = fb[:k], ib[:k]     # (unpack's block 0, without the status)
+    # (The row blocks' arrays are views of fb, ib, made when first read.)
+    hard = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 1)
+    soft = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 2)
+    speed = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 3)
+    inputs = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 4)
     st.exact_solves += n_exact
     if viols < 0:
         # Agents left to Python, in the unfused order: the certified
         # infeasible ones' fallback, then PIQP for the rest.
+        status = ib[k:2 * k]
         for n in np.nonzero(status == 1)[0].tolist():
             U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                          speed, inputs)
