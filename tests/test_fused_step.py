@@ -39,7 +39,8 @@ def _crowd(n, box, solver, sensing, seed=0, passive=False):
 
 
 def _block(b):
-    return (b.G.tolist(), b.h.tolist(), b.owner.tolist(), b.w.tolist(), b.k, b._offsets())
+    return (b.G.tolist(), b.h.tolist(), b.owner.tolist(), b.w.tolist(), b.k, b._offsets(),
+            b.obj.tolist())
 
 
 def _run(scene, fused, steps, vmax=None, monkeypatch=None):

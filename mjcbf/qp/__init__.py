@@ -42,7 +42,7 @@ def kernels_cached() -> bool:
 
     here = Path(__file__).resolve().parent
     stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact",
-                                 "exact3", "kkt3", "static_kernel", "step_kernel")]
+                                 "exact3", "kkt3", "static_kernel", "candidates", "step_kernel")]
     stems.append((here.parent / "vehicles", "double_integrator"))
     stems.append((here.parent / "shapes", "closest"))
     root = os.environ.get("NUMBA_CACHE_DIR")
