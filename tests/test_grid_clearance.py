@@ -1,6 +1,6 @@
 """The k-d tree clearance of large crowds (ContactMonitor._grid_clearance)
 against brute force: exact whenever the smallest gap is below 1 m, and for
-equal radii always."""
+equal radii always; given the run's minimum so far, the same running minimum."""
 
 import types
 
@@ -34,6 +34,10 @@ def test_grid_clearance_is_the_smallest_gap_of_any_pair():
             assert got == want, (t, got, want)
         else:
             assert got >= want
+        for below in (want - 0.05, want, want + 1e-12, want + 0.2, 0.9, 5.0):
+            part = ContactMonitor._grid_clearance(types.SimpleNamespace(_sphere_r=r), pos, below)
+            if want < 1.0:
+                assert min(below, part) == min(below, want), (t, below, part, want)
         seen_small += want < 0.25
         seen_mid += 0.25 <= want < 1.0
     assert seen_small and seen_mid  # both stages of the search were exercised

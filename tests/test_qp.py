@@ -127,7 +127,7 @@ def test_controller_steps_compile_nothing():
 
     kernels = [pair_kernel.group_rows, rows.violation, rows.polygon_keep,
                shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator._pd_law,
-               static_kernel.merge, closest.closest_points, static._distmax,
+               static_kernel.merge, closest.closest_points, static.cutoff,
                step_kernel.group_step]
     qp.warm_up()
     static.warm_up()                            # (the controller's, when boxes are near)

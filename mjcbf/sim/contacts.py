@@ -172,7 +172,8 @@ class ContactMonitor:
                     np.fill_diagonal(gap, np.inf)
                     rep.min_clearance = min(rep.min_clearance, float(gap.min()))
                 else:
-                    rep.min_clearance = min(rep.min_clearance, self._grid_clearance(pos))
+                    rep.min_clearance = min(rep.min_clearance,
+                                            self._grid_clearance(pos, rep.min_clearance))
             for k, g in enumerate(self.obstacle_geoms):
                 if self._obs_sphere[k]:
                     d = np.linalg.norm(pos - data.geom_xpos[g, :self.dim], axis=1)
@@ -200,26 +201,38 @@ class ContactMonitor:
                                                     distmax, self._fromto))
         return best
 
-    def _grid_clearance(self, pos: np.ndarray) -> float:
-        """Pairwise min gap for large N with a k-d tree.
+    def _grid_clearance(self, pos: np.ndarray, below: float = float("inf")) -> float:
+        """Pairwise min gap for large N with a k-d tree, as far as it is below
+        ``below`` (the run's minimum so far): ``min(below, result)`` is
+        ``min(below, the exact minimum gap)`` whenever that is below 1 m.
 
         Exact whenever the minimum gap is below 1 m (all pairs closer than
         ``2 r_max + 1`` are checked); above that, the nearest-centre pairs give
-        it (exact for equal radii). The pairs closer than ``2 r_max + 0.25``
-        are tried first: in a crowd the gap is that small, and they are about
-        a thousandth of the others (the same pair, so the same value).
+        it (exact for equal radii). With ``below`` < 1 m only the pairs that
+        could beat it are checked (centres closer than ``2 r_max + below``): a
+        crowd's minimum changes little from step to step, so these are few,
+        and the one that wins is the same pair with the same value. Returns
+        ``inf`` when no pair beats ``below``.
         """
         from scipy.spatial import cKDTree
 
         r = self._sphere_r
         # (The tree's layout changes how fast it is built, not what it finds.)
         tree = cKDTree(pos, balanced_tree=False, compact_nodes=False)
-        for extra in (0.25, 1.0):
-            pairs = tree.query_pairs(2.0 * float(r.max()) + extra, output_type="ndarray")
-            if len(pairs):
-                d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
-                best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
-                if best < extra:
-                    return best
+        reach = 2.0 * float(r.max())
+        if below < 1.0 and reach + below > 0.0:
+            # (+1e-9: a pair on the boundary is kept whatever the tree's rounding.)
+            pairs = tree.query_pairs(reach + below + 1e-9, output_type="ndarray")
+            if not len(pairs):
+                return float("inf")
+            d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+            best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
+            return best if best < below else float("inf")
+        pairs = tree.query_pairs(reach + 1.0, output_type="ndarray")
+        if len(pairs):
+            d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+            best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
+            if best < 1.0:
+                return best
         d, j = tree.query(pos, k=2)
         return float(np.min(d[:, 1] - r - r[j[:, 1]]))

@@ -114,16 +114,13 @@ def plans(ctrl) -> list[Plan | None]:
 
 def _query(ctrl, idx: np.ndarray) -> tuple | None:
     """The closest-point query of boxes and capsules as the compiled step runs
-    it, or ``None`` (no such obstacle, a plug-in shape: MuJoCo's query, or
-    pins: they need the points first): what :meth:`.static.StaticRows.closest`
-    passes to its two kernels, ``(the cut-off's arrays after idx, v; the
-    agents' radii (k,), then the packed obstacles)``. (A fused group is never
-    a bicycle group, the one case where ``StaticRows._distmax`` does more.)"""
-    st = ctrl.static
-    if not st.active or st._packed is None or (ctrl.pinning and ctrl.config.use_brake):
+    it (:meth:`.static.StaticRows.compiled_query`), or ``None`` (no such
+    obstacle, a plug-in shape, or pins: they need the points first). (A fused
+    group is never a bicycle group, the one case where the cut-off of
+    ``StaticRows`` does more.)"""
+    if ctrl.pinning and ctrl.config.use_brake:
         return None
-    cut = (st._sampled, st._cap, st._u_max, st._r, st._infl, st._alpha_c, st._sensing, st.dt)
-    return cut, (np.ascontiguousarray(st._r[idx], dtype=float), *st._packed)
+    return ctrl.static.compiled_query(idx)
 
 
 def prepare(ctrl, gi: int, veh, X_all: np.ndarray, plan: Plan) -> GroupInputs:
@@ -269,7 +266,7 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     static = pr.static
     if plan.query is not None:   # (in the kernel, as StaticRows.closest would)
         smode, obstacles = 2, plan.query[1]
-        distmax = static_mod._distmax(idx, pr.v_i, *plan.query[0])
+        distmax = static_mod.cutoff(idx, pr.v_i, *plan.query[0])
     else:
         smode, distmax, obstacles = (0 if static is None else 1), _EMPTY, _NO_OBSTACLES
     U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = step_kernel.group_step(

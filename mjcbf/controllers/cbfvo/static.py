@@ -251,7 +251,7 @@ class StaticRows:
         bicycle agent at least ``infl + sigma(x) + W / gamma + 0.1`` (``x =
         |v_i|``, ``W`` of :func:`mjcbf.barriers.bicycle.bicycle_brake_radius`
         for an object at rest), never capped by the sensing radius."""
-        out = _distmax(idx, v_i, self._sampled, self._cap, self._u_max, self._r,
+        out = cutoff(idx, v_i, self._sampled, self._cap, self._u_max, self._r,
                        self._infl, self._alpha_c, self._sensing, self.dt)
         bike = self._bicycle[idx]
         if bike.any():
@@ -262,6 +262,20 @@ class StaticRows:
             gamma = np.minimum(1.0, self._alpha_c[idx] * dt)
             out = np.where(bike, np.maximum(out, self._infl[idx] + sg + W / gamma + 0.1), out)
         return out
+
+    def compiled_query(self, idx: np.ndarray) -> tuple | None:
+        """What a compiled caller needs to run :meth:`closest` itself for the
+        agents ``idx`` (k,) (:mod:`.fused`): ``(cut, obstacles)``, with
+        ``cutoff(idx, v_i, *cut)`` the cut-off (:meth:`_distmax` without the
+        bicycle's term) and ``obstacles`` the agents' radii (k,) followed by
+        the packed shapes, as :func:`mjcbf.shapes.closest.closest_points`
+        takes them; ``None`` without such obstacles or for a plug-in shape
+        (MuJoCo's query)."""
+        if not self.active or self._packed is None:
+            return None
+        cut = (self._sampled, self._cap, self._u_max, self._r, self._infl, self._alpha_c,
+               self._sensing, self.dt)
+        return cut, (np.ascontiguousarray(self._r[idx], dtype=float), *self._packed)
 
     def closest(self, idx: np.ndarray, p_i: np.ndarray, v_i: np.ndarray) -> Points:
         """Closest points of the nearby non-disc obstacles of a group's agents
@@ -353,7 +367,7 @@ class StaticRows:
 
 
 @numba.njit(cache=True)
-def _distmax(idx, v, sampled, cap, u_max, r, infl, alpha_c, sensing, dt):
+def cutoff(idx, v, sampled, cap, u_max, r, infl, alpha_c, sensing, dt):
     """:meth:`StaticRows._distmax` (k,), in [m]: ``alpha_c h_c`` exceeds every
     possible ``|dh/dt|`` beyond it (the sampled row:
     :func:`mjcbf.barriers.sampled_brake_radius` with share 1 and
@@ -382,5 +396,5 @@ def warm_up() -> None:
     """Compile (or load from numba's cache) the cut-off kernel."""
     one, i = np.ones(1), np.zeros(1, dtype=np.int64)
     for dim in (1, 2, 3):
-        _distmax(i, np.ones((1, dim)), np.ones(1, dtype=np.bool_), one, one, one, one, one,
+        cutoff(i, np.ones((1, dim)), np.ones(1, dtype=np.bool_), one, one, one, one, one,
                  one, 0.05)
