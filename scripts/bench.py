@@ -37,7 +37,7 @@ Usage::
     python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 3]
                             [--obstacles doorway corridor pillars] [--out results/bench.md]
     python scripts/bench.py --against REV [--current REV] [--against-repeats 5]
-                            [--against-steps 200] [--max-ratio 1.05]
+                            [--against-steps 200] [--against-set KEY=VALUE] [--max-ratio 1.05]
 
 Timings depend on the machine and its load; the file records the CPU model.
 """
@@ -283,6 +283,9 @@ def main() -> None:
                      help="timed runs per scene and tree (at least 3)")
     cmp.add_argument("--against-steps", type=int, default=200,
                      help="control steps of the crossing1000 runs")
+    cmp.add_argument("--against-set", action="append", default=[], metavar="KEY=VALUE",
+                     help="scene override of both timed scenes in both trees (repeatable), "
+                          "e.g. params.qp_solver=\"exact\"")
     cmp.add_argument("--max-ratio", type=float, default=1.05,
                      help="exit status 1 if a ratio (current / REV) is above this")
     args = ap.parse_args()
@@ -292,7 +295,7 @@ def main() -> None:
 
         try:
             ok = compare(args.against, args.current, args.against_repeats, args.against_steps,
-                         args.max_ratio)
+                         args.max_ratio, overrides=tuple(args.against_set))
         except KeyboardInterrupt:
             sys.exit("bench.py: interrupted (temporary worktrees removed)")
         except RuntimeError as exc:

@@ -133,7 +133,7 @@ def _changed_inputs(rev: str) -> list[str]:
 
 
 def compare(against: str, current: str | None = None, repeats: int = 5, steps: int = 200,
-            max_ratio: float = 1.05, log=print) -> bool:
+            max_ratio: float = 1.05, log=print, overrides: tuple[str, ...] = ()) -> bool:
     """Time both trees, alternating; print per-run times and the median ratios.
 
     Args:
@@ -142,13 +142,15 @@ def compare(against: str, current: str | None = None, repeats: int = 5, steps: i
         repeats: Timed runs per scene and tree (at least 3).
         steps: Control steps of the crossing1000 runs.
         max_ratio: The acceptance bound printed with each ratio.
+        overrides: ``--set`` assignments added to both timed scenes of both
+            trees (e.g. ``params.qp_solver="exact"``).
 
     Returns:
         Whether every ratio (median controller time, current / against) is at
         most ``max_ratio``.
     """
     repeats = max(repeats, 3)
-    jobs = _scene_jobs(steps)
+    jobs = {k: v + list(overrides) for k, v in _scene_jobs(steps).items()}
     with contextlib.ExitStack() as stack:
         old = stack.enter_context(worktree(against))
         new = ROOT if current is None else stack.enter_context(worktree(current))
