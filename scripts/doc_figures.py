@@ -290,6 +290,13 @@ def sj_row(label: str, setting: str, n: int) -> Figure:
                    *both("episode time [s] mean (max)")))
 
 
+def hard_successes(res: Results, method: str, random20: bool) -> list[str]:
+    """Successful runs of ``method``'s hard-suite rows: random20's only, or
+    every other row's."""
+    return [x["success"].split("/")[0] for x in res.rows(has=("row", "method", "success"))
+            if x["method"] == method and (x["row"] == "random20") == random20]
+
+
 def joint_scene_row(k: str) -> Figure:
     col = "QP failures (certified conflicts) / relaxed fallbacks"
     sj_ = lambda c, part=None: Cell(c, {"scene": k, "method": "cbfvo"}, part=part,  # noqa: E731
@@ -663,16 +670,13 @@ FIGURES: list[Figure] = [
                                               "method": "cbfvo+deadlock+joint"}, part=0))),
     Figure(S, "(random20 {}/10 either way, every other row {}/10), and the paper-setting circles "
               "take {} s and {} s on average ({} s and {} s without).", "results/hard_joint.md",
-           (Calc(lambda r: same([r.cell("success", {"row": "random20",
-                                                    "method": "cbfvo+deadlock+joint"}).split("/")[0],
-                                 Results(ROOT / "results/hard.md").cell(
-                                     "success", {"row": "random20", "method": "cbfvo+deadlock"}
-                                 ).split("/")[0]]), "random20 successes, equal in both files"),
-            Calc(lambda r: same([x["success"].split("/")[0] for x in r.rows(has=("row", "method", "success"))
-                                 if x["row"] != "random20"]
-                                + [x["success"].split("/")[0] for x in Results(
-                                    ROOT / "results/hard.md").rows(has=("row", "method", "success"))
-                                   if x["row"] != "random20" and x["method"] == "cbfvo+deadlock"]),
+           (Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock+joint", random20=True)
+                                + hard_successes(Results(ROOT / "results/hard.md"),
+                                                 "cbfvo+deadlock", random20=True)),
+                 "random20 successes, equal in both files"),
+            Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock+joint", random20=False)
+                                + hard_successes(Results(ROOT / "results/hard.md"),
+                                                 "cbfvo+deadlock", random20=False)),
                  "successes of every other row, both files (one common value)"),
             *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock+joint"},
                    part=0) for c in ("circle16_r3-paper", "circle32_r6-paper")),

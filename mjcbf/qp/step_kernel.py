@@ -109,7 +109,7 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
 
     Returns:
         ``(U, fb, ib, closed_form, exact_solves, violations, hmin, pairs,
-        queries, Qc, Qv, Qs)``: the inputs so far (k, 2); two packed arrays
+        queries, Qc, Qv, Qs, Qi)``: the inputs so far (k, 2); two packed arrays
         (:func:`unpack`) of the smallest ``h_c`` per agent (k,), the answers
         (k,) as :class:`mjcbf.controllers.cbfvo.step.GroupStep`'s (-1:
         PIQP's), the exact solver's status (k,) (1: certified infeasible, for
@@ -121,7 +121,7 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
         is left to Python: audit after it); the group's smallest ``h_c``; the
         number of candidate pairs (closest points not included); the
         closest-point queries past the bounding-disc test; the numbers of
-        hard, VO and speed rows.
+        hard, VO, speed and input-set rows.
     """
     k = rows.shape[0]
     # Every agent controlled: rows is 0..k-1, and these are only read.

@@ -220,19 +220,16 @@ class ContactMonitor:
         # (The tree's layout changes how fast it is built, not what it finds.)
         tree = cKDTree(pos, balanced_tree=False, compact_nodes=False)
         reach = 2.0 * float(r.max())
-        if below < 1.0 and reach + below > 0.0:
+        limit = min(below, 1.0)
+        if reach + limit > 0.0:   # (else no pair can have a gap below ``limit``)
             # (+1e-9: a pair on the boundary is kept whatever the tree's rounding.)
-            pairs = tree.query_pairs(reach + below + 1e-9, output_type="ndarray")
-            if not len(pairs):
-                return float("inf")
-            d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
-            best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
-            return best if best < below else float("inf")
-        pairs = tree.query_pairs(reach + 1.0, output_type="ndarray")
-        if len(pairs):
-            d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
-            best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
-            if best < 1.0:
-                return best
+            pairs = tree.query_pairs(reach + limit + 1e-9, output_type="ndarray")
+            if len(pairs):
+                d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+                best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
+                if best < limit:
+                    return best
+        if below < 1.0:
+            return float("inf")   # no pair beats ``below``
         d, j = tree.query(pos, k=2)
         return float(np.min(d[:, 1] - r - r[j[:, 1]]))

@@ -274,8 +274,9 @@ class CbfVoController(Controller):
             self._exact(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         self._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         self.closed_form_solves += int(np.count_nonzero(answer <= 1))
-        self.stats.hard_row_violations += self._audit(gi, veh, X_all, rows, idx, U, answer, hard,
-                                                      speed, inputs)
+        joint_set = joint.resolve_group(self, gi, veh, X_all, rows, idx, U, answer, hard, speed,
+                                        inputs)
+        self.stats.hard_row_violations += self._audit(hard, U, joint_set)
         self.last.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
         return U, hmin
 
@@ -316,16 +317,16 @@ class CbfVoController(Controller):
             U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                           speed, inputs, ranges)
 
-    def _audit(self, gi, veh, X_all, rows, idx, U, answer, hard, speed, inputs) -> int:
-        """The joint QPs of this step's failures first (if enabled,
-        :mod:`.joint`); then the agents whose input ``U`` (k, nu) violates a
-        hard braking or guard row (pairwise, static) by more than
-        ``ROW_TOL * (1 + max |h|)`` (the joint QPs audit their own members)."""
+    @staticmethod
+    def _audit(hard: RowBlock, U: np.ndarray, exempt: np.ndarray | None = None) -> int:
+        """Agents whose input ``U`` (k, nu) violates a hard braking or guard
+        row (pairwise, static) by more than ``ROW_TOL * (1 + max |h|)``; not
+        those of ``exempt`` (k,) (a joint QP set them and audited them
+        against the rows it kept)."""
         viol, hmax = hard.violation(U)
         bad = viol > ROW_TOL * (1.0 + hmax)
-        if self._failed and self.joint and self.modes[gi] == "sampled" and len(hard.obj):
-            bad &= ~joint.resolve(self, veh, X_all, rows, idx, U, answer, hard, speed, inputs,
-                                  self._failed, *self._PV)
+        if exempt is not None:
+            bad &= ~exempt
         return int(np.count_nonzero(bad))
 
     def _exact(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):

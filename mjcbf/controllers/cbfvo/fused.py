@@ -34,6 +34,7 @@ from ...qp.rows import LazyRowBlock
 from ...qp.step_kernel import unpack
 from ...state import index_span
 from . import neighbours as nb_mod
+from . import joint
 from . import static as static_mod
 from .step import GroupInputs, GroupStep
 
@@ -271,7 +272,7 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         smode, distmax, obstacles = (0 if static is None else 1), _EMPTY, _NO_OBSTACLES
     U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = step_kernel.group_step(
         rows, idx, mode, radius, src, dst, smode,
-        *(_NO_POINTS if static is None else _static_args(static)), distmax, obstacles,
+        *_static_args(static), distmax, obstacles,
         allP, allV, p, v, U_ref, arg(h_spd), pin, *consts, *plan.tail)
     if queries:
         ctrl.static.queries += queries
@@ -291,7 +292,9 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
             U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                          speed, inputs)
         ctrl._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
-        viols = ctrl._audit(gi, veh, X_all, rows, idx, U, answer, hard, speed, inputs)
+        joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
+                                        inputs)
+        viols = ctrl._audit(hard, U, joint_set)
     ctrl.closed_form_solves += closed
     st.hard_row_violations += viols
     ctrl.last.append(GroupStep(idx, pr.U_ref, U, soft, hard, speed, inputs, answer))

@@ -57,10 +57,9 @@ def clusters(failed: list[int], hard: RowBlock, idx: np.ndarray) -> list[list[in
             a = parent[a]
         return a
 
-    off = hard._offsets()
     for n in failed:
         root(n)
-        t0, t1 = off[n], off[n + 1]
+        t0, t1 = hard.range(n)
         mine = hard.obj[t0:t1][hard.w[t0:t1] == 2.0]
         for j in mine.tolist():
             m = local.get(int(j))
@@ -98,6 +97,19 @@ def pair_row(ctrl, a: int, b: int, P: np.ndarray, V: np.ndarray, p: np.ndarray,
     _, Gb, bb = sampled_brake_row(P[a] - p[1], V[a] - v[1], acc[1], B[1], delta, cap,
                                   float(ctrl.alpha_c[b]), ctrl.dt, share=2.0)
     return Ga, Gb, float(ba + bb)
+
+
+def resolve_group(ctrl, gi: int, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
+                  answer: np.ndarray, hard: RowBlock, speed: RowBlock, inputs: RowBlock
+                  ) -> np.ndarray | None:
+    """The controller's step for group ``gi`` after its QPs: the failed ones
+    (``ctrl._failed``) solved jointly with :func:`resolve` when
+    ``params.joint_conflicts`` is set and the group has sampled pair rows;
+    the agents (k,) a joint QP set, or ``None``."""
+    if not (ctrl._failed and ctrl.joint and ctrl.modes[gi] == "sampled" and len(hard.obj)):
+        return None
+    return resolve(ctrl, veh, X_all, rows, idx, U, answer, hard, speed, inputs, ctrl._failed,
+                   *ctrl._PV)
 
 
 def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
