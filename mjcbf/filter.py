@@ -60,6 +60,9 @@ class FilterDiagnostics:
         fallbacks: Relaxed and brake fallbacks in this call.
         infeasible: An hVO QP was infeasible in this call (``mjcbf run``
             would end the episode; the filter returns the relaxed answer).
+        joint_resolved: Of ``qp_failures``, those answered by one QP over the
+            agent and its controlled neighbours (``params.joint_conflicts``,
+            on by default), so no fallback acted and every hard row holds.
     """
 
     answer: np.ndarray
@@ -70,6 +73,7 @@ class FilterDiagnostics:
     qp_failures: int
     fallbacks: int
     infeasible: bool = False
+    joint_resolved: int = 0
 
 
 class FilterController(CbfVoController):
@@ -220,7 +224,8 @@ class SafetyFilter:
         nominal = self._check(nominal, "nominal")
         c = self.controller
         st = c.stats
-        before = (st.qp_failures, st.fallback_relaxed + st.fallback_brake, st.infeasible_stop)
+        before = (st.qp_failures, st.fallback_relaxed + st.fallback_brake, st.infeasible_stop,
+                  st.joint_resolved)
         c.nominal = []
         for g, rows, pos in zip(self.world.groups, self._ctrl_rows, self._order):
             full = np.zeros((len(g.index), g.vehicle.nu))
@@ -266,7 +271,8 @@ class SafetyFilter:
             answer=answer, correction=np.linalg.norm(U - nominal, axis=1), slack=slack,
             active_hard=active, min_h_c=min_h, qp_failures=st.qp_failures - before[0],
             fallbacks=st.fallback_relaxed + st.fallback_brake - before[1],
-            infeasible=bool(st.infeasible_stop and not before[2]))
+            infeasible=bool(st.infeasible_stop and not before[2]),
+            joint_resolved=st.joint_resolved - before[3])
 
     def _min_h(self, idx: np.ndarray) -> np.ndarray:
         """Smallest braking barrier (k,) of agents ``idx`` over the controller's

@@ -204,7 +204,7 @@ class QpSettings(_Section):
     may_be_inf: ClassVar[tuple[str, ...]] = ("sensing_radius",)
 
     qp_solver: str = "piqp"
-    joint_conflicts: bool = False
+    joint_conflicts: bool = True
     hard_slack_weight: float = 1.0e6
     sensing_radius: float = math.inf
 

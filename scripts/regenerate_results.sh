@@ -79,14 +79,13 @@ for s in "${STEPS[@]}"; do
             --out results/hard.md
         python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+yield --workers 2 \
             --out results/hard_yield.md ;;
-    joint)      # results/safety_joint.md, scenes_joint.md, soak_joint.md, hard_joint.md (~15 min)
+    joint)      # results/safety_joint.md, scenes_fallback.md, soak_fallback.md (~10 min):
+                # the joint conflict resolution (the default) against the fallback alone
         step "$s"
         python scripts/safety_joint.py --seeds 10 --workers 2
         python scripts/scenes_table.py --seeds 10 --jobs 2 --methods cbfvo,cbfvo+deadlock \
-            --set params.joint_conflicts=true --out results/scenes_joint.md
-        python scripts/soak.py --set params.joint_conflicts=true --out results/soak_joint.md
-        python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+joint --workers 2 \
-            --out results/hard_joint.md ;;
+            --set params.joint_conflicts=false --out results/scenes_fallback.md
+        python scripts/soak.py --set params.joint_conflicts=false --out results/soak_fallback.md ;;
     hardrvo)    # results/hard_rvo.md, hard_rvo.json (RVO's sampling: 20-1400 s per run)
         step "$s"
         python scripts/hard_suite.py --seeds 1 --methods rvo \

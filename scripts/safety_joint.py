@@ -97,7 +97,7 @@ def main(argv=None) -> int:
              "(code: dt 0.05 s, alpha_vo 100; paper: dt 0.01 s and the paper's gains) and "
              "the 3-D sphere swap (`sphere`, defaults, as results/table_3d.md), "
              f"seeds 0..{args.seeds - 1}. `fallback`: `params.joint_conflicts = false` "
-             "(the default; a failed QP takes the relaxed fallback); `joint`: true (a failed "
+             "(a failed QP takes the relaxed fallback); `joint`: true (the default; a failed "
              "QP is first solved jointly with its controlled neighbours, their pair rows "
              "un-split: `mjcbf/controllers/cbfvo/joint.py`). Contacts: MuJoCo contact onsets "
              "on the true geometry. QP failures: agents' own QPs without a solution, in "

@@ -227,7 +227,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "soak.md")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every run (repeatable), e.g. "
-                         "params.joint_conflicts=true")
+                         "params.joint_conflicts=false")
     args = ap.parse_args(argv)
     command = "python scripts/soak.py" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))

@@ -138,7 +138,8 @@ def test_swap_under_the_filter_has_no_contact(n):
                                                      1e-12))
             if use:
                 U, diag = f.filter(data, U)
-                assert diag.fallbacks == diag.qp_failures  # every failure answered
+                # every failure answered: jointly with its neighbours, or by the fallback
+                assert diag.fallbacks + diag.joint_resolved == diag.qp_failures
             f.apply(data, U)
             mujoco.mj_step(model, data)
             monitor.update(data)
