@@ -155,8 +155,8 @@ def load(row: Row, method: str, seed: int, duration: float | None = None):
 
 
 KEYS = ("success", "episode_time", "sim_time", "outcome", "outcome_reason", "collisions",
-        "obstacle_collisions", "qp_failures", "fallback_relaxed", "fallback_brake",
-        "hard_row_violations", "min_h_c", "stalled_agents", "stalled_at_end", "stall_time",
+        "obstacle_collisions", "qp_failures", "qp_conflicts", "joint_resolved", "joint_failed",
+        "joint_infeasible", "fallback_relaxed", "fallback_brake", "hard_row_violations", "min_h_c", "stalled_agents", "stalled_at_end", "stall_time",
         "min_clearance", "min_obstacle_clearance", "wall_time_s")
 """The ``metrics.json`` keys a cell keeps (missing keys become ``None``)."""
 
@@ -202,6 +202,16 @@ def _count(rs: list[dict], key: str) -> str:
     return f"{int(sum(vals))} ({sum(v > 0 for v in vals)})"
 
 
+def _infeasible(rs: list[dict]) -> str:
+    """``"; J certified"`` where joint QPs failed: of the failed agents whose
+    joint QP had no solution, those whose rows admit no admissible input at
+    all (``joint_infeasible``, a Farkas certificate: :mod:`mjcbf.qp.farkas`)."""
+    failed = sum(r.get("joint_failed") or 0 for r in rs)
+    if not failed:
+        return ""
+    return f"; {sum(r.get('joint_infeasible') or 0 for r in rs)} of {failed} certified"
+
+
 def cell(rs: list[dict], qp: bool = True) -> list[str]:
     """The table columns of one (row, method) from its runs (``qp``: the method
     solves QPs, so its QP failures and fallbacks are counted; else "–")."""
@@ -220,7 +230,7 @@ def cell(rs: list[dict], qp: bool = True) -> list[str]:
     sr = f"{len(ok)}/{len(ran)}" + (f" ({failed} errors)" if failed else "")
     return [sr, _count(ran, "collisions"), _count(ran, "obstacle_collisions"),
             _count(ran, "qp_failures") if qp else "–",
-            _count(ran, "fallback_relaxed") if qp else "–",
+            (_count(ran, "fallback_relaxed") + _infeasible(ran)) if qp else "–",
             _num(min(hcs), 3) if hcs else "–",
             f"{stalled} ({stall_runs}) / {at_end}",
             f"{np.mean(times):.1f} ({np.max(times):.1f})" if times else "–",
@@ -228,7 +238,8 @@ def cell(rs: list[dict], qp: bool = True) -> list[str]:
 
 
 HEADER = ("| row | method | success | agent-agent contacts (runs) | agent-obstacle contacts "
-          "(runs) | QP failures (runs) | relaxed fallbacks (runs) | min h_c [m] | stalled agents "
+          "(runs) | QP failures (runs) | relaxed fallbacks (runs); failed joint QPs certified "
+          "infeasible | min h_c [m] | stalled agents "
           "(runs) / at end | episode time [s] mean (max) | wall [s/run] |")
 
 

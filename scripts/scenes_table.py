@@ -74,6 +74,8 @@ def one(job):
                 m["min_obstacle_clearance"], "deadlock": bool(m.get("deadlock", False)),
             "stalled_at_end": m["stalled_at_end"], "qp_failures": m["qp_failures"],
             "qp_conflicts": m.get("qp_conflicts", 0), "fallback_relaxed": m["fallback_relaxed"],
+            "joint_resolved": m.get("joint_resolved", 0), "joint_failed": m.get("joint_failed", 0),
+            "joint_infeasible": m.get("joint_infeasible", 0),
             "min_h_c": m["min_h_c"], "wall": time.perf_counter() - t0}
 
 
@@ -84,8 +86,8 @@ def fmt(x, nd=2):
 def table(rows, seeds: int) -> str:
     lines = ["| scene | method | success | agent-agent contacts (runs) | agent-obstacle contacts "
              "(runs) | episode time [s] mean (max) | deadlock runs (speed) | runs ending "
-             "with stalled agents (agents) | QP failures (certified conflicts) / relaxed "
-             "fallbacks | min h_c [m] | min clearance agent / obstacle [m] |",
+             "with stalled agents (agents) | QP failures (certified conflicts) / solved jointly / "
+             "relaxed fallbacks (of the failed joint QPs, certified infeasible) | min h_c [m] | min clearance agent / obstacle [m] |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in LIBRARY:
         for method in METHODS:
@@ -115,7 +117,11 @@ def table(rows, seeds: int) -> str:
             qc = sum(r["qp_conflicts"] for r in rs)
             fr = sum(r["fallback_relaxed"] for r in rs)
             hc = min((r["min_h_c"] for r in rs if r["min_h_c"] is not None), default=None)
-            qp = f"{qf} ({qc}) / {fr}" if method.startswith("cbfvo") else "–"
+            jr = sum(r["joint_resolved"] for r in rs)
+            jf = sum(r["joint_failed"] for r in rs)
+            ji = sum(r["joint_infeasible"] for r in rs)
+            qp = (f"{qf} ({qc}) / {jr} / {fr}" + (f" ({ji} of {jf})" if jf else "")
+                  if method.startswith("cbfvo") else "–")
             lines.append(f"| {name} | {method} | {len(ok)}/{len(rs)} | {cc} ({cr}) | {oc} ({orr})"
                          f" | {et} | {dl}/{len(rs)} | {st_runs}/{len(rs)} ({st_agents}) | {qp}"
                          f" | {fmt(hc, 3) if method.startswith('cbfvo') else '–'}"
@@ -161,7 +167,11 @@ def main(argv=None) -> int:
             "Stalled: the progress-based detector (mjcbf.sim.stall): agents outside their "
             "goal without net progress over its window when the run ended. QP failures: "
             "exact QPs without a solution, in brackets those certified infeasible while "
-            "every pair of the agent had h_c >= 0 (qp_conflicts); min h_c over all runs "
+            "every pair of the agent had h_c >= 0 (qp_conflicts); solved jointly: answered by "
+            "one QP over the agent and its controlled neighbours (params.joint_conflicts, "
+            "the default); where that QP has no solution the fallback acts, and in brackets "
+            "are the failed joint QPs' agents whose rows a Farkas certificate shows admit no "
+            "input of the members' polygons (mjcbf.qp.farkas); min h_c over all runs "
             "(CBF-VO rows only). Clearances on true geometry (negative = overlap)."
             + (f" Every run with {', '.join(f'`{x}`' for x in args.set)}." if args.set else ""),
             "",

@@ -108,8 +108,11 @@ def safety_claim(m: dict) -> str:
         return f"by construction: {how}, no fallback, min h_c {m['min_h_c']:.3f} m >= 0"
     conflicts = m.get("qp_conflicts", 0)
     contacts = m.get("collisions", 0) + m.get("obstacle_collisions", 0)
+    infeasible = m.get("joint_infeasible", 0)
     failures = (f", {_n(m['qp_failures'], 'QP failure')}" if m["qp_failures"] else "") \
-        + (f" ({conflicts} certified conflicts of safe rows)" if conflicts else "")
+        + (f" ({conflicts} certified conflicts of safe rows)" if conflicts else "") \
+        + (f", {infeasible} with no admissible input for the agent and its neighbours "
+           "(Farkas-certified)" if infeasible else "")
     if m["min_h_c"] >= 0.0:
         return (f"not by construction{failures}, answered by the fallback; min h_c "
                 f"{m['min_h_c']:.3f} m >= 0 held at every step")

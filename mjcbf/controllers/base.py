@@ -44,6 +44,10 @@ class ControllerStats:
             keeps every pair's barrier condition.
         joint_failed: Failures for which that joint QP had no solution
             (then the fallback acts).
+        joint_infeasible: Those of ``joint_failed`` whose joint rows admit
+            no input of the members' input polygons, proved by a Farkas
+            certificate (:mod:`mjcbf.qp.farkas`): genuine conflicts, not
+            solver failures.
         fallback_relaxed: Failures answered by the relaxed QP.
         fallback_brake: Failures answered by maximum braking (relaxed QP
             failed too).
@@ -69,6 +73,7 @@ class ControllerStats:
     qp_conflicts: int = 0
     joint_resolved: int = 0
     joint_failed: int = 0
+    joint_infeasible: int = 0
     fallback_relaxed: int = 0
     fallback_brake: int = 0
     hard_row_violations: int = 0

@@ -28,7 +28,10 @@ pair keeps its barrier condition: pairs inside the cluster through their
 sum, pairs with outsiders through each side's own half (the outsider's own QP
 keeps its half), obstacles and passive agents through the full row. Where it
 has a solution (PIQP, audited against every row) the members take it and the
-fallback's answers are withdrawn; where not, the fallback's answers stay.
+fallback's answers are withdrawn; where not, the fallback's answers stay, and
+:func:`mjcbf.qp.farkas.certificate` tells whether the cluster's rows admit no
+input of the members' polygons at all (``joint_infeasible``: no controller
+could keep every barrier condition of that step) or the solver failed.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import numpy as np
 
 from ... import qp
 from ...barriers import sampled_brake_row
+from ...qp import farkas
 from ...qp.rows import RowBlock
 
 ANSWER = 6
@@ -131,6 +135,7 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
         st.joint_failed += len(failed)
         return done
     p_all, v_all, acc_all, B_all = veh.point_dynamics(X_all)
+    verts = veh.input_vertices(X_all)
     fails = set(failed)
     for comp in comps:
         members = {int(idx[n]): q for q, n in enumerate(comp)}
@@ -177,6 +182,9 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
                                     <= ctrl.ROW_TOL * (1.0 + np.abs(h).max(initial=0.0))))
         if not ok:
             st.joint_failed += n_fail
+            if verts is not None and farkas.certificate(
+                    G, h, [verts[rows[n]] for n in comp]) is not None:
+                st.joint_infeasible += n_fail
             continue
         for n in comp:
             if n in fails:   # (the fallback's answer is withdrawn)
