@@ -20,7 +20,9 @@ Cases (:data:`CASES`):
 Schemes (:data:`VARIANTS`): ``none``; ``symmetry/speed`` (the symmetry
 breaker with its original speed trigger); ``symmetry/progress`` (the same
 with the progress trigger); ``right_hand`` (the right-hand rule, progress
-trigger). Every run is one process-pool task (mjcbf.experiments.run_tasks).
+trigger), each without the yielding of parked agents (``yield_distance = 0``;
+yielding is compared on the hard suite). Every run is one process-pool task
+(mjcbf.experiments.run_tasks).
 
 Usage::
 
@@ -94,7 +96,9 @@ CASES = {
     "cross4_fast": Case("cross4_fast", jitter=0.001, jitter_seed0=False,
                         note="seed 0 exact, seeds >= 1 jittered 1 mm"),
 }
-ON = ("deadlock.enabled=true",)
+ON = ("deadlock.enabled=true", "deadlock.yield_distance=0")
+"""The schemes alone: yielding (on by default) is compared on the hard suite
+(results/hard.md against results/hard_noyield.md)."""
 VARIANTS = {
     "none": (),
     "symmetry/speed": ON + ("deadlock.scheme=symmetry", "deadlock.trigger=speed"),

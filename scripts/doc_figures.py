@@ -263,6 +263,9 @@ def scene(name: str, method: str, col: str, part=None, fmt=None) -> Cell:
 
 
 JOINT = "results/safety_joint.md"
+HARD_FB = "relaxed fallbacks (runs); failed joint QPs certified infeasible"
+"""results/hard.md's fallback column: tokens 0 answers, 1 runs, then (where joint QPs
+failed) 2 certified, 3 "of", 4 failed."""
 
 
 def sj(setting: str, n: int, mode: str, col: str, part=0) -> Cell:
@@ -297,15 +300,23 @@ def hard_successes(res: Results, method: str, random20: bool) -> list[str]:
             if x["method"] == method and (x["row"] == "random20") == random20]
 
 
+SC_QP = ("QP failures (certified conflicts) / solved jointly / relaxed fallbacks (of the "
+         "failed joint QPs, certified infeasible)")
+"""results/scenes.md's QP column: tokens 0 failures, 1 certified conflicts, 2 solved
+jointly, 3 relaxed fallbacks, then (where joint QPs failed) 4 certified of 6 failed."""
+
+
 def joint_scene_row(k: str) -> Figure:
-    col = "QP failures (certified conflicts) / relaxed fallbacks"
-    sj_ = lambda c, part=None: Cell(c, {"scene": k, "method": "cbfvo"}, part=part,  # noqa: E731
-                                    src="results/scenes_joint.md")
-    return Figure(S, f"| {k} | {{}} / {{}} | {{}} / {{}} | {{}} / {{}} | {{}}/10 / {{}}/10 |",
+    """docs/safety.md: the scene library with the fallback alone
+    (results/scenes_fallback.md) against the default (results/scenes.md)."""
+    fb = lambda c, part=None: Cell(c, {"scene": k, "method": "cbfvo"}, part=part,  # noqa: E731
+                                   src="results/scenes_fallback.md")
+    return Figure(S, f"| {k} | {{}} / {{}} | {{}} / {{}} / {{}} | {{}} / {{}} | {{}}/10 / {{}}/10 |",
                   "results/scenes.md",
-                  (scene(k, "cbfvo", col, 0), scene(k, "cbfvo", col, 2), sj_(col, 0), sj_(col, 2),
-                   scene(k, "cbfvo", "min h_c [m]"), sj_("min h_c [m]"),
-                   scene(k, "cbfvo", "success", 0), sj_("success", 0)))
+                  (fb(SC_QP, 0), fb(SC_QP, 3), scene(k, "cbfvo", SC_QP, 0),
+                   scene(k, "cbfvo", SC_QP, 2), scene(k, "cbfvo", SC_QP, 3),
+                   fb("min h_c [m]"), scene(k, "cbfvo", "min h_c [m]"),
+                   fb("success", 0), scene(k, "cbfvo", "success", 0)))
 
 
 def rob(level_section: str, method: str, scene_: str, level: str, piece: int, part=None) -> Cell:
@@ -462,6 +473,8 @@ FIGURES: list[Figure] = [
            (_coop("count"),)),
     Figure("README.md", "swap (10 seeds) the only QP failures, {}, are certified conflicts", TO,
            (Cell("QP failures (total)", {"setting": "code (dt 0.05 s, α_vo 100)", "N": "12"}),)),
+    Figure("README.md", "neighbours, so all {} runs hold by construction", JOINT,
+           (sj("code", 12, "joint", "runs by construction", 0),)),
     # docs/baselines.md
     Figure(B, "position error\"; its VO/RVO times at N = 2 ({}–{} s) match", TB,
            (Calc(lambda r: f"{min(float(T('code', 2, m, PT).find(r)) for m in ('vo', 'rvo')):.1f}",
@@ -629,9 +642,8 @@ FIGURES: list[Figure] = [
       for w in [{"scene": c, "scheme": s}]],
     # docs/safety.md: the uneven split
     *[Figure(S, f"| {k} | {{}} / {{}} | {{}} / {{}} | {{}}/10 / {{}}/10 |", "results/scenes.md",
-             (scene(k, "cbfvo", "QP failures (certified conflicts) / relaxed fallbacks", 0),
-              Cell("QP failures (certified conflicts) / relaxed fallbacks",
-                   {"scene": k, "method": "cbfvo"}, part=0, src="results/scenes_pinned.md"),
+             (scene(k, "cbfvo", SC_QP, 0),
+              Cell(SC_QP, {"scene": k, "method": "cbfvo"}, part=0, src="results/scenes_pinned.md"),
               scene(k, "cbfvo", "min h_c [m]"),
               Cell("min h_c [m]", {"scene": k, "method": "cbfvo"}, src="results/scenes_pinned.md"),
               scene(k, "cbfvo", "success", 0),
@@ -653,35 +665,33 @@ FIGURES: list[Figure] = [
               "fallback answers {} steps with the joint QP and {} without.", "results/soak.md",
            (Calc(lambda r: same([r.cell("QP failures (runs)",
                                         {"runs": "cooperative (no passive agents)"}).split()[0],
-                                 Results(ROOT / "results/soak_joint.md").cell(
+                                 Results(ROOT / "results/soak_fallback.md").cell(
                                      "QP failures (runs)",
                                      {"runs": "cooperative (no passive agents)"}).split()[0]]),
-                 "cooperative QP failures, the same in soak.md and soak_joint.md"),
+                 "cooperative QP failures, the same in soak.md and soak_fallback.md"),
+            Cell("relaxed / brake fallback steps", {"runs": "with passive agents"}, part=0),
             Cell("relaxed / brake fallback steps", {"runs": "with passive agents"}, part=0,
-                 src="results/soak_joint.md"),
-            Cell("relaxed / brake fallback steps", {"runs": "with passive agents"}, part=0))),
-    Figure(S, "doorway_narrow ({} answers, {} without) and in mixed_cars_discs ({}, the cars'",
-           "results/hard_joint.md",
-           (Cell("relaxed fallbacks (runs)", {"row": "doorway_narrow",
-                                              "method": "cbfvo+deadlock+joint"}, part=0),
-            Cell("relaxed fallbacks (runs)", {"row": "doorway_narrow", "method": "cbfvo+deadlock"},
-                 part=0, src="results/hard.md"),
-            Cell("relaxed fallbacks (runs)", {"row": "mixed_cars_discs",
-                                              "method": "cbfvo+deadlock+joint"}, part=0))),
-    Figure(S, "(random20 {}/10 either way, every other row {}/10), and the paper-setting circles "
-              "take {} s and {} s on average ({} s and {} s without).", "results/hard_joint.md",
-           (Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock+joint", random20=True)
-                                + hard_successes(Results(ROOT / "results/hard.md"),
-                                                 "cbfvo+deadlock", random20=True)),
-                 "random20 successes, equal in both files"),
-            Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock+joint", random20=False)
-                                + hard_successes(Results(ROOT / "results/hard.md"),
-                                                 "cbfvo+deadlock", random20=False)),
-                 "successes of every other row, both files (one common value)"),
-            *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock+joint"},
-                   part=0) for c in ("circle16_r3-paper", "circle32_r6-paper")),
-            *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock"}, part=0,
-                   src="results/hard.md") for c in ("circle16_r3-paper", "circle32_r6-paper")))),
+                 src="results/soak_fallback.md"))),
+    Figure(S, "the fallback acts only in doorway_narrow ({} answers; {} of the {} agents whose "
+              "joint QP failed are certified infeasible) and in mixed_cars_discs ({}, the cars'",
+           "results/hard.md",
+           (Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=0),
+            Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=2),
+            Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=4),
+            Cell(HARD_FB, {"row": "mixed_cars_discs", "method": "cbfvo+deadlock"}, part=0))),
+    Figure(S, "Success is {}/10 in random20 and {}/10 in every other row, and the "
+              "paper-setting circles take {} s and {} s on average.", "results/hard.md",
+           (Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock", random20=True)),
+                 "random20 successes"),
+            Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock", random20=False)),
+                 "successes of every other row (one common value)"),
+            *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock"}, part=0)
+              for c in ("circle16_r3-paper", "circle32_r6-paper")))),
+    Figure("README.md", "(`mjcbf/qp/farkas.py`; {} of {} such agents in `results/scenes.md`)",
+           "results/scenes.md",
+           (scene("doorway_narrow", "cbfvo", SC_QP, 4), scene("doorway_narrow", "cbfvo", SC_QP, 6))),
+    Figure(S, "In `results/scenes.md` {} of the {} agents whose joint QP failed", "results/scenes.md",
+           (scene("doorway_narrow", "cbfvo", SC_QP, 4), scene("doorway_narrow", "cbfvo", SC_QP, 6))),
     # docs/baselines.md: 3-D
     Figure("docs/baselines.md",
            "RVO succeeds with {} / {} / {} contacts at N = 8 / 16 / 32, VO succeeds with {} / {} / {} "

@@ -8,7 +8,8 @@ authors' dt 0.05 s and alpha_vo 100; ``paper``: the paper's Table I overrides
 from mjcbf/experiments/paper_table2.json, as scripts/reproduce_table.py).
 
 Methods: ``cbfvo``, ``cbfvo+deadlock`` (``--set deadlock.enabled=true``),
-``+yield`` (``deadlock.yield_distance=3``), ``+joint``
+``+yield`` (``deadlock.yield_distance=3``, the default), ``+noyield``
+(``deadlock.yield_distance=0``: the symmetry breaker alone), ``+joint``
 (``params.joint_conflicts=true``), ``rvo`` and ``orca``. A method that cannot drive a row's vehicles (the
 sampling methods and ORCA need double-integrator agents, so not the cars of
 ``mixed_cars_discs``) is skipped with its one-line reason in the table.
@@ -45,12 +46,16 @@ import numpy as np
 from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+yield", "cbfvo+joint",
+METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+deadlock+yield",
+           "cbfvo+joint",
            "cbfvo+deadlock+joint", "cbfvo+deadlock+yield+joint", "rvo", "orca")
 DEADLOCK = ("deadlock.enabled=true",)
 """Overrides of the ``+deadlock`` methods: the issue's one switch."""
 YIELD = ("deadlock.yield_distance=3.0",)
-"""Overrides of ``+yield``: parked agents within 3 m give way to blocked ones."""
+"""Overrides of ``+yield``: parked agents within 3 m give way to blocked ones
+(the default of ``[deadlock]`` since the yielding became part of the scheme)."""
+NO_YIELD = ("deadlock.yield_distance=0",)
+"""Overrides of ``+noyield``: the symmetry breaker alone (no yielding)."""
 JOINT = ("params.joint_conflicts=true",)
 """Overrides of ``+joint``: a failed QP is first solved jointly with the
 controlled neighbours (:mod:`mjcbf.controllers.cbfvo.joint`)."""
@@ -139,6 +144,7 @@ def load(row: Row, method: str, seed: int, duration: float | None = None):
 
     overrides = list(row.overrides) + (list(DEADLOCK) if "+deadlock" in method else []) \
         + (list(YIELD) if "+yield" in method else []) \
+        + (list(NO_YIELD) if "+noyield" in method else []) \
         + (list(JOINT) if method.endswith("+joint") else [])
     scene = load_scene(ROOT / row.scene, overrides=overrides, seed=seed,
                        method=method.split("+")[0])

@@ -73,12 +73,15 @@ for s in "${STEPS[@]}"; do
     deadlock)   # results/deadlock.md (~20 min)
         step "$s"
         python scripts/deadlock_compare.py ;;
-    hard)       # results/hard.md, hard.json, hard_yield.md (~50 min)
+    hard)       # results/hard.md, hard.json, hard_noyield.md, random20_seeds40.md (~45 min)
         step "$s"
         python scripts/hard_suite.py --seeds 10 --methods cbfvo,cbfvo+deadlock,orca --workers 2 \
             --out results/hard.md
-        python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+yield --workers 2 \
-            --out results/hard_yield.md ;;
+        python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+noyield --workers 2 \
+            --out results/hard_noyield.md
+        python scripts/hard_suite.py --seeds 40 --rows random20 \
+            --methods cbfvo+deadlock+noyield,cbfvo+deadlock --workers 2 \
+            --out results/random20_seeds40.md ;;
     joint)      # results/safety_joint.md, scenes_fallback.md, soak_fallback.md (~10 min):
                 # the joint conflict resolution (the default) against the fallback alone
         step "$s"

@@ -14,7 +14,8 @@ def doc(**deadlock):
     d = {"name": "t", "agents": [{"position": [-3.0, 0.0], "goal": [3.0, 0.0]},
                                  {"position": [0.0, 3.0], "goal": [0.0, 3.0]}]}
     if deadlock:
-        d["deadlock"] = deadlock
+        # (The scheme's own filter: yielding, on by default, would wrap it.)
+        d["deadlock"] = {"yield_distance": 0.0, **deadlock}
     return d
 
 

@@ -33,7 +33,7 @@ def head_on(**deadlock) -> dict:
             "agents": [{"position": [-1.0, 0.0], "goal": [4.0, 0.0], "velocity": [0.6, 0.0]},
                        {"position": [1.0, 0.0], "goal": [-4.0, 0.0], "velocity": [-0.6, 0.0]}],
             "obstacles": [{"shape": "disc", "position": [0.0, 1.0], "radius": 0.3}],
-            "deadlock": {"enabled": True, **deadlock}}
+            "deadlock": {"enabled": True, "yield_distance": 0.0, **deadlock}}
 
 
 def fire(f, world, steps: int) -> None:
@@ -157,7 +157,8 @@ def test_progress_trigger_is_the_stall_rule_of_the_metric_online():
 def _one_agent_rule(**kw):
     scene = load_scene({"name": "one", "timestep": DT,
                         "agents": [{"position": [0.0, 0.0], "goal": [10.0, 0.0]}],
-                        "deadlock": {"enabled": True, "scheme": "right_hand", **kw}})
+                        "deadlock": {"enabled": True, "scheme": "right_hand",
+                                     "yield_distance": 0.0, **kw}})
     world = World(scene)
     ctrl = make_controller("cbfvo", world)
     (rule,) = install(ctrl, scene)
@@ -221,7 +222,7 @@ def test_symmetry_breaker_turns_a_cars_goal_not_its_input_pair():
     scene = load_scene({"name": "car", "dynamics": "bicycle", "timestep": DT,
                         "agents": [{"position": [0.0, 0.0], "goal": [10.0, 0.0]}],
                         "deadlock": {"enabled": True, "stall_time": 0.5, "jitter": 0.0,
-                                     "angle": 0.5}})
+                                     "angle": 0.5, "yield_distance": 0.0}})
     world = World(scene)
     ctrl = make_controller("cbfvo", world)
     (brk,) = install(ctrl, scene)

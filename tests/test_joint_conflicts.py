@@ -175,3 +175,15 @@ def test_the_joint_row_is_the_sum_of_the_two_halves_the_kernel_builds():
     np.testing.assert_allclose(Ga, hard.G[0], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(Gb, hard.G[1], rtol=1e-12, atol=1e-15)
     assert hab == pytest.approx(hard.h[0] + hard.h[1], rel=1e-12, abs=1e-14)
+
+
+def test_the_safety_line_names_certified_joint_conflicts():
+    from mjcbf.cli.run import safety_claim
+
+    m = {"min_h_c": -0.01, "qp_failures": 5, "joint_resolved": 2, "fallback_relaxed": 3,
+         "fallback_brake": 0, "hard_row_violations": 3, "qp_conflicts": 4, "joint_failed": 3,
+         "joint_infeasible": 3, "collisions": 0, "obstacle_collisions": 0}
+    line = safety_claim(m)
+    assert line.startswith("by margin only")
+    assert "3 with no admissible input for the agent and its neighbours (Farkas-certified)" in line
+    assert "Farkas" not in safety_claim({**m, "joint_infeasible": 0})

@@ -70,7 +70,7 @@ class DeadlockConfig(Table):
             agent yields to one blocked agent.
         yield_distance: Parked agents within this distance of a blocked
             agent step off its path (:mod:`mjcbf.sim.deadlock_yield`), in
-            [m]; 0 (the default) turns yielding off. Planar scenes only.
+            [m] (default 3); 0 turns yielding off. Planar scenes only.
         yield_margin: How far beyond the inflated radii a yielding agent
             clears the blocked agent's path, in [m].
     """
@@ -91,7 +91,7 @@ class DeadlockConfig(Table):
     waypoint_distance: float = 2.0
     waypoint_angle: float = math.pi / 2
     waypoint_timeout: float = 4.0
-    yield_distance: float = 0.0
+    yield_distance: float = 3.0
     yield_margin: float = 0.2
 
     @classmethod
