@@ -271,6 +271,9 @@ def main() -> None:
                     help="runs per N (CBF-VO and ORCA); the median run is reported")
     ap.add_argument("--obstacles", nargs="*", default=["doorway", "corridor", "pillars"],
                     help="scenes timed beside circle12 (both solvers); none to skip")
+    ap.add_argument("--three-d", nargs="*", default=["sphere16"],
+                    help="3-D scenes timed beside circle12 (both solvers; ORCA is planar "
+                         "only); none to skip")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
     cmp = ap.add_argument_group("comparison with another revision (replaces the benchmark)")
     cmp.add_argument("--against", metavar="REV",
@@ -330,14 +333,19 @@ def main() -> None:
               f"mj_step {c['mj_ms']:.2f} ms, rss {rss_mb:.0f} MB", file=sys.stderr, flush=True)
         if cap and not block["steps"]:
             print(f"block-QP comparison skipped: {block['why']}", file=sys.stderr)
-    obstacles = obstacle_runs(args.obstacles, args.steps, args.repeats) if args.obstacles \
-        else []
-    write_md(args, rows, block, obstacles)
+    # (One interleaved series for both sections, so circle12's runs are shared.)
+    extra = list(args.obstacles or []) + list(args.three_d or [])
+    timed = obstacle_runs(extra, args.steps, args.repeats) if extra else []
+    in_3d = set(args.three_d or []) - {"circle12"}
+    three_d = [r for r in timed if r["scene"] in in_3d or r["scene"] == "circle12"]
+    obstacles = [r for r in timed if r["scene"] not in in_3d]
+    write_md(args, rows, block, obstacles, three_d)
 
 
-def obstacle_md(args, obstacles: list[dict]) -> list[str]:
-    lines = ["", "## Obstacle scenes beside circle12", "",
-             (f"Controller time per agent-step of scenes with boxes and capsules and of "
+def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes beside circle12",
+                what: str = "scenes with boxes and capsules") -> list[str]:
+    lines = ["", f"## {title}", "",
+             (f"Controller time per agent-step of {what} and of "
               f"circle12, each with both solvers, run {args.repeats} times interleaved in this "
               f"process (at most {args.steps} steps; the median run by mean controller time); "
               "the ratio is to circle12 with the same solver."), "",
@@ -354,7 +362,7 @@ def obstacle_md(args, obstacles: list[dict]) -> list[str]:
     return lines
 
 
-def write_md(args, rows, block, obstacles=()) -> None:
+def write_md(args, rows, block, obstacles=(), three_d=()) -> None:
     import mujoco
 
     cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
@@ -429,8 +437,12 @@ def write_md(args, rows, block, obstacles=()) -> None:
                   f"| mean over {block['steps']} steps | {block['dense_ms']:.2f} | "
                   f"{block['sparse_ms']:.2f} | {block['max_dx']:.1e} |", "",
                   "The controller keeps the faster of the two (see docs/scale.md)."]
-    if obstacles:
+    if any(r["scene"] != "circle12" for r in obstacles):
         lines += obstacle_md(args, obstacles)
+    if any(r["scene"] != "circle12" for r in three_d):
+        lines += obstacle_md(args, three_d, "3-D scenes beside circle12",
+                             "3-D scenes (double integrators in space; ORCA, which "
+                             "RVO2 implements in the plane, has no 3-D run here)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)

@@ -604,15 +604,19 @@ FIGURES: list[Figure] = [
               Cell("min h_c (m)", {"vehicle": v, "N": str(n)})))
       for v in ("bicycle", "ackermann") for n in (2, 4, 8)],
     Figure("docs/deadlock.md", "take longer: `circle16_r3-paper` mean episode {} s against {} s,\n"
-           "`circle32_r6-paper` {} s against {} s", "results/hard_yield.md",
+           "`circle32_r6-paper` {} s against {} s", "results/hard.md",
            tuple(Cell("episode time [s] mean (max)", {"row": r, "method": m}, part=0, src=src)
                  for r in ("circle16_r3-paper", "circle32_r6-paper")
-                 for m, src in (("cbfvo+deadlock+yield", None),
-                                ("cbfvo+deadlock", "results/hard.md")))),
-    Figure("docs/deadlock.md", "`random20`\ngoes from {} to {} (seeds", "results/hard_yield.md",
-           (Cell("success", {"row": "random20", "method": "cbfvo+deadlock"},
-                 src="results/hard.md"),
-            Cell("success", {"row": "random20", "method": "cbfvo+deadlock+yield"}))),
+                 for m, src in (("cbfvo+deadlock", None),
+                                ("cbfvo+deadlock+noyield", "results/hard_noyield.md")))),
+    Figure("docs/deadlock.md", "`random20`\ngoes from {} to {} (seeds", "results/hard.md",
+           (Cell("success", {"row": "random20", "method": "cbfvo+deadlock+noyield"},
+                 src="results/hard_noyield.md"),
+            Cell("success", {"row": "random20", "method": "cbfvo+deadlock"}))),
+    Figure("docs/deadlock.md", "reaches every goal in {} runs and with yielding in {}. The",
+           "results/random20_seeds40.md",
+           (Cell("success", {"row": "random20", "method": "cbfvo+deadlock+noyield"}),
+            Cell("success", {"row": "random20", "method": "cbfvo+deadlock"}))),
     Figure("docs/scale.md", "| exact solver: {} s wall ({} s simulated, {} contacts); PIQP: {} s wall "
            "({} s, {} contacts) |", "results/episode_wall.md",
            tuple(Cell(col, {"scene": "crossing1000", "solver": solver})

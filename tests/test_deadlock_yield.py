@@ -54,3 +54,21 @@ def test_bad_yield_settings_are_one_line_errors():
     doc = _ring(-1.0)
     with pytest.raises(MjcbfError, match=r"deadlock\.yield_distance"):
         load_scene(doc)
+
+
+def test_yielding_is_part_of_the_default_scheme():
+    """``deadlock.enabled = true`` alone installs the yielding wrapper
+    (``yield_distance`` 3 m by default); 0 installs the bare scheme."""
+    from mjcbf.controllers import make_controller
+    from mjcbf.sim.deadlock import install
+    from mjcbf.sim.deadlock_yield import Yielding
+    from mjcbf.tables.deadlock import DeadlockConfig
+    from mjcbf.world import World
+
+    assert DeadlockConfig().yield_distance == 3.0
+    doc = {"name": "two", "agents": [{"position": [-3.0, 0.0], "goal": [3.0, 0.0]},
+                                     {"position": [3.0, 0.0], "goal": [-3.0, 0.0]}]}
+    for extra, wrapped in (({}, True), ({"yield_distance": 0.0}, False)):
+        scene = load_scene({**doc, "deadlock": {"enabled": True, **extra}})
+        (f,) = install(make_controller("cbfvo", World(scene)), scene)
+        assert isinstance(f, Yielding) == wrapped
