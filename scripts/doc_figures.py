@@ -654,7 +654,7 @@ FIGURES: list[Figure] = [
               Cell("success", {"scene": k, "method": "cbfvo"}, part=0,
                    src="results/scenes_pinned.md")))
       for k in ("doorway", "pillars", "crossing4", "doorway_narrow")],
-    Figure(S, "the doorway successes (with it: {}/10 even and {}/10 uneven).", "results/scenes.md",
+    Figure(S, "doorway goals ({}/10 even and {}/10 uneven).", "results/scenes.md",
            (scene("doorway", "cbfvo+deadlock", "success", 0),
             Cell("success", {"scene": "doorway", "method": "cbfvo+deadlock"}, part=0,
                  src="results/scenes_pinned.md"))),
