@@ -50,7 +50,7 @@ def episode(scene: mjcbf.Scene, use_filter: bool, method: str = "cbfvo") -> dict
     ctrl = world.controlled
     u_max, v_max = world.param_array("u_max")[ctrl], world.param_array("v_max")[ctrl]
     corrections = []
-    fallbacks = 0
+    fallbacks = failures = joint = 0
     success = False
     for _ in range(scene.steps):
         _, P, V = world.read(data)
@@ -59,6 +59,8 @@ def episode(scene: mjcbf.Scene, use_filter: bool, method: str = "cbfvo") -> dict
             U, diag = f.filter(data, nominal)
             corrections.append(diag.correction)
             fallbacks += diag.fallbacks
+            failures += diag.qp_failures
+            joint += diag.joint_resolved
         else:
             U = nominal
         f.apply(data, U)
@@ -72,7 +74,8 @@ def episode(scene: mjcbf.Scene, use_filter: bool, method: str = "cbfvo") -> dict
     rep = monitor.report
     return {"contacts": rep.collisions + rep.obstacle_collisions, "success": success,
             "correction": float(np.mean(corrections)) if corrections else 0.0,
-            "time": float(data.time), "fallbacks": fallbacks,
+            "time": float(data.time), "fallbacks": fallbacks, "failures": failures,
+            "joint": joint,
             "agent_steps": len(corrections) * len(ctrl)}
 
 
@@ -90,17 +93,19 @@ def main(argv: list[str] | None = None) -> None:
             rows[use].append(episode(scene, use, args.method))
     print(f"| {base.name}, greedy nominal, {args.seeds} seeds | contacts (total) | "
           f"runs with contacts | success | mean correction [m/s^2] | fallbacks / agent-steps | "
-          f"mean episode time [s] |")
-    print("|---|---|---|---|---|---|---|")
+          f"QP failures (solved jointly) | mean episode time [s] |")
+    print("|---|---|---|---|---|---|---|---|")
     for use in (False, True):
         r = rows[use]
         label = f"with {args.method} filter" if use else "without filter"
         correction = f"{np.mean([x['correction'] for x in r]):.3f}" if use else "-"
         fallbacks = _fallbacks(r) if use else "-"
+        failures = (f"{sum(x['failures'] for x in r)} ({sum(x['joint'] for x in r)})"
+                    if use else "-")
         print(f"| {label} | {sum(x['contacts'] for x in r)} | "
               f"{sum(x['contacts'] > 0 for x in r)}/{len(r)} | "
               f"{sum(x['success'] for x in r)}/{len(r)} | {correction} | {fallbacks} | "
-              f"{np.mean([x['time'] for x in r]):.2f} |")
+              f"{failures} | {np.mean([x['time'] for x in r]):.2f} |")
 
 
 def _fallbacks(rows: list[dict]) -> str:

@@ -622,11 +622,12 @@ FIGURES: list[Figure] = [
            tuple(Cell(col, {"scene": "crossing1000", "solver": solver})
                  for solver in ("exact", "piqp")
                  for col in ("wall [s]", "simulated [s]", "MuJoCo contacts"))),
-    Figure("docs/api.md", "| without filter | {} | {} | {} | - | - | {} |", "results/filter_greedy.md",
+    Figure("docs/api.md", "| without filter | {} | {} | {} | - | - | - | {} |",
+           "results/filter_greedy.md",
            tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": "without filter"})
                  for col in ("contacts (total)", "runs with contacts", "success",
                              "mean episode time [s]"))),
-    Figure("docs/api.md", "| with cbfvo filter | {} | {} | {} | {} | {} / {} | {} |",
+    Figure("docs/api.md", "| with cbfvo filter | {} | {} | {} | {} | {} / {} | {} ({}) | {} |",
            "results/filter_greedy.md",
            tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"})
                  for col in ("contacts (total)", "runs with contacts", "success",
@@ -634,6 +635,9 @@ FIGURES: list[Figure] = [
            + tuple(Cell("fallbacks / agent-steps",
                         {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"},
                         piece=(" / ", k)) for k in (0, 1))
+           + tuple(Cell("QP failures (solved jointly)",
+                        {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"}, part=k)
+                   for k in (0, 1))
            + (Cell("mean episode time [s]",
                    {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"}),)),
     *[Figure("docs/deadlock.md", f"| {c} | {s} | {{}} | {{}} | {{}} | {{}} | {{}} |",
