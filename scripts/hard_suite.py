@@ -7,12 +7,14 @@ circles run in both Table II settings (``code``: the scene as written, the
 authors' dt 0.05 s and alpha_vo 100; ``paper``: the paper's Table I overrides
 from mjcbf/experiments/paper_table2.json, as scripts/reproduce_table.py).
 
-Methods: ``cbfvo``, ``cbfvo+deadlock`` (``--set deadlock.enabled=true``),
-``+yield`` (``deadlock.yield_distance=3``, the default), ``+noyield``
-(``deadlock.yield_distance=0``: the symmetry breaker alone), ``+joint``
-(``params.joint_conflicts=true``), ``rvo`` and ``orca``. A method that cannot drive a row's vehicles (the
-sampling methods and ORCA need double-integrator agents, so not the cars of
-``mixed_cars_discs``) is skipped with its one-line reason in the table.
+Methods: a base method (``cbfvo``, ``rvo``, ``orca``) and options joined by
+``+`` (:data:`OPTIONS`): ``+deadlock`` (``--set deadlock.enabled=true``: the
+symmetry breaker with yielding, the default scheme), ``+noyield``
+(``deadlock.yield_distance=0``: the breaker alone) and ``+nojoint``
+(``params.joint_conflicts=false``: failed QPs go to the fallback alone). A
+method that cannot drive a row's vehicles (the sampling methods and ORCA need
+double-integrator agents, so not the cars of ``mixed_cars_discs``) is skipped
+with its one-line reason in the table.
 
 Seeds: a formation row draws its starts from the scene seed. A row of explicit
 ``[[agents]]`` changes nothing by itself with the seed, so seed s jitters every
@@ -46,19 +48,14 @@ import numpy as np
 from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+deadlock+yield",
-           "cbfvo+joint",
-           "cbfvo+deadlock+joint", "cbfvo+deadlock+yield+joint", "rvo", "orca")
-DEADLOCK = ("deadlock.enabled=true",)
-"""Overrides of the ``+deadlock`` methods: the issue's one switch."""
-YIELD = ("deadlock.yield_distance=3.0",)
-"""Overrides of ``+yield``: parked agents within 3 m give way to blocked ones
-(the default of ``[deadlock]`` since the yielding became part of the scheme)."""
-NO_YIELD = ("deadlock.yield_distance=0",)
-"""Overrides of ``+noyield``: the symmetry breaker alone (no yielding)."""
-JOINT = ("params.joint_conflicts=true",)
-"""Overrides of ``+joint``: a failed QP is first solved jointly with the
-controlled neighbours (:mod:`mjcbf.controllers.cbfvo.joint`)."""
+OPTIONS = {
+    "deadlock": ("deadlock.enabled=true",),   # the issue's one switch
+    "noyield": ("deadlock.yield_distance=0",),
+    "nojoint": ("params.joint_conflicts=false",),
+}
+"""The ``--set`` overrides of each ``+option`` of a method name."""
+METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+nojoint",
+           "cbfvo+deadlock+nojoint", "rvo", "orca")
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""
 
@@ -142,15 +139,12 @@ def load(row: Row, method: str, seed: int, duration: float | None = None):
     its start jitter, and the duration capped at ``duration`` (``None``: not)."""
     from mjcbf.scenefile import load_scene, with_agents
 
-    overrides = list(row.overrides) + (list(DEADLOCK) if "+deadlock" in method else []) \
-        + (list(YIELD) if "+yield" in method else []) \
-        + (list(NO_YIELD) if "+noyield" in method else []) \
-        + (list(JOINT) if method.endswith("+joint") else [])
-    scene = load_scene(ROOT / row.scene, overrides=overrides, seed=seed,
-                       method=method.split("+")[0])
+    base, *options = method.split("+")
+    overrides = list(row.overrides) + [o for opt in options for o in OPTIONS[opt]]
+    scene = load_scene(ROOT / row.scene, overrides=overrides, seed=seed, method=base)
     if duration is not None and duration < scene.duration:
         scene = load_scene(ROOT / row.scene, overrides=overrides + [f"duration={duration!r}"],
-                           seed=seed, method=method.split("+")[0])
+                           seed=seed, method=base)
     std = row.jitter if (seed > 0 or row.jitter_seed0) else 0.0
     if std > 0:
         rng = np.random.default_rng(seed)
@@ -162,8 +156,9 @@ def load(row: Row, method: str, seed: int, duration: float | None = None):
 
 KEYS = ("success", "episode_time", "sim_time", "outcome", "outcome_reason", "collisions",
         "obstacle_collisions", "qp_failures", "qp_conflicts", "joint_resolved", "joint_failed",
-        "joint_infeasible", "fallback_relaxed", "fallback_brake", "hard_row_violations", "min_h_c", "stalled_agents", "stalled_at_end", "stall_time",
-        "min_clearance", "min_obstacle_clearance", "wall_time_s")
+        "joint_infeasible", "fallback_relaxed", "fallback_brake", "hard_row_violations",
+        "min_h_c", "stalled_agents", "stalled_at_end", "stall_time", "min_clearance",
+        "min_obstacle_clearance", "wall_time_s")
 """The ``metrics.json`` keys a cell keeps (missing keys become ``None``)."""
 
 

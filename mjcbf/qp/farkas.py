@@ -106,15 +106,14 @@ def _multiplier(Gn: np.ndarray, hn: np.ndarray, vertices: list[np.ndarray]
     q = len(vertices)
     nu = n // q
     # Variables (y, t); rows  t_m - (G_n,m v)^T y <= 0  for each member m, vertex v.
-    A = []
+    blocks = []
     for m, V in enumerate(vertices):
-        Gm = Gn[:, m * nu:(m + 1) * nu]
-        for v in np.asarray(V, dtype=float):
-            row = np.zeros(r + q)
-            row[:r] = -(Gm @ v)
-            row[r + m] = 1.0
-            A.append(row)
-    A = np.asfortranarray(np.array(A))
+        V = np.asarray(V, dtype=float)
+        B = np.zeros((V.shape[0], r + q))
+        B[:, :r] = -(V @ Gn[:, m * nu:(m + 1) * nu].T)
+        B[:, r + m] = 1.0
+        blocks.append(B)
+    A = np.asfortranarray(np.vstack(blocks))
     P = np.asfortranarray(_REG * np.eye(r + q))
     c = np.concatenate([np.zeros(r), -np.ones(q)])
     Aeq = np.asfortranarray(np.concatenate([hn, np.zeros(q)])[None, :])
