@@ -314,3 +314,74 @@ def test_stopping_rows_match_stopping_row(seed):
     np.testing.assert_allclose(Gc, G[keep], rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(bc, b[keep], rtol=1e-12, atol=1e-12)
     assert 0 < len(nc) < len(n_)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_far_pairs_left_out_only_where_the_row_cannot_bind(dim):
+    """pair_terms._far leaves a sampled row out without building it; it must
+    only do so where the row, built, would fail the support test (random
+    states, many of them within a hair of binding: each sampled ``rest`` is
+    also tried at the value where the row just binds on the polygon)."""
+    from mjcbf.qp import pair_terms
+
+    rng = np.random.default_rng(11 + dim)
+    nu = dim
+    verts = rng.normal(size=(1, 10, nu))
+    verts /= np.linalg.norm(verts, axis=2, keepdims=True) * rng.uniform(0.9, 1.1, (1, 10, 1))
+    r_out = pair_terms._vertex_norm(verts, True)[0]
+    dt, tol = 0.05, 1e-6
+    left_out = kept_far = 0
+    for _ in range(4000):
+        ph = rng.normal(size=dim)
+        ph /= np.linalg.norm(ph)
+        proj, um = rng.uniform(-3, 3), rng.uniform(0.2, 3.0)
+        g, cc = rng.uniform(0.05, 1.0), rng.choice([1.0, 2.0]) * dt
+        a = rng.normal(scale=0.3, size=(1, dim))
+        B = (rng.normal(scale=0.2, size=(dim, nu)) + np.eye(dim, nu))[None]
+        G = np.zeros((1, nu))
+        b = np.zeros(1)
+        r = rng.uniform(0.2, 1.5)
+        for rest in (rng.exponential(2.0), None):
+            if rest is None:    # where the built row's support equals b - tol
+                sup = max(cc * (ph @ B[0]) @ v for v in verts[0])
+                target = sup + tol - proj + cc * (ph @ a[0])
+                if target <= 0:
+                    continue
+                rest = ((target / um + dt) ** 2 - dt * dt) * um / 2 * (1 + rng.uniform(-1e-8, 1e-8))
+            h = rng.uniform(0, 2)
+            d = rest + r + (1.0 - g) * h
+            far = pair_terms._far(ph, proj, d, r, h, um, g, cc, a, B, 0, nu, dim, dt, tol,
+                                  r_out, False)
+            pair_terms._sampled_row(G, b, 0, ph, proj, d, r, h, um, g, cc, a, B, 0, nu, dim, dt)
+            binds = pair_terms._support(G, 0, verts, 0, nu) > b[0] - tol
+            assert not (far and binds), (rest, proj, um)
+            left_out += far
+            kept_far += not far and not binds
+    assert left_out > 1000          # the bound does leave rows out
+    assert kept_far > 0             # and is a bound, not the test itself
+
+
+def test_far_bound_is_tight_where_the_polygon_reaches_it():
+    """With the row's normal along an axis and a vertex at ``r_out`` on it,
+    the bound of ``_far`` is the support itself: rows left out just past the
+    margin, and none left out that binds, across the boundary."""
+    from mjcbf.qp import pair_terms
+
+    nu = dim = 2
+    verts = np.array([[[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]])
+    r_out = pair_terms._vertex_norm(verts, True)[0]
+    ph, a, B = np.array([1.0, 0.0]), np.zeros((1, 2)), np.eye(2)[None]
+    dt, tol, um, g, cc, proj, r, h = 0.05, 1e-6, 1.0, 0.5, 0.1, -0.4, 0.6, 0.3
+    G, b = np.zeros((1, 2)), np.zeros(1)
+    rest0 = ((cc + tol - proj + um * dt) ** 2 - dt * dt) / 2   # support = b - tol here
+    seen = set()
+    for rel in np.concatenate([-np.logspace(-12, -3, 40), np.logspace(-12, -3, 40)]):
+        rest = rest0 * (1 + rel)
+        d = rest + r + (1.0 - g) * h
+        far = pair_terms._far(ph, proj, d, r, h, um, g, cc, a, B, 0, nu, dim, dt, tol, r_out,
+                              False)
+        pair_terms._sampled_row(G, b, 0, ph, proj, d, r, h, um, g, cc, a, B, 0, nu, dim, dt)
+        binds = pair_terms._support(G, 0, verts, 0, nu) > b[0] - tol
+        assert not (far and binds), rel
+        seen.add((far, binds))
+    assert seen == {(False, True), (False, False), (True, False)}

@@ -46,6 +46,20 @@ _NEWTON = 60     # iteration guard of the unconstrained minimisation
 
 
 @numba.njit(cache=True)
+def sort_head(x, n):
+    """Sort ``x[:n]`` in place (no nan): insertion sort, for the few
+    breakpoints of a line, where ``np.sort`` costs ~0.15 us a call and a new
+    array, more than the sorting. The same sorted values."""
+    for a in range(1, n):
+        y = x[a]
+        b = a - 1
+        while b >= 0 and x[b] > y:
+            x[b + 1] = x[b]
+            b -= 1
+        x[b + 1] = y
+
+
+@numba.njit(cache=True)
 def _slope(px, py, dx, dy, t, rx, ry, k, G, h, w):
     """Half the derivative of ``f(p + t d)`` at ``t``."""
     s = k * (dx * (px + t * dx - rx) + dy * (py + t * dy - ry))
@@ -58,10 +72,10 @@ def _slope(px, py, dx, dy, t, rx, ry, k, G, h, w):
 
 
 @numba.njit(cache=True)
-def _line_min(px, py, dx, dy, tlo, thi, rx, ry, k, G, h, w):
-    """Exact minimiser ``t`` in ``[tlo, thi]`` of ``f(p + t d)`` (``d != 0``)."""
+def _line_min(px, py, dx, dy, tlo, thi, rx, ry, k, G, h, w, bp):
+    """Exact minimiser ``t`` in ``[tlo, thi]`` of ``f(p + t d)`` (``d != 0``);
+    ``bp`` (>= m,) is scratch space for the breakpoints."""
     m = h.shape[0]
-    bp = np.empty(m)
     nb = 0
     for j in range(m):
         beta = G[j, 0] * dx + G[j, 1] * dy
@@ -70,7 +84,7 @@ def _line_min(px, py, dx, dy, tlo, thi, rx, ry, k, G, h, w):
             if tj > tlo and tj < thi:
                 bp[nb] = tj
                 nb += 1
-    bp = np.sort(bp[:nb])
+    sort_head(bp, nb)
     if tlo > -math.inf and _slope(px, py, dx, dy, tlo, rx, ry, k, G, h, w) >= 0.0:
         return tlo
     if thi < math.inf and _slope(px, py, dx, dy, thi, rx, ry, k, G, h, w) <= 0.0:
@@ -102,7 +116,7 @@ def _line_min(px, py, dx, dy, tlo, thi, rx, ry, k, G, h, w):
 
 
 @numba.njit(cache=True)
-def _free_min(rx, ry, k, G, h, w):
+def _free_min(rx, ry, k, G, h, w, bp):
     """Minimiser of ``f`` over the plane: Newton steps on the active set of
     the current point, each followed by an exact line search (a descent
     method, so it cannot cycle but by round-off), until the step vanishes
@@ -125,7 +139,7 @@ def _free_min(rx, ry, k, G, h, w):
         dx, dy = nx - ux, ny - uy
         if abs(dx) + abs(dy) <= 1e-15 * (1.0 + abs(ux) + abs(uy)):
             break
-        t = _line_min(ux, uy, dx, dy, -math.inf, math.inf, rx, ry, k, G, h, w)
+        t = _line_min(ux, uy, dx, dy, -math.inf, math.inf, rx, ry, k, G, h, w, bp)
         vx, vy = ux + t * dx, uy + t * dy
         # Each step depends on the point alone: a point met one or two steps
         # before repeats the course to the iteration guard, so return what
@@ -267,7 +281,8 @@ def solve_exact(u_ref, k_u, Gs, hs, ws, A, b):
     u = np.zeros(2)
     rx, ry = u_ref[0], u_ref[1]
     k = k_u
-    ux, uy = _free_min(rx, ry, k, Gs, hs, ws)
+    bp = np.empty(hs.shape[0])     # (_line_min's breakpoints, allocated once)
+    ux, uy = _free_min(rx, ry, k, Gs, hs, ws, bp)
     for i in range(R):
         a0, a1 = A[i, 0], A[i, 1]
         an2 = a0 * a0 + a1 * a1
@@ -312,7 +327,7 @@ def solve_exact(u_ref, k_u, Gs, hs, ws, A, b):
                 st, res = _farkas(A, b, lam, i, -s, jlo, yl, jhi, yh)
                 return st, u, lam, res
         else:
-            t = _line_min(px, py, dx, dy, tlo, thi, rx, ry, k, Gs, hs, ws)
+            t = _line_min(px, py, dx, dy, tlo, thi, rx, ry, k, Gs, hs, ws, bp)
         ux, uy = px + t * dx, py + t * dy
     u[0] = ux
     u[1] = uy

@@ -48,11 +48,13 @@ Status: 0 optimal, 1 infeasible (certified), 2 uncertain.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numba
 import numpy as np
 
-from .exact import _NEWTON, _PAR, _VIOL, KKT_TOL, solve_exact
+from . import jitcache
+from .exact import _NEWTON, _PAR, _VIOL, KKT_TOL, solve_exact, sort_head
 from .kkt3 import _d, _farkas3, _kkt3, certificate3
 from .rows import gather_blocks, scatter_blocks
 from .shortcuts import solve_spd3
@@ -72,7 +74,7 @@ def _line1(kd2, kd0, beta, alpha, w, tlo, thi):
             if tj > tlo and tj < thi:
                 bp[nb] = tj
                 nb += 1
-    bp = np.sort(bp[:nb])
+    sort_head(bp, nb)
     if tlo > -math.inf and _slope1(kd2, kd0, beta, alpha, w, tlo) >= 0.0:
         return tlo
     if thi < math.inf and _slope1(kd2, kd0, beta, alpha, w, thi) <= 0.0:
@@ -282,6 +284,11 @@ def solve_batch3(U_ref, k_u, soft_G, soft_h, soft_w, soft_off, hard_G, hard_h, h
         status[n], U[n], kkt[n] = st, u, kk
         scatter_blocks(lam, la, n, hard_off, hard_h)
     return status, U, lam, kkt
+
+
+jitcache.refresh("exact3", jitcache.kernels(globals()),
+                 ("exact", "exact3", "kkt3", "rows", "shortcuts"),
+                 Path(__file__).resolve().parent)
 
 
 def warm_up() -> None:

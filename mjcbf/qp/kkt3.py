@@ -20,10 +20,12 @@ Farkas: ``y >= 0`` with ``|A'y| <= 1e-12 sum y (|a| + |b|)`` and
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numba
 import numpy as np
 
+from . import jitcache
 from .exact import _ACT, _GAP
 
 
@@ -175,3 +177,7 @@ def certificate3(u, u_ref, k_u, Gs, hs, ws, A, b):
     lam = np.zeros(b.shape[0])
     kkt = _kkt3(u, u_ref, k_u, Gs, hs, ws, A, b, lam)
     return kkt, lam
+
+
+jitcache.refresh("kkt3", jitcache.kernels(globals()), ("exact", "kkt3"),
+                 Path(__file__).resolve().parent)

@@ -47,75 +47,14 @@ then its guard rows in pair order (the order the QP sees them).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numba
 import numpy as np
 
-_EPS = 1e-12  # = mjcbf.barriers._EPS
-
-
-@numba.njit(cache=True, inline="always")
-def _dot(G, q, V, v, nu):
-    s = 0.0
-    for c in range(nu):
-        s += G[q, c] * V[v, c]
-    return s
-
-
-@numba.njit(cache=True, inline="always")
-def _vdot(x, y, dim):
-    """``x . y`` of two vectors (dim,), summed from the first term."""
-    s = x[0] * y[0]
-    for e in range(1, dim):
-        s += x[e] * y[e]
-    return s
-
-
-@numba.njit(cache=True, inline="always")
-def _bdot(x, B, n, c, dim):
-    """``x . B[n, :, c]``, summed from the first term."""
-    s = x[0] * B[n, 0, c]
-    for e in range(1, dim):
-        s += x[e] * B[n, e, c]
-    return s
-
-
-@numba.njit(cache=True, inline="always")
-def _adot(x, a, n, dim):
-    """``x . a[n]``, summed from the first term."""
-    s = x[0] * a[n, 0]
-    for e in range(1, dim):
-        s += x[e] * a[n, e]
-    return s
-
-
-@numba.njit(cache=True, inline="always")
-def _sampled_row(G, b, q, ph, proj, d, r, h, um, g, cc, a, B, n, nu, dim, dt):
-    """The sampled-data braking row (:func:`mjcbf.barriers.sampled_brake_row`)
-    into ``G[q], b[q]``, with capacity ``um`` and ``cc = share dt``; returns
-    ``s*``."""
-    rest = d - r - (1.0 - g) * h
-    if rest >= 0.0:
-        sstar = -um * (math.sqrt(dt * dt + 2.0 * max(rest, 0.0) / um) - dt)
-    else:
-        sstar = -rest / dt
-    for c in range(nu):
-        G[q, c] = cc * _bdot(ph, B, n, c, dim)
-    b[q] = proj - cc * _adot(ph, a, n, dim) - sstar
-    return sstar
-
-
-@numba.njit(cache=True)
-def _support(G, q, verts, m, nu):
-    """``max_v G_q . verts[m, v]``."""
-    best = -math.inf
-    for v in range(verts.shape[1]):
-        s = 0.0
-        for c in range(nu):
-            s += G[q, c] * verts[m, v, c]
-        if s > best:
-            best = s
-    return best
+from . import jitcache
+from .pair_terms import (_EPS, _adot, _bdot, _dot, _far, _sampled_row, _support, _vdot,
+                         _vertex_norm)
 
 
 @numba.njit(cache=True)
@@ -179,6 +118,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
     have_dist = dist.shape[0] == Q and Q > 0
     have_kappa = kappa.shape[0] == Q and Q > 0
     have_pin = pin.shape[0] > 0
+    r_out = _vertex_norm(verts, uniform)
     # Per pair: braking row (kept?), guard row (kept?).
     Gb = np.empty((Q, nu))
     bb = np.empty(Q)
@@ -241,17 +181,22 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
             # -- sampled-data braking row (barriers.sampled_brake_row) ----------
             g = min(1.0, alpha_c[n] * dt)
             cc = share[j] * dt
-            sstar = _sampled_row(Gb, bb, q, ph, proj, d, r, h, um, g, cc, a, B, n, nu, dim, dt)
-            if have_pin and rec:
-                shift = pin[i] - pin[j]
-                if shift != 0.0:
-                    room = proj + cc * um - sstar
-                    if room > 0.0:
-                        bb[q] += shift * room
-            keep = d > _EPS
-            if keep and have_verts:
-                keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
-            keep_b[q] = keep
+            # Most pairs of a large swarm are far apart: a bound shows that their
+            # row cannot bind (it would not be kept) without building it.
+            if not (have_verts and _far(ph, proj, d, r, h, um, g, cc, a, B, n, nu, dim, dt,
+                                        tol, r_out[m], have_pin and rec and pin[i] != pin[j])):
+                sstar = _sampled_row(Gb, bb, q, ph, proj, d, r, h, um, g, cc, a, B, n, nu,
+                                     dim, dt)
+                if have_pin and rec:
+                    shift = pin[i] - pin[j]
+                    if shift != 0.0:
+                        room = proj + cc * um - sstar
+                        if room > 0.0:
+                            bb[q] += shift * room
+                keep = d > _EPS
+                if keep and have_verts:
+                    keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
+                keep_b[q] = keep
         elif use_brake and stopping:
             # -- stopping-distance row (barriers.stopping_row) ------------------
             ci = cap[i]
@@ -376,6 +321,10 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
                 t += 1
         q0 = q1
     return hmin, Gc, bc, nc, sc, Gv[:qv], bv[:qv], nv[:qv], wv[:qv], bad, soft_bad, hmin_a, jc
+
+
+jitcache.refresh("pair_kernel", jitcache.kernels(globals()), ("pair_kernel", "pair_terms"),
+                 Path(__file__).resolve().parent)
 
 
 def warm_up() -> None:

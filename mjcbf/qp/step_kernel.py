@@ -23,13 +23,13 @@ Scope: two inputs (``nu = 2``) in the plane, soft VO rows (not hVO).
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numba
 import numpy as np
 
 from ..shapes.closest import closest_points
+from . import jitcache
 from .candidates import DENSE, EDGES, EVERY, candidate_pairs
 from .exact import solve_batch
 from .pair_kernel import group_rows
@@ -281,41 +281,14 @@ def unpack(fb: np.ndarray, ib: np.ndarray, k: int, Qc: int, Qv: int, Qs: int, Qi
             fb[f + 3 * Q:f + 4 * Q] if w else np.zeros(0))
 
 
-_DEPENDS = ("candidates", "exact", "pair_kernel", "rows", "shortcuts", "static_kernel",
-            "step_kernel", "../shapes/closest")
+_DEPENDS = ("candidates", "exact", "pair_kernel", "pair_terms", "rows", "shortcuts",
+            "static_kernel", "step_kernel", "../shapes/closest")
 """Modules whose kernels :func:`group_step` compiles in (with theirs), relative
 to this package."""
 
 
-def _refresh_cache() -> None:
-    """Drop the numba cache of :func:`group_step` and :func:`polygon_consts` when
-    a module they compile in has changed: numba keys a cached function on its
-    own file only, so an edit of e.g. ``pair_kernel.py`` would otherwise leave
-    the fused step running the old rows. The stamp (a hash of those sources)
-    is kept beside the cache."""
-    cache = getattr(group_step, "_cache", None)
-    where = getattr(cache, "cache_path", None)
-    if where is None:
-        return
-    here = Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for name in _DEPENDS:
-        h.update((here / f"{name}.py").read_bytes())
-    stamp, path = h.hexdigest(), Path(where) / "step_kernel.depends"
-    try:
-        if path.read_text() == stamp:
-            return
-    except OSError:
-        pass
-    cache.flush()
-    polygon_consts._cache.flush()
-    try:
-        path.write_text(stamp)
-    except OSError:
-        pass
-
-
-_refresh_cache()
+jitcache.refresh("step_kernel", (group_step, polygon_consts), _DEPENDS,
+                 Path(__file__).resolve().parent)
 
 
 def warm_up() -> None:
