@@ -138,13 +138,29 @@ class CbfVoController(Controller):
             "sampled" in self.modes and (len(self._nonbraking) > 0 or self.static.active)
         self.closed_form_solves = 0
         self.pairs_considered = 0
-        self.last: list[GroupStep] = []
+        self._last_steps: list = []    # GroupStep, or a callable making one (see last)
         self._plans = fused.plans(self)
+        # P, V are World.snapshot's copies of each group's point_dynamics
+        # (unless observation filters change them, or a subclass observes
+        # otherwise, e.g. the safety filter's given states).
+        self.snapshot_points = type(self).observe is Controller.observe
         self._args = fused.Args()
         self._accel: dict = {}
         # The step's top speed matters only to finite query radii.
         self._need_speed = not all(len(r) == 0 or fused.always_infinite(self, g.index[r])
                                    for g, r in zip(world.groups, self._ctrl_rows))
+
+    @property
+    def last(self) -> list[GroupStep]:
+        """The rows and answers of each group with controlled agents at the
+        last step (diagnostics), in group order. The fused step records what
+        makes its entry and the entry is made when first read: most steps
+        are never read from Python."""
+        steps = self._last_steps
+        for t, entry in enumerate(steps):
+            if not isinstance(entry, GroupStep):
+                steps[t] = entry()
+        return steps
 
     # ------------------------------------------------------------------------------
 
@@ -164,9 +180,9 @@ class CbfVoController(Controller):
         prep = [self._prepare(gi, g.vehicle, X_all, rows, g.index) if len(rows) else None
                 for gi, (g, X_all, rows) in enumerate(zip(world.groups, states,
                                                             self._ctrl_rows))]
-        pin = self._pins(prep, allP, allV) if self.pinning else _EMPTY
+        pin = pinning.object_pins(self, prep, allP, allV) if self.pinning else _EMPTY
         commands = []
-        self.last = []
+        self._last_steps = []
         step_min_h = np.inf
         for gi, (g, X_all, rows) in enumerate(zip(world.groups, states, self._ctrl_rows)):
             if len(rows) == 0:
@@ -200,21 +216,6 @@ class CbfVoController(Controller):
             and static is not None and self.config.use_brake else np.full(len(idx), np.inf)
         return GroupInputs(idx, p_i, v_i, a, B, None if verts is None else verts[rows], U_ref,
                            static, static_h)
-
-    def _pins(self, prep, allP, allV) -> np.ndarray:
-        """Pin of every object (M,) for the uneven split (:mod:`.pinning`);
-        0 for obstacles and agents outside sampled groups."""
-        pin = np.zeros(self.M)
-        others = self._nonbraking
-        for gi, pr in enumerate(prep):
-            if pr is None or self.modes[gi] != "sampled":
-                continue
-            i = pr.index
-            h = np.minimum(pr.static_h, pinning.nonbraking_h(
-                allP[i], allV[i], self.R[i], self.cap[i], allP[others], allV[others],
-                self.R[others]))
-            pin[i] = pinning.pins(h, self.pin_range[i], self.pin_share[i])
-        return pin
 
     def _group(self, gi, veh, X_all, rows, pr, allP, allV, pin):
         plan = self._plans[gi] if self.use_fused else None
@@ -277,7 +278,7 @@ class CbfVoController(Controller):
         joint_set = joint.resolve_group(self, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                         inputs)
         self.stats.hard_row_violations += self._audit(hard, U, joint_set)
-        self.last.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
+        self._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
         return U, hmin
 
     # -- answers ---------------------------------------------------------------------

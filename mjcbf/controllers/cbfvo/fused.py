@@ -24,6 +24,7 @@ agents, disc obstacles, boxes and capsules, pins are fine).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -56,6 +57,7 @@ class Plan(NamedTuple):
     every_pair: bool            # the query radius is always infinite
     full: bool                  # every agent of the group is controlled (rows = 0..k-1)
     goal_at: slice | np.ndarray  # the group's rows of the goals (a slice where they are a run)
+    span: slice | None          # the group's rows of the snapshot's P, V (None: not a run)
     no_verts: np.ndarray        # (k_all, 0, 2): stands in for missing vertices
     inf: np.ndarray             # (k,) inf: static_h (no boxes or capsules)
     u_max: np.ndarray
@@ -108,7 +110,8 @@ def plans(ctrl) -> list[Plan | None]:
                 ctrl.dt, ctrl.ROW_TOL)
         out.append(Plan(
             C(rows, dtype=np.int64), C(idx, dtype=np.int64), g.index, always_infinite(ctrl, idx),
-            len(rows) == len(g.index), index_span(g.index), np.empty((len(g.index), 0, 2)),
+            len(rows) == len(g.index), index_span(g.index),
+            g.span if isinstance(g.span, slice) else None, np.empty((len(g.index), 0, 2)),
             np.full(len(idx), np.inf), *per_agent, *flags, tail, _query(ctrl, idx)))
     return out
 
@@ -244,7 +247,12 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     U_ref = np.ascontiguousarray(pr.U_ref, dtype=float)
     if pr.a is None:
         p, v, a, B = veh.point_dynamics(X_all)
-        p, v = arg(p), arg(v)
+        if plan.span is not None and ctrl.snapshot_points and not ctrl.observation_filters:
+            # The snapshot's rows of this group: copies of the same p, v
+            # (World.snapshot), already contiguous.
+            p, v = allP[plan.span], allV[plan.span]
+        else:
+            p, v = arg(p), arg(v)
     else:   # (prepare's, of the whole group: every agent is controlled)
         p, v, a, B = pr.p_i, pr.v_i, pr.a, pr.B
     verts = veh.input_vertices(X_all)
@@ -278,13 +286,9 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         ctrl.static.queries += queries
     ctrl.pairs_considered += n_pairs
     ctrl._hmin_a, answer = fb[:k], ib[:k]     # (unpack's block 0, without the status)
-    # (The row blocks' arrays are views of fb, ib, made when first read.)
-    hard = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 1, obj=5)
-    soft = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 2)
-    speed = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 3)
-    inputs = LazyRowBlock(k, unpack, fb, ib, k, *sizes, 4)
     st.exact_solves += n_exact
     if viols < 0:
+        hard, soft, speed, inputs = _blocks(k, fb, ib, sizes)
         # Agents left to Python, in the unfused order: the certified
         # infeasible ones' fallback, then PIQP for the rest.
         status = ib[k:2 * k]
@@ -295,7 +299,26 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                         inputs)
         viols = ctrl._audit(hard, U, joint_set)
+        ctrl._last_steps.append(GroupStep(idx, pr.U_ref, U, soft, hard, speed, inputs, answer))
+    else:   # (made when CbfVoController.last is read)
+        ctrl._last_steps.append(functools.partial(_record, idx, pr.U_ref, U, k, fb, ib, sizes,
+                                                  answer))
     ctrl.closed_form_solves += closed
     st.hard_row_violations += viols
-    ctrl.last.append(GroupStep(idx, pr.U_ref, U, soft, hard, speed, inputs, answer))
     return U, hmin
+
+
+def _blocks(k: int, fb: np.ndarray, ib: np.ndarray, sizes) -> tuple[LazyRowBlock, ...]:
+    """The hard, VO (soft), speed and input-set row blocks of a fused step's
+    packed results: their arrays are views of ``fb``, ``ib``, made when first
+    read."""
+    return (LazyRowBlock(k, unpack, fb, ib, k, *sizes, 1, obj=5),
+            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 2),
+            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 3),
+            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 4))
+
+
+def _record(idx, U_ref, U, k, fb, ib, sizes, answer) -> GroupStep:
+    """The :class:`GroupStep` of a fused step that left no agent to Python."""
+    hard, soft, speed, inputs = _blocks(k, fb, ib, sizes)
+    return GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer)

@@ -66,3 +66,21 @@ def pins(h: np.ndarray, pin_range: np.ndarray, pin_share: np.ndarray) -> np.ndar
     frac = np.zeros_like(h)
     frac[on] = np.clip(1.0 - h[on] / rng[on], 0.0, 1.0)
     return np.asarray(pin_share, dtype=float) * frac
+
+
+def object_pins(ctrl, prep, allP: np.ndarray, allV: np.ndarray) -> np.ndarray:
+    """Pin of every object (M,) of controller ``ctrl`` for the uneven split,
+    from each group's inputs ``prep`` (:class:`.step.GroupInputs` or
+    ``None``) and the objects' positions and velocities (M, d), [m], [m/s];
+    0 for obstacles and agents outside sampled groups."""
+    pin = np.zeros(ctrl.M)
+    others = ctrl._nonbraking
+    for gi, pr in enumerate(prep):
+        if pr is None or ctrl.modes[gi] != "sampled":
+            continue
+        i = pr.index
+        h = np.minimum(pr.static_h, nonbraking_h(
+            allP[i], allV[i], ctrl.R[i], ctrl.cap[i], allP[others], allV[others],
+            ctrl.R[others]))
+        pin[i] = pins(h, ctrl.pin_range[i], ctrl.pin_share[i])
+    return pin
