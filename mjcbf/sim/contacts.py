@@ -111,8 +111,12 @@ class ContactMonitor:
         pairs: set[tuple[int, int]] = set()
         self.in_contact[:] = False
         if ncon:
-            geoms = data.contact.geom[:ncon]
             dist = data.contact.dist[:ncon]
+            # Only penetrating contacts count (d < 0; MuJoCo also reports pairs
+            # within their margin): selected in numpy, the loop sees only those.
+            hit = np.nonzero(~(dist >= 0.0))[0]
+            geoms = data.contact.geom[:ncon][hit]
+            dist = dist[hit]
             o1 = self.owner[geoms[:, 0]]
             o2 = self.owner[geoms[:, 1]]
             for a, b, d in zip(o1.tolist(), o2.tolist(), dist.tolist()):

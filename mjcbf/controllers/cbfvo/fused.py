@@ -140,7 +140,7 @@ def prepare(ctrl, gi: int, veh, X_all: np.ndarray, plan: Plan) -> GroupInputs:
     idx = plan.idx
     p, v, a, B = veh.point_dynamics(X_all)
     if plan.full:   # (contiguous copies; group_step takes these dynamics as they are)
-        p_i, v_i = ctrl._args(p), ctrl._args(v)
+        p_i, v_i = _points(ctrl, plan, p, v)
     else:
         p_i, v_i, a, B = p[plan.rows], v[plan.rows], None, None
     if plan.query is not None:   # (group_step's kernel finds the closest points)
@@ -237,6 +237,17 @@ def _static_args(static) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             c_(static.kappa, dtype=float))
 
 
+def _points(ctrl, plan: Plan, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The group's reference points and velocities ``p``, ``v`` (k, 2) as
+    C-contiguous float64: the snapshot's rows of the group where they are its
+    copies of the same values (World.snapshot; not with observation filters
+    or a subclass's own observe), else copies."""
+    if plan.span is not None and ctrl.snapshot_points and not ctrl.observation_filters:
+        P, V = ctrl._PV
+        return P[plan.span], V[plan.span]
+    return ctrl._args(p), ctrl._args(v)
+
+
 def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     """One fused group's inputs (k, 2) and smallest ``h_c`` (the unfused
     ``_group``'s results, answers, statistics and ``last`` entry)."""
@@ -247,12 +258,7 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     U_ref = np.ascontiguousarray(pr.U_ref, dtype=float)
     if pr.a is None:
         p, v, a, B = veh.point_dynamics(X_all)
-        if plan.span is not None and ctrl.snapshot_points and not ctrl.observation_filters:
-            # The snapshot's rows of this group: copies of the same p, v
-            # (World.snapshot), already contiguous.
-            p, v = allP[plan.span], allV[plan.span]
-        else:
-            p, v = arg(p), arg(v)
+        p, v = _points(ctrl, plan, p, v)
     else:   # (prepare's, of the whole group: every agent is controlled)
         p, v, a, B = pr.p_i, pr.v_i, pr.a, pr.B
     verts = veh.input_vertices(X_all)
