@@ -617,6 +617,10 @@ FIGURES: list[Figure] = [
            "results/random20_seeds40.md",
            (Cell("success", {"row": "random20", "method": "cbfvo+deadlock+noyield"}),
             Cell("success", {"row": "random20", "method": "cbfvo+deadlock"}))),
+    Figure("docs/deadlock.md", "run) the default reaches every goal in {} runs and the option in {}: the",
+           "results/random20_ymove.md",
+           (Cell("success", {"row": "random20", "method": "cbfvo+deadlock"}),
+            Cell("success", {"row": "random20", "method": "cbfvo+deadlock+ymove"}))),
     Figure("docs/scale.md", "| exact solver: {} s wall ({} s simulated, {} contacts); PIQP: {} s wall "
            "({} s, {} contacts) |", "results/episode_wall.md",
            tuple(Cell(col, {"scene": "crossing1000", "solver": solver})

@@ -11,7 +11,9 @@ Methods: a base method (``cbfvo``, ``rvo``, ``orca``) and options joined by
 ``+`` (:data:`OPTIONS`): ``+deadlock`` (``--set deadlock.enabled=true``: the
 symmetry breaker with yielding, the default scheme), ``+noyield``
 (``deadlock.yield_distance=0``: the breaker alone) and ``+nojoint``
-(``params.joint_conflicts=false``: failed QPs go to the fallback alone). A
+(``params.joint_conflicts=false``: failed QPs go to the fallback alone),
+``+ymove`` (``deadlock.yield_moving=true``: blocked agents that block each
+other give way by index too). A
 method that cannot drive a row's vehicles (the sampling methods and ORCA need
 double-integrator agents, so not the cars of ``mixed_cars_discs``) is skipped
 with its one-line reason in the table.
@@ -52,10 +54,11 @@ OPTIONS = {
     "deadlock": ("deadlock.enabled=true",),   # the issue's one switch
     "noyield": ("deadlock.yield_distance=0",),
     "nojoint": ("params.joint_conflicts=false",),
+    "ymove": ("deadlock.yield_moving=true",),
 }
 """The ``--set`` overrides of each ``+option`` of a method name."""
 METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+nojoint",
-           "cbfvo+deadlock+nojoint", "rvo", "orca")
+           "cbfvo+deadlock+nojoint", "cbfvo+deadlock+ymove", "rvo", "orca")
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""
 

@@ -72,3 +72,44 @@ def test_yielding_is_part_of_the_default_scheme():
         scene = load_scene({**doc, "deadlock": {"enabled": True, **extra}})
         (f,) = install(make_controller("cbfvo", World(scene)), scene)
         assert isinstance(f, Yielding) == wrapped
+
+
+class _Bare:
+    """A scheme filter that leaves u_ref alone (for the yielding wrapper)."""
+
+    def __init__(self, vehicle, k):
+        self.vehicle, self.controlled, self.triggers, self.active_steps = \
+            vehicle, np.arange(k), 0, 0
+
+    def __call__(self, X, goals, dt, U):
+        return U
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_two_blocked_agents_give_way_by_index_only_with_yield_moving(moving):
+    """Agent 1 stands on agent 0's path and agent 0 on agent 1's, neither
+    moving (both blocked): with ``yield_moving`` the higher index steps off
+    the other's path from where it stands (its reference turns away from the
+    path, agent 0's is untouched); without it nobody yields (neither is parked)."""
+    from mjcbf.sim.deadlock_yield import Yielding
+    from mjcbf.tables.deadlock import DeadlockConfig
+    from mjcbf.world import World
+
+    doc = {"name": "pair", "agents": [{"position": [0.0, 0.0], "goal": [4.0, 0.0]},
+                                      {"position": [1.5, 0.1], "goal": [-3.0, 0.1]}]}
+    world = World(load_scene(doc))
+    veh = world.groups[0].vehicle
+    cfg = DeadlockConfig(enabled=True, yield_moving=moving)
+    f = Yielding(_Bare(veh, 2), np.full(2, 0.55), np.full(2, 0.1), cfg)
+    X = np.array([[0.0, 0.0, 0.0, 0.0], [1.5, 0.1, 0.0, 0.0]])
+    goals = np.array([[4.0, 0.0], [-3.0, 0.1]])
+    U_ref = veh.reference(X, goals, 0.05)
+    for _ in range(int(cfg.stall_time / 0.05) + 2):
+        U = f(X, goals, 0.05, U_ref)
+    if not moving:
+        assert f.yields == 0 and np.array_equal(U, U_ref)
+        return
+    assert f.for_agent.tolist() == [-1, 0] and f.moving.tolist() == [False, True]
+    assert f.yields == 1
+    np.testing.assert_array_equal(U[0], U_ref[0])
+    assert U[1, 1] > 0.0 and abs(U[1, 1]) > abs(U[1, 0])   # off the path, to its side (+y)

@@ -26,6 +26,16 @@ of ``i`` on its path), reached its goal, moved farther than twice
 ``yield_distance`` away, or ``waypoint_timeout`` has passed; then it returns
 to its goal.
 
+With ``yield_moving = true`` two *blocked* agents can settle it the same
+way: when ``j`` (the higher index) is within ``yield_distance`` of ``i``,
+ahead of ``i`` and near its path, and ``i`` near ``j``'s path, ``j`` steps
+off ``i``'s path from where it stands (``g_j`` above replaced by ``j``'s
+position, so the temporary goal moves with it until it is clear) under the
+same end rules; a yielding agent is never yielded to in turn. This is a
+fixed priority by index, as in prioritised planning (Erdmann and
+Lozano-Perez, "On multiple moving objects", Algorithmica 2, 1987): a strict
+order between the two, so they cannot both give way.
+
 Like every scheme this changes only reference inputs (``u_ref``) through the
 vehicle's own reference law (:class:`~mjcbf.sim.deadlock_common.RedirectedReference`);
 every hard row is built from the true state as before, so safety is
@@ -64,6 +74,7 @@ class Yielding:
         k = len(self.R)
         self._hist: collections.deque[np.ndarray] | None = None  # distances, last stall_time
         self.for_agent = np.full(k, -1)      # whom each parked agent yields to
+        self.moving = np.zeros(k, dtype=bool)  # ... yielding from where it stands
         self.time_left = np.zeros(k)
         self.redirect = RedirectedReference(inner.vehicle)
         self.yields = 0
@@ -108,7 +119,7 @@ class Yielding:
         if np.any(on):
             j = np.nonzero(on)[0]
             i = self.for_agent[j]
-            lam, _, _ = _on_path(p[i], g[i], g[j])
+            lam, _, _ = _on_path(p[i], g[i], self._anchor(p, g, j))
             end = (~away[i]) | (lam <= 0.0) | (self.time_left[j] <= 0) \
                 | (np.linalg.norm(p[i] - p[j], axis=1) > 2.0 * cfg.yield_distance)
             self.for_agent[j[end]] = -1
@@ -120,24 +131,55 @@ class Yielding:
             for j in np.nonzero(near)[0]:
                 lam, e, _ = _on_path(p[i:i + 1], g[i:i + 1], g[j:j + 1])
                 if 0.0 < lam[0] and e[0] < self.R[i] + self.R[j] + cfg.yield_margin:
-                    self.for_agent[j] = i
-                    self.time_left[j] = cfg.waypoint_timeout
-                    self.yields += 1
+                    self._start(j, i, False)
+        if cfg.yield_moving:
+            self._mutual(p, g, blocked)
         on = self.for_agent >= 0
         if not np.any(on):
             self.redirect.idle()
             return U
         j = np.nonzero(on)[0]
         i = self.for_agent[j]
-        _, e, n = _on_path(p[i], g[i], g[j])
+        a = self._anchor(p, g, j)
+        _, e, n = _on_path(p[i], g[i], a)
         temp = np.array(goals, dtype=float)
         shift = np.maximum(self.R[i] + self.R[j] + cfg.yield_margin - e, 0.0)
-        temp[j, :2] = g[j] + shift[:, None] * n
+        temp[j, :2] = a + shift[:, None] * n
         self.time_left[j] -= dt
         self.yield_steps += len(j)
         U = U.copy()
         U[on] = self.redirect(X, temp, dt, on)[on]
         return U
+
+    def _start(self, j: int, i: int, moving: bool) -> None:
+        self.for_agent[j] = i
+        self.moving[j] = moving
+        self.time_left[j] = self.config.waypoint_timeout
+        self.yields += 1
+
+    def _anchor(self, p: np.ndarray, g: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Where each yielding agent ``j`` steps aside from (m, 2): its goal
+        if parked, else its position."""
+        return np.where(self.moving[j][:, None], p[j], g[j])
+
+    def _mutual(self, p: np.ndarray, g: np.ndarray, blocked: np.ndarray) -> None:
+        """Start the yields of blocked agents that block each other
+        (``yield_moving``): the higher index gives way."""
+        cfg = self.config
+        ctrl = np.zeros(len(blocked), dtype=bool)
+        ctrl[self.inner.controlled] = True
+        free = blocked & ctrl
+        for i in np.nonzero(free)[0]:
+            if self.for_agent[i] >= 0:
+                continue   # (yielding itself: not yielded to)
+            near = free & (self.for_agent < 0) & (np.arange(len(free)) > i) & \
+                (np.linalg.norm(p - p[i], axis=1) <= cfg.yield_distance)
+            for j in np.nonzero(near)[0]:
+                c = self.R[i] + self.R[j] + cfg.yield_margin
+                lam, e, _ = _on_path(p[i:i + 1], g[i:i + 1], p[j:j + 1])
+                back, f, _ = _on_path(p[j:j + 1], g[j:j + 1], p[i:i + 1])
+                if 0.0 < lam[0] and e[0] < c and 0.0 < back[0] and f[0] < c:
+                    self._start(j, i, True)
 
 
 def _on_path(a: np.ndarray, b: np.ndarray, q: np.ndarray

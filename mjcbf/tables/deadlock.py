@@ -73,6 +73,10 @@ class DeadlockConfig(Table):
             [m] (default 3); 0 turns yielding off. Planar scenes only.
         yield_margin: How far beyond the inflated radii a yielding agent
             clears the blocked agent's path, in [m].
+        yield_moving: Two blocked agents that block each other (each within
+            ``yield_distance`` and near the other's path) settle it by
+            index: the higher one steps off the lower one's path until it
+            has passed (default false).
     """
 
     enabled: bool = False
@@ -93,6 +97,7 @@ class DeadlockConfig(Table):
     waypoint_timeout: float = 4.0
     yield_distance: float = 3.0
     yield_margin: float = 0.2
+    yield_moving: bool = False
 
     @classmethod
     def from_fields(cls, f: Fields) -> DeadlockConfig:
@@ -124,6 +129,7 @@ class DeadlockConfig(Table):
             yield_distance=f.number("yield_distance", d.yield_distance, minimum=0.0,
                                     maximum=1.0e3),
             yield_margin=f.number("yield_margin", d.yield_margin, minimum=0.0, maximum=1.0e3),
+            yield_moving=f.boolean("yield_moving", d.yield_moving),
         )
         f.finish()
         return cfg
