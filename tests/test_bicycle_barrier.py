@@ -6,6 +6,7 @@ keeps h(t + dt) >= (1 - gamma) h(t), and the kernel equals the spec."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -255,3 +256,25 @@ def test_no_row_binds_beyond_the_query_radius():
     for brakes in (False, True):
         _, _, b = _rows(theta, v, p, vj, brakes)
         assert np.all(b >= UMAX)
+
+
+def test_agents_with_another_braking_row_count_as_objects_that_do_not_brake():
+    """In mixed_cars_discs the discs keep the sampled row and the cars their
+    own; neither row is half of the other's pair condition, so each
+    group sees the other's controlled agents with share 1 and capacity inf
+    (its rows take the whole pair), and its own with share 2. A world with
+    one row for every group gets the controller's arrays themselves."""
+    from mjcbf.controllers import make_controller
+
+    root = Path(__file__).resolve().parents[1]
+    world = World(load_scene(root / "scenes/hard/mixed_cars_discs.toml"))
+    ctrl = make_controller("cbfvo", world)
+    assert len(set(ctrl.modes)) == 2      # (the cars keep their default, continuous, row)
+    for gi, g in enumerate(world.groups):
+        share, cap = ctrl.group_objects[gi]
+        others = np.setdiff1d(np.arange(world.n), g.index)
+        assert np.all(share[g.index] == 2.0) and np.all(share[others] == 1.0)
+        assert np.all(np.isinf(cap[others])) and np.all(cap[g.index] == ctrl.cap[g.index])
+    circle = World(load_scene(root / "scenes/circle12.toml"))
+    c = make_controller("cbfvo", circle)
+    assert c.group_objects[0][0] is c.guard_share and c.group_objects[0][1] is c.cap

@@ -62,6 +62,31 @@ def barrier_of_groups(world: World) -> tuple[list[str], np.ndarray]:
     return modes, cap
 
 
+def split_by_group(world: World, modes: list[str], share: np.ndarray, cap: np.ndarray
+                   ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per group, the objects' shares and braking capacities (M,) its rows
+    see: a controlled agent of a group with *another* braking row counts as
+    an object that does not brake (share 1, capacity ``inf``), since the
+    split of a pair's row in halves holds only if both agents keep the same
+    barrier; a disc's sampled row and a car's bicycle row are not halves of
+    one condition. Groups whose other groups all share their row get
+    ``share``, ``cap`` themselves (the same arrays: nothing changes where
+    every group has one row)."""
+    out = []
+    for gi in range(len(world.groups)):
+        other = np.zeros(len(share), dtype=bool)
+        for h, m in zip(world.groups, modes):
+            if m != modes[gi]:
+                other[h.index] = ~world.passive[h.index]
+        if not other.any():
+            out.append((share, cap))
+            continue
+        s, c = share.copy(), cap.copy()
+        s[other], c[other] = 1.0, np.inf
+        out.append((s, c))
+    return out
+
+
 class BicycleRows:
     """The sampled-data braking rows of a world's ``"bicycle"`` groups
     (:func:`mjcbf.barriers.bicycle.bicycle_brake_row`, compiled:

@@ -34,7 +34,7 @@ from ...qp.rows import RowBlock, polygon_keep
 from ...world import World
 from ..base import Controller
 from .config import CBFVO, CbfVoConfig
-from .barrier import BicycleRows, barrier_of_groups
+from .barrier import BicycleRows, barrier_of_groups, split_by_group
 from .fallback import certified_infeasible, relaxed_of_agent
 from . import fused, joint, pinning
 from .neighbours import Neighbours
@@ -128,11 +128,12 @@ class CbfVoController(Controller):
             mode[g.index] = m
         self.static.set_capacity(cap, mode == "sampled", mode == "stopping", mode == "bicycle")
         self.bike = BicycleRows(world, self.modes, self.M) if "bicycle" in self.modes else None
-        # Uneven split: objects that do not brake (passive agents, disc
-        # obstacles; boxes and capsules come from the static rows).
+        self.group_objects = split_by_group(world, self.modes, self.guard_share, self.cap)
+        # Uneven split: objects that do not brake (passive agents, disc obstacles, agents
+        # with another row (split_by_group); boxes and capsules: the static rows).
         self.pin_range = world.param_array("pin_range").copy()
         self.pin_share = world.param_array("pin_share").copy()
-        self._nonbraking = np.concatenate([np.nonzero(world.passive)[0],
+        self._nonbraking = np.concatenate([np.nonzero(world.passive | (mode != "sampled"))[0],
                                            np.arange(n, self.M)])
         self.pinning = bool(np.any(self.pin_range[world.controlled] > 0)) and \
             "sampled" in self.modes and (len(self._nonbraking) > 0 or self.static.active)
@@ -238,7 +239,8 @@ class CbfVoController(Controller):
         n_, j_, dist = nb.pairs(idx, p_i, allP, radius)
         self.pairs_considered += len(n_)
         c_ = np.ascontiguousarray
-        objs = (allP, allV, self.R, self.R_guard, self.guard_share, self.cap)
+        share, cap = self.group_objects[gi]
+        objs = (allP, allV, self.R, self.R_guard, share, cap)
         dist, kappa = _EMPTY if dist is None else c_(dist), _EMPTY
         if static is not None:
             # Closest points of boxes and capsules: one more object each.

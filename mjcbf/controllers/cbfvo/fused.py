@@ -105,7 +105,8 @@ def plans(ctrl) -> list[Plan | None]:
         flags = (cfg.use_vo and bool(ctrl.k_vo[idx].max() > 0 or cfg.vo_hard),
                  bool(ctrl.use_guard[idx].any()) and not sampled, sampled,
                  ctrl.modes[gi] == "stopping")
-        tail = (ctrl.R, ctrl.R_guard, ctrl.guard_share, ctrl.use_guard, ctrl.cap, *per_agent,
+        share, cap = ctrl.group_objects[gi]
+        tail = (ctrl.R, ctrl.R_guard, share, ctrl.use_guard, cap, *per_agent,
                 cfg.use_brake, flags[1], flags[0], *flags[2:], cfg.vo_all_pairs, ctrl.exact,
                 ctrl.dt, ctrl.ROW_TOL)
         out.append(Plan(
