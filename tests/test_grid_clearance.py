@@ -41,3 +41,40 @@ def test_grid_clearance_is_the_smallest_gap_of_any_pair():
         seen_small += want < 0.25
         seen_mid += 0.25 <= want < 1.0
     assert seen_small and seen_mid  # both stages of the search were exercised
+
+
+def test_cell_search_equals_brute_force_in_the_plane_and_in_space():
+    """mjcbf.sim.clearance.min_gap_within: the same smallest gap as brute
+    force over the pairs closer than the cut-off (bit for bit), in 2-D and
+    3-D; nan (the caller's k-d tree instead) only where the cells would be
+    many more than the centres."""
+    from mjcbf.sim.clearance import min_gap_within
+
+    rng = np.random.default_rng(8)
+    declined = 0
+    for t in range(80):
+        dim = 2 + t % 2
+        n = int(rng.integers(2, 400))
+        pos = rng.uniform(0.0, float(rng.uniform(3.0, 40.0 if dim == 2 else 12.0)), (n, dim))
+        r = rng.uniform(0.1, 0.7, n)
+        cut = float(rng.uniform(0.5, 4.0))
+        diff = pos[:, None] - pos[None]
+        d = np.sqrt(np.sum(diff * diff, axis=2))
+        gap = d - r[:, None] - r[None]
+        i, j = np.triu_indices(n, 1)
+        near = d[i, j] < cut
+        want = float(gap[i, j][near].min()) if near.any() else np.inf
+        got = min_gap_within(pos, r, cut)
+        if np.isnan(got):
+            cells = np.prod((pos.max(0) - pos.min(0)) / cut + 3.0)
+            assert cells > 8 * n + 4096 - 10 ** dim
+            declined += 1
+            continue
+        # Pairs beyond the cut-off may be included, with gaps above cut - r_i - r_j.
+        if want < cut - 2 * r.max():
+            assert got == want, (t, got, want)
+        else:
+            assert got >= cut - 2 * r.max() or got == want
+    assert declined < 20
+    assert np.isnan(min_gap_within(np.array([[0.0, 0.0, 0.0], [1e6, 1e6, 1e6]]),
+                                   np.ones(2), 1e-3))

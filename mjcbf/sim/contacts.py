@@ -25,10 +25,13 @@ controller's inflated ones) and never calls the controller's geometry.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+
+from . import clearance
 
 
 @dataclass
@@ -221,19 +224,28 @@ class ContactMonitor:
         from scipy.spatial import cKDTree
 
         r = self._sphere_r
-        # (The tree's layout changes how fast it is built, not what it finds.)
-        tree = cKDTree(pos, balanced_tree=False, compact_nodes=False)
         reach = 2.0 * float(r.max())
         limit = min(below, 1.0)
+        tree = None
         if reach + limit > 0.0:   # (else no pair can have a gap below ``limit``)
-            # (+1e-9: a pair on the boundary is kept whatever the tree's rounding.)
-            pairs = tree.query_pairs(reach + limit + 1e-9, output_type="ndarray")
-            if len(pairs):
-                d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
-                best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
-                if best < limit:
-                    return best
+            # (+1e-9: a pair on the boundary is kept whatever the rounding.)
+            cut = reach + limit + 1e-9
+            # The pairs closer than ``cut`` on a grid (mjcbf.sim.clearance: the
+            # same gaps, without building a tree); a tree where the cells
+            # would be too many.
+            best = clearance.min_gap_within(np.ascontiguousarray(pos, dtype=float), r, cut)
+            if math.isnan(best):
+                tree = cKDTree(pos, balanced_tree=False, compact_nodes=False)
+                pairs = tree.query_pairs(cut, output_type="ndarray")
+                best = math.inf
+                if len(pairs):
+                    d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+                    best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
+            if best < limit:
+                return float(best)
         if below < 1.0:
             return float("inf")   # no pair beats ``below``
+        # (The tree's layout changes how fast it is built, not what it finds.)
+        tree = cKDTree(pos, balanced_tree=False, compact_nodes=False) if tree is None else tree
         d, j = tree.query(pos, k=2)
         return float(np.min(d[:, 1] - r - r[j[:, 1]]))
