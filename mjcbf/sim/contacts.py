@@ -90,6 +90,8 @@ class ContactMonitor:
         if self._all_spheres:
             self._sphere_geom = np.array([g[0] for g in agent_geoms], dtype=np.int64)
             self._sphere_r = model.geom_size[self._sphere_geom, 0].copy()
+            if self.n > 200:   # (the grid search: compiled or loaded now, not in a step)
+                clearance.min_gap_within(np.zeros((2, self.dim)), np.ones(2), 1.0)
         self._obs_sphere = np.array([model.geom_type[g] == sphere for g in self.obstacle_geoms],
                                     dtype=bool)
         self.clearance_every = max(1, int(clearance_every))
