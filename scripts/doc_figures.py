@@ -685,7 +685,7 @@ FIGURES: list[Figure] = [
             Cell("relaxed / brake fallback steps", {"runs": "with passive agents"}, part=0,
                  src="results/soak_fallback.md"))),
     Figure(S, "the fallback acts only in doorway_narrow ({} answers; {} of the {} agents whose "
-              "joint QP failed are certified infeasible) and in mixed_cars_discs ({}, the cars'",
+              "joint QP failed are certified infeasible) and in mixed_cars_discs ({}, between",
            "results/hard.md",
            (Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=0),
             Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=2),
