@@ -34,7 +34,8 @@ import math
 import numba
 import numpy as np
 
-from .rows import gather_blocks, scatter_blocks
+from . import jitcache
+from .rows import gather_blocks, offsets, scatter_blocks  # noqa: F401 (offsets: for callers)
 
 KKT_TOL = 1e-9
 """Largest certified KKT measure of an optimal answer (relative)."""
@@ -47,9 +48,8 @@ _NEWTON = 60     # iteration guard of the unconstrained minimisation
 
 @numba.njit(cache=True)
 def sort_head(x, n):
-    """Sort ``x[:n]`` in place (no nan): insertion sort, for the few
-    breakpoints of a line, where ``np.sort`` costs ~0.15 us a call and a new
-    array, more than the sorting. The same sorted values."""
+    """Sort ``x[:n]`` (no nan) in place, by insertion: a line's few breakpoints
+    (``np.sort``: ~0.15 us a call and a new array, more than the sorting)."""
     for a in range(1, n):
         y = x[a]
         b = a - 1
@@ -381,9 +381,7 @@ def certificate(u, u_ref, k_u, Gs, hs, ws, A, b):
     return kkt, lam
 
 
-def offsets(owner: np.ndarray, k: int) -> np.ndarray:
-    """Row offsets (k + 1,) int64 of an owner-sorted block."""
-    return np.searchsorted(owner, np.arange(k + 1)).astype(np.int64)
+jitcache.refresh("exact", jitcache.kernels(globals()), ("exact", "rows"), __file__)
 
 
 def warm_up() -> None:

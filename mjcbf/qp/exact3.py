@@ -48,7 +48,6 @@ Status: 0 optimal, 1 infeasible (certified), 2 uncertain.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -287,8 +286,7 @@ def solve_batch3(U_ref, k_u, soft_G, soft_h, soft_w, soft_off, hard_G, hard_h, h
 
 
 jitcache.refresh("exact3", jitcache.kernels(globals()),
-                 ("exact", "exact3", "kkt3", "rows", "shortcuts"),
-                 Path(__file__).resolve().parent)
+                 ("exact", "exact3", "kkt3", "rows", "shortcuts"), __file__)
 
 
 def warm_up() -> None:

@@ -14,10 +14,12 @@ import hashlib
 from pathlib import Path
 
 
-def refresh(name: str, functions: tuple, depends: tuple[str, ...], here: Path) -> None:
+def refresh(name: str, functions: tuple, depends: tuple[str, ...], module_file: str) -> None:
     """Flush the numba caches of ``functions`` (``numba.njit(cache=True)``
-    dispatchers) unless the sources ``depends`` (paths relative to ``here``,
-    without ``.py``) are those the stamp ``name`` was written for."""
+    dispatchers) unless the sources ``depends`` (paths relative to the
+    directory of ``module_file``, the caller's ``__file__``, without ``.py``)
+    are those the stamp ``name`` was written for."""
+    here = Path(module_file).resolve().parent
     cache = getattr(functions[0], "_cache", None)
     where = getattr(cache, "cache_path", None)
     if where is None:

@@ -20,7 +20,6 @@ Farkas: ``y >= 0`` with ``|A'y| <= 1e-12 sum y (|a| + |b|)`` and
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -179,5 +178,4 @@ def certificate3(u, u_ref, k_u, Gs, hs, ws, A, b):
     return kkt, lam
 
 
-jitcache.refresh("kkt3", jitcache.kernels(globals()), ("exact", "kkt3"),
-                 Path(__file__).resolve().parent)
+jitcache.refresh("kkt3", jitcache.kernels(globals()), ("exact", "kkt3"), __file__)

@@ -47,7 +47,6 @@ then its guard rows in pair order (the order the QP sees them).
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -324,7 +323,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
 
 
 jitcache.refresh("pair_kernel", jitcache.kernels(globals()), ("pair_kernel", "pair_terms"),
-                 Path(__file__).resolve().parent)
+                 __file__)
 
 
 def warm_up() -> None:

@@ -23,7 +23,6 @@ Scope: two inputs (``nu = 2``) in the plane, soft VO rows (not hVO).
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -287,8 +286,7 @@ _DEPENDS = ("candidates", "exact", "pair_kernel", "pair_terms", "rows", "shortcu
 to this package."""
 
 
-jitcache.refresh("step_kernel", (group_step, polygon_consts), _DEPENDS,
-                 Path(__file__).resolve().parent)
+jitcache.refresh("step_kernel", (group_step, polygon_consts), _DEPENDS, __file__)
 
 
 def warm_up() -> None:

@@ -125,7 +125,7 @@ class ContactMonitor:
             o1 = self.owner[geoms[:, 0]]
             o2 = self.owner[geoms[:, 1]]
             for a, b, d in zip(o1.tolist(), o2.tolist(), dist.tolist()):
-                if a == self._none or b == self._none or d >= 0.0:
+                if a == self._none or b == self._none:
                     continue
                 if a < 0 and b < 0:
                     continue  # obstacle-obstacle: both static
@@ -223,8 +223,6 @@ class ContactMonitor:
         and the one that wins is the same pair with the same value. Returns
         ``inf`` when no pair beats ``below``.
         """
-        from scipy.spatial import cKDTree
-
         r = self._sphere_r
         reach = 2.0 * float(r.max())
         limit = min(below, 1.0)
@@ -237,7 +235,7 @@ class ContactMonitor:
             # would be too many.
             best = clearance.min_gap_within(np.ascontiguousarray(pos, dtype=float), r, cut)
             if math.isnan(best):
-                tree = cKDTree(pos, balanced_tree=False, compact_nodes=False)
+                tree = _tree(pos)
                 pairs = tree.query_pairs(cut, output_type="ndarray")
                 best = math.inf
                 if len(pairs):
@@ -247,7 +245,14 @@ class ContactMonitor:
                 return float(best)
         if below < 1.0:
             return float("inf")   # no pair beats ``below``
-        # (The tree's layout changes how fast it is built, not what it finds.)
-        tree = cKDTree(pos, balanced_tree=False, compact_nodes=False) if tree is None else tree
+        tree = _tree(pos) if tree is None else tree
         d, j = tree.query(pos, k=2)
         return float(np.min(d[:, 1] - r - r[j[:, 1]]))
+
+
+def _tree(pos: np.ndarray):
+    """A k-d tree of the centres ``pos`` (n, d) for the clearance search (the
+    layout changes how fast it is built, not what it finds)."""
+    from scipy.spatial import cKDTree
+
+    return cKDTree(pos, balanced_tree=False, compact_nodes=False)

@@ -112,8 +112,9 @@ class Yielding:
         dist = np.linalg.norm(g - p, axis=1)
         away = dist > self.tol
         blocked = self._blocked(dist, away, dt)
-        parked = ~away
-        parked[np.setdiff1d(np.arange(len(parked)), self.inner.controlled)] = False
+        controlled = np.zeros(len(away), dtype=bool)
+        controlled[self.inner.controlled] = True
+        parked = ~away & controlled
         # End yields that are no longer needed.
         on = self.for_agent >= 0
         if np.any(on):
@@ -133,7 +134,7 @@ class Yielding:
                 if 0.0 < lam[0] and e[0] < self.R[i] + self.R[j] + cfg.yield_margin:
                     self._start(j, i, False)
         if cfg.yield_moving:
-            self._mutual(p, g, blocked)
+            self._mutual(p, g, blocked & controlled)
         on = self.for_agent >= 0
         if not np.any(on):
             self.redirect.idle()
@@ -162,13 +163,10 @@ class Yielding:
         if parked, else its position."""
         return np.where(self.moving[j][:, None], p[j], g[j])
 
-    def _mutual(self, p: np.ndarray, g: np.ndarray, blocked: np.ndarray) -> None:
-        """Start the yields of blocked agents that block each other
-        (``yield_moving``): the higher index gives way."""
+    def _mutual(self, p: np.ndarray, g: np.ndarray, free: np.ndarray) -> None:
+        """Start the yields of the blocked controlled agents ``free`` (k,)
+        that block each other (``yield_moving``): the higher index gives way."""
         cfg = self.config
-        ctrl = np.zeros(len(blocked), dtype=bool)
-        ctrl[self.inner.controlled] = True
-        free = blocked & ctrl
         for i in np.nonzero(free)[0]:
             if self.for_agent[i] >= 0:
                 continue   # (yielding itself: not yielded to)

@@ -118,8 +118,7 @@ class CbfVoController(Controller):
         self.joint = any(q.joint_conflicts for q in p)
         self._failed: list[int] = []   # (local indices of this group's failed QPs)
         self.modes, cap = barrier_of_groups(world)
-        # Braking capacity per object: controlled agents of sampled groups
-        # their input polygon's; others inf (the pair takes min(cap_i, cap_j)).
+        # Braking capacity per object: the input polygon's (sampled); else inf.
         self.cap = np.concatenate([cap, np.full(len(obs_r), np.inf)])
         self.neighbours = Neighbours(self.R, self.u_max, self.alpha_c, self.sensing,
                                      config.use_vo, config.use_brake, cap, self.dt)
@@ -129,12 +128,13 @@ class CbfVoController(Controller):
         self.static.set_capacity(cap, mode == "sampled", mode == "stopping", mode == "bicycle")
         self.bike = BicycleRows(world, self.modes, self.M) if "bicycle" in self.modes else None
         self.group_objects = split_by_group(world, self.modes, self.guard_share, self.cap)
-        # Uneven split: objects that do not brake (passive agents, disc obstacles, agents
-        # with another row (split_by_group); boxes and capsules: the static rows).
         self.pin_range = world.param_array("pin_range").copy()
         self.pin_share = world.param_array("pin_share").copy()
-        self._nonbraking = np.concatenate([np.nonzero(world.passive | (mode != "sampled"))[0],
-                                           np.arange(n, self.M)])
+        # Uneven split (sampled groups only): objects that do not brake, share 1 in a
+        # sampled group's view (passive agents, agents with another row, disc obstacles).
+        share_s = next((o[0] for o, m in zip(self.group_objects, self.modes) if m == "sampled"),
+                       self.guard_share)
+        self._nonbraking = np.nonzero(share_s == 1.0)[0]
         self.pinning = bool(np.any(self.pin_range[world.controlled] > 0)) and \
             "sampled" in self.modes and (len(self._nonbraking) > 0 or self.static.active)
         self.closed_form_solves = 0

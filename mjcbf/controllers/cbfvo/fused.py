@@ -33,7 +33,6 @@ import numpy as np
 from ...qp import step_kernel
 from ...qp.rows import LazyRowBlock
 from ...qp.step_kernel import unpack
-from ...state import index_span
 from . import neighbours as nb_mod
 from . import joint
 from . import static as static_mod
@@ -56,8 +55,8 @@ class Plan(NamedTuple):
     gidx: np.ndarray
     every_pair: bool            # the query radius is always infinite
     full: bool                  # every agent of the group is controlled (rows = 0..k-1)
-    goal_at: slice | np.ndarray  # the group's rows of the goals (a slice where they are a run)
-    span: slice | None          # the group's rows of the snapshot's P, V (None: not a run)
+    span: slice | np.ndarray    # the group's rows of the goals and of the snapshot's P, V
+                                # (Group.span: a slice where they are a run)
     no_verts: np.ndarray        # (k_all, 0, 2): stands in for missing vertices
     inf: np.ndarray             # (k,) inf: static_h (no boxes or capsules)
     u_max: np.ndarray
@@ -111,8 +110,7 @@ def plans(ctrl) -> list[Plan | None]:
                 ctrl.dt, ctrl.ROW_TOL)
         out.append(Plan(
             C(rows, dtype=np.int64), C(idx, dtype=np.int64), g.index, always_infinite(ctrl, idx),
-            len(rows) == len(g.index), index_span(g.index),
-            g.span if isinstance(g.span, slice) else None, np.empty((len(g.index), 0, 2)),
+            len(rows) == len(g.index), g.span, np.empty((len(g.index), 0, 2)),
             np.full(len(idx), np.inf), *per_agent, *flags, tail, _query(ctrl, idx)))
     return out
 
@@ -133,7 +131,7 @@ def prepare(ctrl, gi: int, veh, X_all: np.ndarray, plan: Plan) -> GroupInputs:
     reference inputs, and with boxes or capsules the closest points and the
     pins' ``static_h`` (in the same order of calls)."""
     # (A slice of the goals is a view: reference laws and filters only read them.)
-    U_ref = ctrl.reference(gi, X_all, ctrl.goal[plan.goal_at], ctrl.dt)
+    U_ref = ctrl.reference(gi, X_all, ctrl.goal[plan.span], ctrl.dt)
     if not plan.full:
         U_ref = U_ref[plan.rows]
     if not ctrl.static.active:
@@ -243,7 +241,7 @@ def _points(ctrl, plan: Plan, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray,
     C-contiguous float64: the snapshot's rows of the group where they are its
     copies of the same values (World.snapshot; not with observation filters
     or a subclass's own observe), else copies."""
-    if plan.span is not None and ctrl.snapshot_points and not ctrl.observation_filters:
+    if isinstance(plan.span, slice) and ctrl.snapshot_points and not ctrl.observation_filters:
         P, V = ctrl._PV
         return P[plan.span], V[plan.span]
     return ctrl._args(p), ctrl._args(v)
