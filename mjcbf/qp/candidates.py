@@ -1,6 +1,6 @@
 """Candidate pairs of a vehicle group's step (numba), as
 :meth:`mjcbf.controllers.cbfvo.neighbours.Neighbours.pairs` gives them:
-every pair, a dense distance matrix, or the k-d tree's pairs filtered and
+every pair, a dense distance matrix, or the cell grid's pairs filtered and
 sorted. :func:`mjcbf.qp.step_kernel.group_step` calls :func:`candidate_pairs`.
 """
 
@@ -42,9 +42,9 @@ def candidate_pairs(mode, idx, P_all, p_i, radius, src, dst):
     """Candidate pairs ``(n, j, dist)`` (Q,) sorted by ``n`` then ``j``, as
     :meth:`mjcbf.controllers.cbfvo.neighbours.Neighbours.pairs` gives them:
     ``EVERY`` every pair (``dist`` empty); ``DENSE`` every pair with centre
-    distance ``<= radius``; ``EDGES`` those of the k-d tree's ordered object
-    pairs ``(src, dst)`` (E,) that start at an agent of ``idx`` and are
-    within ``radius``. Distances are ``sqrt(dx*dx + dy*dy)`` of
+    distance ``<= radius``; ``EDGES`` those of the ordered object pairs
+    ``(src, dst)`` (E,) (the cell grid's or the k-d tree's) that start at an
+    agent of ``idx`` and are within ``radius``. Distances are ``sqrt(dx*dx + dy*dy)`` of
     ``P_all[j] - p_i[n]`` (what numpy's ``einsum`` gives for two terms)."""
     k = idx.shape[0]
     M = P_all.shape[0]

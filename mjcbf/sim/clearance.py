@@ -3,8 +3,8 @@
 The contact monitor's ``min_clearance`` of a large swarm is the smallest
 ``|p_i - p_j| - r_i - r_j`` over the pairs whose centres are closer than a
 cut-off (:meth:`mjcbf.sim.contacts.ContactMonitor._grid_clearance`). Here the
-centres are binned into cells of the cut-off's size (a counting sort: no
-tree to build), and each centre is compared with the others of its cell and
+centres are binned into cells of the cut-off's size (:mod:`mjcbf.cells`: a
+counting sort, no tree to build), and each centre is compared with the others of its cell and
 of the half of the 3^d neighbour cells that come after its own, so each pair
 of neighbouring cells is seen once. Every pair closer than the cut-off is
 among them, and each pair's gap is computed as the tree's caller computes it
@@ -18,6 +18,9 @@ import math
 
 import numba
 import numpy as np
+
+from ..cells import bin_points
+from ..qp import jitcache
 
 
 @numba.njit(cache=True)
@@ -39,48 +42,10 @@ def min_gap_within(pos: np.ndarray, r: np.ndarray, cutoff: float) -> float:
     n, dim = pos.shape
     if n < 2:
         return math.inf
-    lo = np.empty(dim)
-    span = np.empty(dim, dtype=np.int64)
-    stride = np.empty(dim, dtype=np.int64)
-    cells = 1.0
-    for e in range(dim):
-        lo[e] = pos[:, e].min()
-        w = (pos[:, e].max() - lo[e]) / cutoff + 3.0   # (a ring of empty cells)
-        if not w < 1e9:
-            return math.nan
-        span[e] = int(w)
-        stride[e] = int(cells)
-        cells *= span[e]
-    if not cells <= 8.0 * n + 4096.0:
+    key, first, order, delta = bin_points(pos, cutoff)
+    if first.shape[0] == 0:
         return math.nan
-    # key = sum_e c_e stride_e, c_e = floor((x_e - lo_e) / cutoff) + 1 in [1, span_e - 2].
-    key = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        k = 0
-        for e in range(dim):
-            k += (int((pos[i, e] - lo[e]) / cutoff) + 1) * stride[e]
-        key[i] = k
-    first = np.zeros(int(cells) + 1, dtype=np.int64)
-    for i in range(n):
-        first[key[i] + 1] += 1
-    for c in range(1, first.shape[0]):
-        first[c] += first[c - 1]
-    fill = first.copy()
-    order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        order[fill[key[i]]] = i
-        fill[key[i]] += 1
-    # Key offsets of the neighbour cells after a cell's own ((3^d - 1) / 2 of them).
-    nd = 0
-    delta = np.empty(3 ** dim, dtype=np.int64)
-    for m in range(3 ** dim):
-        q, k = m, 0
-        for e in range(dim):
-            k += (q % 3 - 1) * stride[e]
-            q //= 3
-        if k > 0:
-            delta[nd] = k
-            nd += 1
+    nd = delta.shape[0]
     best = math.inf
     for a in range(n):
         i = order[a]
@@ -101,3 +66,6 @@ def min_gap_within(pos: np.ndarray, r: np.ndarray, cutoff: float) -> float:
                 if gap < best:
                     best = gap
     return best
+
+
+jitcache.refresh("clearance", jitcache.kernels(globals()), ("clearance", "../cells"), __file__)

@@ -269,7 +269,7 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         # (a, B, verts are read only for accel, which is given, or without vertices.)
         radius = nb.query_radius(idx, v[rows], a, B, verts, ctrl.modes[gi],
                                  _accel(ctrl, gi, a, B, verts, rows))
-        # As Neighbours.pairs: every pair, a dense distance matrix, or the k-d tree.
+        # As Neighbours.pairs: every pair, a dense distance matrix, or the grid's edges.
         if not math.isfinite(radius):
             mode = step_kernel.EVERY
         elif k * nb.M <= nb_mod.DENSE_PAIRS:

@@ -1,8 +1,9 @@
 """Candidate pairs of the CBF-VO controller: which objects can give an agent a row.
 
-Candidate pairs come from a k-d tree (:class:`scipy.spatial.cKDTree`) over
-all objects, or from a dense distance matrix for small scenes, within a
-per-step query radius:
+Candidate pairs come from a cell grid over all objects
+(:func:`mjcbf.cells.pairs_within`; a k-d tree, :class:`scipy.spatial.cKDTree`,
+where the grid would be sparse), or from a dense distance matrix for small
+scenes, within a per-step query radius:
 
 * Braking rows are never culled where they could matter. With the
   sampled-data row (``params.barrier = "sampled"``) the bound is
@@ -29,12 +30,13 @@ import math
 import numpy as np
 
 from ... import barriers
+from ...cells import pairs_within
 from ...params import Params
 
 DENSE_PAIRS = 40000
 """Use a dense (k, M) distance matrix up to this many agent-object pairs, a
-k-d tree above (the tree's fixed cost is larger than the matrix's for small
-scenes)."""
+cell grid above (the grid's fixed cost is larger than the matrix's for
+small scenes)."""
 
 
 def brake_radius(delta: float, speed: float, accel: float, u_max: float,
@@ -116,12 +118,12 @@ class Neighbours:
         self.cap = np.full(len(u_max), np.inf) if cap is None else cap
         self.dt = float(dt)
         self.speed_max = 0.0
-        self._tree_step = None
+        self._edges_step = None
         self._all_pairs: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     def start_step(self, allV: np.ndarray) -> None:
-        """Forget the previous step's k-d tree; note this step's top speed."""
-        self._tree_step = None
+        """Forget the previous step's pairs; note this step's top speed."""
+        self._edges_step = None
         self.speed_max = float(np.sqrt(np.max(np.einsum("mi,mi->m", allV, allV))))
 
     def query_radius(self, idx: np.ndarray, v_i: np.ndarray, a: np.ndarray, B: np.ndarray,
@@ -191,15 +193,19 @@ class Neighbours:
         return n[order], j[order], dist[order]
 
     def tree_edges(self, allP: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """Every ordered pair ``(src, dst)`` of objects the step's k-d tree over
-        ``allP`` (M, d) finds within ``radius`` (or a larger radius of an
-        earlier group of the step), both directions; the tree is built once
-        per step unless a group needs a larger radius."""
-        if self._tree_step is None or self._tree_step[0] < radius:
-            from scipy.spatial import cKDTree
+        """Every ordered pair ``(src, dst)`` (E,) of objects of ``allP`` (M, d)
+        within ``radius`` (or a larger radius of an earlier group of the step),
+        both directions, in no particular order; the callers keep those within
+        ``radius`` by their own distance. Found once per step (unless a group
+        needs a larger radius) on the cell grid, or a k-d tree where the grid
+        declines; both give every pair within ``radius``, the grid a few more
+        within ``radius (1 + PAD)`` (:data:`mjcbf.cells.PAD`)."""
+        if self._edges_step is None or self._edges_step[0] < radius:
+            a, b, ok = pairs_within(allP, radius)
+            if not ok:
+                from scipy.spatial import cKDTree
 
-            tree = cKDTree(allP)
-            ab = tree.query_pairs(radius, output_type="ndarray")
-            self._tree_step = (radius, np.concatenate([ab[:, 0], ab[:, 1]]),
-                               np.concatenate([ab[:, 1], ab[:, 0]]))
-        return self._tree_step[1], self._tree_step[2]
+                ab = cKDTree(allP).query_pairs(radius, output_type="ndarray")
+                a, b = ab[:, 0], ab[:, 1]
+            self._edges_step = (radius, np.concatenate([a, b]), np.concatenate([b, a]))
+        return self._edges_step[1], self._edges_step[2]

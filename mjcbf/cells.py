@@ -1,0 +1,137 @@
+"""Points binned into a grid of square (cubic) cells by a counting sort (numba).
+
+Two searches of a swarm's neighbours use it: the controller's candidate
+pairs (:meth:`mjcbf.controllers.cbfvo.neighbours.Neighbours.tree_edges`, via
+:func:`pairs_within`) and the contact monitor's smallest clearance
+(:func:`mjcbf.sim.clearance.min_gap_within`). Binning is a counting sort of
+the cell keys, O(n + cells): no tree to build each step. A point is compared
+with the rest of its own cell and with the ``(3^d - 1) / 2`` neighbour cells
+whose key is larger, so each pair of neighbouring cells is seen once. Where
+the cells would far outnumber the points (a sparse crowd), :func:`bin_points`
+declines and the callers use a k-d tree.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def bin_points(pos: np.ndarray, cell: float):
+    """Bin ``pos`` into cells of side ``cell``.
+
+    Args:
+        pos: Points (n, d), d = 2 or 3, in [m]. cell: Cell side (> 0), in [m].
+
+    Returns:
+        ``(key, first, order, delta)``: each point's cell key (n,); the start
+        of each cell's run in ``order`` (cells + 1,) (cell ``c``'s points are
+        ``order[first[c]:first[c + 1]]``, in index order); the key offsets of
+        the later neighbour cells ((3^d - 1) / 2,). ``first`` is empty where
+        the cells would be many more than the points (``8 n + 4096``), the
+        extent is not finite or ``cell`` is not positive.
+    """
+    n, dim = pos.shape
+    nothing = np.empty(0, dtype=np.int64)
+    if not cell > 0.0:
+        return nothing, nothing, nothing, nothing
+    lo = np.empty(dim)
+    stride = np.empty(dim, dtype=np.int64)
+    cells = 1.0
+    for e in range(dim):
+        lo[e] = pos[:, e].min() if n else 0.0
+        w = ((pos[:, e].max() - lo[e]) / cell if n else 0.0) + 3.0   # (a ring of empty cells)
+        if not w < 1e9:
+            return nothing, nothing, nothing, nothing
+        stride[e] = int(cells)
+        cells *= int(w)
+    if not cells <= 8.0 * n + 4096.0:
+        return nothing, nothing, nothing, nothing
+    # key = sum_e c_e stride_e, c_e = floor((x_e - lo_e) / cell) + 1 in [1, span_e - 2].
+    key = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        k = 0
+        for e in range(dim):
+            k += (int((pos[i, e] - lo[e]) / cell) + 1) * stride[e]
+        key[i] = k
+    first = np.zeros(int(cells) + 1, dtype=np.int64)
+    for i in range(n):
+        first[key[i] + 1] += 1
+    for c in range(1, first.shape[0]):
+        first[c] += first[c - 1]
+    fill = first.copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[key[i]]] = i
+        fill[key[i]] += 1
+    nd = 0
+    delta = np.empty(3 ** dim, dtype=np.int64)
+    for m in range(3 ** dim):
+        q, k = m, 0
+        for e in range(dim):
+            k += (q % 3 - 1) * stride[e]
+            q //= 3
+        if k > 0:
+            delta[nd] = k
+            nd += 1
+    return key, first, order, delta[:nd].copy()
+
+
+PAD = 1e-9
+"""Relative padding of :func:`pairs_within`'s cell and cut-off: round-off in
+the binning cannot split a pair closer than the radius over two cells that are
+not neighbours, and the set is a superset of any distance arithmetic's pairs
+within ``radius`` (a caller filters with its own)."""
+
+
+@numba.njit(cache=True)
+def pairs_within(pos: np.ndarray, radius: float):
+    """Every pair of points with centre distance ``<= radius (1 + PAD)``.
+
+    Args:
+        pos: Points (n, d), d = 2 or 3, in [m]. radius: Cut-off (> 0), in [m].
+
+    Returns:
+        ``(a, b, ok)``: the pairs (P,) each once, ``a != b``, in no particular
+        order; ``ok`` is False (and the pairs empty) where :func:`bin_points`
+        declines.
+    """
+    n, dim = pos.shape
+    key, first, order, delta = bin_points(pos, radius * (1.0 + PAD))
+    a_ = np.empty(0, dtype=np.int64)
+    if first.shape[0] == 0:
+        return a_, a_.copy(), False
+    r2 = (radius * (1.0 + PAD)) ** 2
+    nd = delta.shape[0]
+    # One pass without a branch on the distance: room for every comparison
+    # (each point's later neighbours in the cells it is compared with), and
+    # each comparison writes its pair and advances by whether it is a pair.
+    room = 1
+    for s_ in range(n):
+        k = key[order[s_]]
+        room += first[k + 1] - s_ - 1
+        for t in range(nd):
+            room += first[k + delta[t] + 1] - first[k + delta[t]]
+    a_ = np.empty(room, dtype=np.int64)
+    b_ = np.empty(room, dtype=np.int64)
+    q = 0
+    for s_ in range(n):
+        i = order[s_]
+        k = key[i]
+        for t in range(-1, nd):
+            if t < 0:
+                s, e_ = s_ + 1, first[k + 1]      # (the rest of its own cell)
+            else:
+                s, e_ = first[k + delta[t]], first[k + delta[t] + 1]
+            for u in range(s, e_):
+                j = order[u]
+                d2 = (pos[j, 0] - pos[i, 0]) * (pos[j, 0] - pos[i, 0])
+                for e in range(1, dim):
+                    de = pos[j, e] - pos[i, e]
+                    d2 += de * de
+                a_[q] = i
+                b_[q] = j
+                q += np.int64(d2 <= r2)
+    return a_[:q].copy(), b_[:q].copy(), True
+
