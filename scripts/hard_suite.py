@@ -13,7 +13,9 @@ symmetry breaker with yielding, the default scheme), ``+noyield``
 (``deadlock.yield_distance=0``: the breaker alone) and ``+nojoint``
 (``params.joint_conflicts=false``: failed QPs go to the fallback alone),
 ``+ymove`` (``deadlock.yield_moving=true``: blocked agents that block each
-other give way by index too). A
+other give way by index too), ``+progress`` (``deadlock.trigger=progress``:
+the breaker fires on too little progress toward the goal instead of too
+little speed). A
 method that cannot drive a row's vehicles (the sampling methods and ORCA need
 double-integrator agents, so not the cars of ``mixed_cars_discs``) is skipped
 with its one-line reason in the table.
@@ -55,10 +57,12 @@ OPTIONS = {
     "noyield": ("deadlock.yield_distance=0",),
     "nojoint": ("params.joint_conflicts=false",),
     "ymove": ("deadlock.yield_moving=true",),
+    "progress": ("deadlock.trigger=progress",),
 }
 """The ``--set`` overrides of each ``+option`` of a method name."""
 METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+nojoint",
-           "cbfvo+deadlock+nojoint", "cbfvo+deadlock+ymove", "rvo", "orca")
+           "cbfvo+deadlock+nojoint", "cbfvo+deadlock+ymove", "cbfvo+deadlock+progress",
+           "rvo", "orca")
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""
 

@@ -4,7 +4,7 @@
 #   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
-# Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove joint hardrvo filter chatter sphere
+# Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint hardrvo filter chatter sphere
 # table3d formations3d quad exact robustness bench bench10k episode scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
@@ -21,7 +21,7 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
-[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove joint hardrvo filter
+[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint hardrvo filter
                                chatter sphere table3d formations3d quad exact robustness bench bench10k episode scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
@@ -87,6 +87,11 @@ for s in "${STEPS[@]}"; do
         python scripts/hard_suite.py --seeds 40 --rows random20 \
             --methods cbfvo+deadlock,cbfvo+deadlock+ymove --workers 2 \
             --out results/random20_ymove.md ;;
+    trigger)    # results/random20_trigger.md (~4 min): [deadlock] trigger = "progress" against the default
+        step "$s"
+        python scripts/hard_suite.py --seeds 40 --rows random20 \
+            --methods cbfvo+deadlock,cbfvo+deadlock+progress --workers 2 \
+            --out results/random20_trigger.md ;;
     joint)      # results/safety_joint.md, scenes_fallback.md, soak_fallback.md (~10 min):
                 # the joint conflict resolution (the default) against the fallback alone
         step "$s"
@@ -174,7 +179,8 @@ for s in "${STEPS[@]}"; do
         rm -rf "$tmp" ;;
     *)
         echo "regenerate_results.sh: unknown step '$s' (steps: table fig3 cars scenes soak" \
-             "guarantee readings deadlock hard hardrvo filter chatter sphere table3d quad exact" \
+             "guarantee readings deadlock hard ymove trigger joint hardrvo filter chatter sphere" \
+             "table3d formations3d quad exact" \
              "robustness" \
              "bench bench10k episode scale" \
              "render frame" \
