@@ -1,6 +1,6 @@
-"""The k-d tree clearance of large crowds (ContactMonitor._grid_clearance)
-against brute force: exact whenever the smallest gap is below 1 m, and for
-equal radii always; given the run's minimum so far, the same running minimum."""
+"""The grid clearance of large crowds (ContactMonitor._grid_clearance)
+against brute force: exact, below 1 m and above (where the grid widens its
+cut-off); given the run's minimum so far, the same running minimum."""
 
 import types
 
@@ -32,8 +32,8 @@ def test_grid_clearance_is_the_smallest_gap_of_any_pair():
         want = _brute(pos, r)
         if want < 1.0 or t % 2 == 0:
             assert got == want, (t, got, want)
-        else:
-            assert got >= want
+        else:   # (unequal radii: d - r_i - r_j in one order or the other, to the last bit)
+            assert abs(got - want) <= 4e-16 * abs(want), (t, got, want)
         for below in (want - 0.05, want, want + 1e-12, want + 0.2, 0.9, 5.0):
             part = ContactMonitor._grid_clearance(types.SimpleNamespace(_sphere_r=r), pos, below)
             if want < 1.0:

@@ -211,13 +211,15 @@ class ContactMonitor:
         return best
 
     def _grid_clearance(self, pos: np.ndarray, below: float = float("inf")) -> float:
-        """Pairwise min gap for large N with a k-d tree, as far as it is below
-        ``below`` (the run's minimum so far): ``min(below, result)`` is
-        ``min(below, the exact minimum gap)`` whenever that is below 1 m.
+        """Pairwise min gap for large N on a grid (:mod:`mjcbf.sim.clearance`),
+        as far as it is below ``below`` (the run's minimum so far):
+        ``min(below, result)`` is ``min(below, the exact minimum gap)``.
 
         Exact whenever the minimum gap is below 1 m (all pairs closer than
-        ``2 r_max + 1`` are checked); above that, the nearest-centre pairs give
-        it (exact for equal radii). With ``below`` < 1 m only the pairs that
+        ``2 r_max + 1`` are checked); above that, on grids of growing cut-off
+        until no pair beyond it can do better (exact too). Where a grid would
+        have too many cells, a k-d tree: then above 1 m the nearest-centre
+        pairs give it (exact for equal radii). With ``below`` < 1 m only the pairs that
         could beat it are checked (centres closer than ``2 r_max + below``): a
         crowd's minimum changes little from step to step, so these are few,
         and the one that wins is the same pair with the same value. Returns
@@ -245,6 +247,21 @@ class ContactMonitor:
                 return float(best)
         if below < 1.0:
             return float("inf")   # no pair beats ``below``
+        if tree is None:
+            # Every gap is at least 1 m: widen the grid's cut-off until the best
+            # gap it finds is below any gap of a pair beyond the cut-off
+            # (centres at least c apart: gap >= c - 2 r_max), which makes it
+            # the smallest of all. (A k-d tree here cost 2-3x more in a
+            # controller's step than alone: its code and data are cold.)
+            c = 2.0 * cut
+            pos_c = np.ascontiguousarray(pos, dtype=float)
+            while True:
+                best = clearance.min_gap_within(pos_c, r, c)
+                if math.isnan(best):
+                    break
+                if best <= c * (1.0 - 1e-9) - reach:
+                    return float(best)
+                c *= 2.0
         tree = _tree(pos) if tree is None else tree
         d, j = tree.query(pos, k=2)
         return float(np.min(d[:, 1] - r - r[j[:, 1]]))
