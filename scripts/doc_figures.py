@@ -621,6 +621,10 @@ FIGURES: list[Figure] = [
            "results/random20_ymove.md",
            (Cell("success", {"row": "random20", "method": "cbfvo+deadlock"}),
             Cell("success", {"row": "random20", "method": "cbfvo+deadlock+ymove"}))),
+    Figure("docs/deadlock.md", "speed trigger reaches every goal in {} runs, the progress trigger in {}\n(it",
+           "results/random20_trigger.md",
+           (Cell("success", {"row": "random20", "method": "cbfvo+deadlock"}),
+            Cell("success", {"row": "random20", "method": "cbfvo+deadlock+progress"}))),
     Figure("docs/scale.md", "| exact solver: {} s wall ({} s simulated, {} contacts); PIQP: {} s wall "
            "({} s, {} contacts) |", "results/episode_wall.md",
            tuple(Cell(col, {"scene": "crossing1000", "solver": solver})
