@@ -467,6 +467,15 @@ def _br_rows() -> list[Figure]:
     ]
 
 
+
+def _whole_step_ms(r) -> float:
+    """bench_10k.md's N = 10 000 step: exact controller (us/agent-step x 10 000
+    / 1000) + mj_step + contact monitor, in [ms]."""
+    def cell(col):
+        return float(r.cell(col, {"N": "10000"}))
+    return cell("ctrl mean, exact") * 10 + cell("mj_step [ms/step]") + \
+        cell("ContactMonitor [ms/step]")
+
 FIGURES: list[Figure] = [
     # README.md
     Figure("README.md", "In short: in the {}\ncooperative soak runs no exact QP failed", SK,
@@ -728,6 +737,10 @@ FIGURES: list[Figure] = [
             Calc(lambda r: f"{float(r.cell('ctrl mean, exact', {'N': '10000'})) * 10:.0f}",
                  "exact us/agent-step x 10 000 agents / 1000"),
             Cell("peak RSS [MB]", {"N": "10000"}))),
+    Figure("docs/scale.md", "a whole step <= 50 ms: met (~{} ms: the sum of the three;",
+           "results/bench_10k.md",
+           (Calc(lambda r: f"{_whole_step_ms(r):.0f}",
+                 "exact controller + mj_step + contact monitor, ms per step"),)),
     Figure("docs/scale.md", "doorway / corridor / pillars | PIQP {} / {} / {}; exact {} / {} / {} | issue",
            "results/bench.md",
            tuple(Cell("/ circle12", {"scene": sc, "solver": so})
