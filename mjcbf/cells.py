@@ -93,15 +93,16 @@ def pairs_within(pos: np.ndarray, radius: float):
         pos: Points (n, d), d = 2 or 3, in [m]. radius: Cut-off (> 0), in [m].
 
     Returns:
-        ``(a, b, ok)``: the pairs (P,) each once, ``a != b``, in no particular
-        order; ``ok`` is False (and the pairs empty) where :func:`bin_points`
-        declines.
+        ``(a, b, d2, ok)``: the pairs (P,) each once, ``a != b``, in no
+        particular order, and their squared centre distances (P,) in [m^2]
+        (the squared differences summed in axis order); ``ok`` is False (and
+        the arrays empty) where :func:`bin_points` declines.
     """
     n, dim = pos.shape
     key, first, order, delta = bin_points(pos, radius * (1.0 + PAD))
     a_ = np.empty(0, dtype=np.int64)
     if first.shape[0] == 0:
-        return a_, a_.copy(), False
+        return a_, a_.copy(), np.empty(0), False
     r2 = (radius * (1.0 + PAD)) ** 2
     nd = delta.shape[0]
     # One pass without a branch on the distance: room for every comparison
@@ -115,6 +116,7 @@ def pairs_within(pos: np.ndarray, radius: float):
             room += first[k + delta[t] + 1] - first[k + delta[t]]
     a_ = np.empty(room, dtype=np.int64)
     b_ = np.empty(room, dtype=np.int64)
+    d2_ = np.empty(room)
     q = 0
     for s_ in range(n):
         i = order[s_]
@@ -132,6 +134,7 @@ def pairs_within(pos: np.ndarray, radius: float):
                     d2 += de * de
                 a_[q] = i
                 b_[q] = j
+                d2_[q] = d2
                 q += np.int64(d2 <= r2)
-    return a_[:q].copy(), b_[:q].copy(), True
+    return a_[:q].copy(), b_[:q].copy(), d2_[:q].copy(), True
 

@@ -24,10 +24,11 @@ def test_pairs_within_are_every_pair_within_the_radius(dim):
         if t % 3 == 0:   # pairs exactly at the radius along an axis, and on cell edges
             pos[1::2] = pos[0:n - 1:2] + radius * np.eye(dim)[t % dim]
             pos[::5, 0] = np.round(pos[::5, 0] / radius) * radius
-        a, b, ok = pairs_within(pos, radius)
+        a, b, d2, ok = pairs_within(pos, radius)
         assert ok
         got = {(min(i, j), max(i, j)) for i, j in zip(a.tolist(), b.tolist())}
         assert len(got) == len(a), "a pair twice"
+        assert np.array_equal(d2, ((pos[b] - pos[a]) ** 2).sum(-1))
         want, d = _brute(pos, radius)
         assert want <= got, sorted(want - got)[:5]
         extra = [d[i, j] for i, j in got - want]
@@ -39,7 +40,7 @@ def test_pairs_within_are_every_pair_within_the_radius(dim):
 def test_bin_points_declines_a_sparse_crowd():
     pos = np.array([[0.0, 0.0], [1e6, 1e6], [3.0, 4.0]])
     assert bin_points(pos, 1.0)[1].shape[0] == 0
-    assert not pairs_within(pos, 1.0)[2]
+    assert not pairs_within(pos, 1.0)[3]
     assert bin_points(pos, 1e5)[1].shape[0] > 0
     assert bin_points(pos, 0.0)[1].shape[0] == 0      # (a zero radius: the tree's case)
 

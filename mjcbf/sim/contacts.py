@@ -228,6 +228,7 @@ class ContactMonitor:
         r = self._sphere_r
         reach = 2.0 * float(r.max())
         limit = min(below, 1.0)
+        pos_c = np.ascontiguousarray(pos, dtype=float)
         tree = None
         if reach + limit > 0.0:   # (else no pair can have a gap below ``limit``)
             # (+1e-9: a pair on the boundary is kept whatever the rounding.)
@@ -235,7 +236,7 @@ class ContactMonitor:
             # The pairs closer than ``cut`` on a grid (mjcbf.sim.clearance: the
             # same gaps, without building a tree); a tree where the cells
             # would be too many.
-            best = clearance.min_gap_within(np.ascontiguousarray(pos, dtype=float), r, cut)
+            best = clearance.min_gap_within(pos_c, r, cut)
             if math.isnan(best):
                 tree = _tree(pos)
                 pairs = tree.query_pairs(cut, output_type="ndarray")
@@ -254,7 +255,6 @@ class ContactMonitor:
             # the smallest of all. (A k-d tree here cost 2-3x more in a
             # controller's step than alone: its code and data are cold.)
             c = 2.0 * cut
-            pos_c = np.ascontiguousarray(pos, dtype=float)
             while True:
                 best = clearance.min_gap_within(pos_c, r, c)
                 if math.isnan(best):

@@ -201,7 +201,7 @@ class Neighbours:
         declines; both give every pair within ``radius``, the grid a few more
         within ``radius (1 + PAD)`` (:data:`mjcbf.cells.PAD`)."""
         if self._edges_step is None or self._edges_step[0] < radius:
-            a, b, ok = pairs_within(allP, radius)
+            a, b, _, ok = pairs_within(allP, radius)
             if not ok:
                 from scipy.spatial import cKDTree
 
