@@ -234,6 +234,7 @@ def test_batch_on_controller_rows(monkeypatch):
         return out
 
     monkeypatch.setattr(CbfVoController, "_group", group)
+    monkeypatch.setattr(CbfVoController, "use_whole", False)   # (its kernel does _group's work)
     from pathlib import Path
 
     scene = Path(__file__).resolve().parents[1] / "scenes" / "circle8.toml"

@@ -46,6 +46,7 @@ def _block(b):
 def _run(scene, fused, steps, vmax=None, monkeypatch=None):
     """Per step: commands, and every GroupStep field; then the statistics."""
     monkeypatch.setattr(CbfVoController, "use_fused", fused)
+    monkeypatch.setattr(CbfVoController, "use_whole", False)   # (tests/test_whole_step.py)
     monkeypatch.setattr(step_kernel, "group_step", KERNEL)
     world = World(scene)
     if vmax is not None:

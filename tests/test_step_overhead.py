@@ -119,6 +119,7 @@ def test_double_integrator_reads_and_writes_as_the_fancy_indexing_does():
 def _commands(scene, steps, fused, patch=None, monkeypatch=None):
     """Per step: ctrl, and each group's answers and rows; the statistics."""
     monkeypatch.setattr(CbfVoController, "use_fused", fused)
+    monkeypatch.setattr(CbfVoController, "use_whole", False)   # (tests/test_whole_step.py)
     world = World(scene)
     ctrl = make_controller(scene.method, world)
     if patch is not None:

@@ -98,6 +98,15 @@ class RowBlock:
         ``U`` (k, nu), and ``max_t |h_t|`` over them; both (k,)."""
         return violation(self.owner, self.G, self.h, U, self.k)
 
+    def violators(self, U: np.ndarray, tol: float, exempt: np.ndarray | None = None) -> int:
+        """Agents whose input ``U`` (k, nu) violates one of their rows by more
+        than ``tol * (1 + max |h|)``, not counting those of ``exempt`` (k,)."""
+        viol, hmax = self.violation(U)
+        bad = viol > tol * (1.0 + hmax)
+        if exempt is not None:
+            bad &= ~exempt
+        return int(np.count_nonzero(bad))
+
     def violated(self, U: np.ndarray) -> np.ndarray:
         """(k,) true where ``U[n]`` violates one of agent ``n``'s rows
         (``violation(U)[0] > 0``, in one compiled pass)."""

@@ -7,7 +7,7 @@ the body mass, so MuJoCo integrates exactly this model.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import math
 
@@ -16,6 +16,7 @@ import numba
 import numpy as np
 from dm_control import mjcf
 
+from ..fma import speed_offsets
 from ..params import Limits, Params, PdReference, Task
 from ..spec import AgentSpec
 from .base import InputRows, PointDynamics, Vehicle, params_array, polygon_rows
@@ -25,7 +26,7 @@ MASS = 1.0
 
 
 @numba.njit(cache=True)
-def _pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
+def pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
     """:meth:`DoubleIntegrator.reference` for all agents in one compiled loop
     (same expressions and order as the numpy form it replaced); returns
     ``u`` and ``err`` in one array (2, k, 2) (one returned array costs
@@ -86,6 +87,28 @@ def pair_slice(first: np.ndarray, second: np.ndarray) -> slice | None:
     return slice(int(first[0]), int(first[0]) + 2 * k)
 
 
+class CompiledIO(NamedTuple):
+    """What a compiled step needs to do :class:`DoubleIntegrator`'s
+    :meth:`~DoubleIntegrator.read_state`, :meth:`~DoubleIntegrator.reference`,
+    :meth:`~DoubleIntegrator.input_rows` and :meth:`~DoubleIntegrator.write_ctrl`
+    itself, with the same results (:mod:`mjcbf.controllers.cbfvo.whole`).
+    Agent ``n``'s ``(x, y)`` are ``qpos[qpos_adr[n]]``, ``qvel[qvel_adr[n]]``
+    and ``ctrl[ctrl_adr[n]]``; the reference is :func:`pd_law` with the
+    gains below and the memory :attr:`DoubleIntegrator.pd_memory`; the speed
+    rows' offsets are :func:`mjcbf.fma.speed_offsets` of ``h_spd0`` and
+    ``normals``."""
+
+    qpos_adr: np.ndarray    # (k, 2) int64
+    qvel_adr: np.ndarray    # (k, 2) int64
+    ctrl_adr: np.ndarray    # (k, 2) int64
+    p_gain: np.ndarray      # (k,) [1/s]
+    d_gain: np.ndarray      # (k,) [1/s] (on the change of the position error)
+    v_pref: np.ndarray      # (k,) [m/s]
+    u_max: np.ndarray       # (k,) [m/s^2]
+    h_spd0: np.ndarray      # (k, r) [m/s]
+    normals: np.ndarray     # (r, 2)
+
+
 class DoubleIntegrator(Vehicle):
     """Planar double integrators (see the module docstring)."""
 
@@ -136,9 +159,11 @@ class DoubleIntegrator(Vehicle):
         self._qvel_xy = pair_slice(self.dx, self.dy)
         self._ctrl_xy = pair_slice(self.ax, self.ay)
         self._every = np.arange(k, dtype=np.int64).tobytes()
-        # Compile (or load) the PD kernel now, not inside the first timed step.
+        # Compile (or load) the PD and speed-row kernels now, not inside the
+        # first timed step (X[:, 2:4] is a strided view: that signature).
         z = np.zeros((1, 2))
-        _pd_law(np.zeros((1, 4)), z, z, np.ones(1), np.ones(1), np.ones(1), np.ones(1), 1.0)
+        pd_law(np.zeros((1, 4)), z, z, np.ones(1), np.ones(1), np.ones(1), np.ones(1), 1.0)
+        speed_offsets(np.zeros((1, 1)), np.zeros((1, 4))[:, 2:4], np.zeros((1, 2)))
 
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
@@ -176,6 +201,25 @@ class DoubleIntegrator(Vehicle):
         X[:, 3] = data.qvel[self.dy]
         return X
 
+    def compiled_io(self) -> CompiledIO:
+        """This group's addresses, gains and speed-row constants (C-contiguous)."""
+        C = np.ascontiguousarray
+        pair = (lambda a, b: C(np.stack([a, b], axis=1), dtype=np.int64))
+        return CompiledIO(pair(self.qx, self.qy), pair(self.dx, self.dy),
+                          pair(self.ax, self.ay), *(C(x, dtype=float) for x in (
+                              self.p_gain, self.d_gain, self.v_pref, self.u_max,
+                              self._h_spd0, self._normals)))
+
+    @property
+    def pd_memory(self) -> np.ndarray | None:
+        """The PD law's previous position errors (k, 2) in [m] (``None``
+        before the first :meth:`reference`)."""
+        return self._prev_err
+
+    @pd_memory.setter
+    def pd_memory(self, err: np.ndarray | None) -> None:
+        self._prev_err = err
+
     def point_dynamics(self, X: np.ndarray) -> PointDynamics:
         """``p = X[:, 0:2]``, ``v = X[:, 2:4]`` (views of ``X``), ``a = 0`` and
         ``B = I`` (shared, read-only)."""
@@ -196,7 +240,8 @@ class DoubleIntegrator(Vehicle):
             G_spd = self._G_spd[dt] = _frozen(np.broadcast_to(self._normals * dt,
                                                               self._G_in.shape))
         # Speed limit on the next-step velocity: n . (v + u dt) <= v_max cos(pi/r).
-        h_spd = self._h_spd0 - X[:, 2:4] @ self._normals.T
+        # (The dot products rounded as mjcbf.fma says, as the compiled whole step.)
+        h_spd = speed_offsets(self._h_spd0, X[:, 2:4], self._normals)
         return InputRows(self._G_in, self._h_in, G_spd, h_spd)
 
     def input_vertices(self, X: np.ndarray) -> np.ndarray:
@@ -214,7 +259,7 @@ class DoubleIntegrator(Vehicle):
         prev = self._prev_err
         if prev is None or prev.shape != goals.shape:
             prev = goals - X[:, 0:2]  # the first error: no derivative kick
-        out = _pd_law(X, goals, prev, self.p_gain, self.d_gain, self.v_pref, self.u_max,
+        out = pd_law(X, goals, prev, self.p_gain, self.d_gain, self.v_pref, self.u_max,
                       float(dt))
         self._prev_err = out[1]
         return out[0]

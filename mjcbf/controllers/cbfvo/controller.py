@@ -36,14 +36,13 @@ from ..base import Controller
 from .config import CBFVO, CbfVoConfig
 from .barrier import BicycleRows, barrier_of_groups, split_by_group
 from .fallback import certified_infeasible, relaxed_of_agent
-from . import fused, joint, pinning
+from . import fused, joint, pinning, whole
 from .neighbours import Neighbours
 from .static import StaticRows
 from .step import GroupInputs, GroupStep
 
 ROW_TOL = 1e-6
-"""Tolerance of the "can bind on the input set" tests and of the hard-row
-audit (relative to ``1 + max |h|``)."""
+"""Tolerance of the "can bind" tests and of the hard-row audit (relative to ``1 + max |h|``)."""
 _EMPTY = np.empty(0)
 _EMPTY2 = np.empty((0, 2))
 _EMPTY_I = np.empty(0, dtype=np.int64)
@@ -74,6 +73,8 @@ class CbfVoController(Controller):
     ROW_TOL = ROW_TOL
     use_fused = True
     """Groups that allow it take the compiled step of :mod:`.fused` (same results)."""
+    use_whole = True
+    """Worlds that allow it take the compiled whole step of :mod:`.whole` (same results)."""
 
     def __init__(self, world: World, config: CbfVoConfig = CBFVO):
         super().__init__(world)
@@ -150,6 +151,9 @@ class CbfVoController(Controller):
         # The step's top speed matters only to finite query radii.
         self._need_speed = not all(len(r) == 0 or fused.always_infinite(self, g.index[r])
                                    for g, r in zip(world.groups, self._ctrl_rows))
+        self._whole = whole.plan(self) if self.use_whole else None
+        self._ctrl_written = False     # (the whole step's kernel wrote this step's ctrl)
+        self.stats.setup_seconds += whole.warm_up(self, self._whole) if self._whole else 0.0
 
     @property
     def last(self) -> list[GroupStep]:
@@ -166,6 +170,8 @@ class CbfVoController(Controller):
     # ------------------------------------------------------------------------------
 
     def compute(self, data) -> list[np.ndarray]:
+        if whole.applies(self):
+            return whole.step(self, data)
         world = self.world
         states, P, V = self.observe(data)
         if len(self.obs_pos) or not _plain(P) or not _plain(V):
@@ -198,6 +204,12 @@ class CbfVoController(Controller):
         if step_min_h < 0:
             st.negative_h_c_steps += 1
         return commands
+
+    def _write(self, data, commands: list[np.ndarray]) -> None:
+        if self._ctrl_written:   # (by the whole step's kernel, this step)
+            self._ctrl_written = False
+            return
+        super()._write(data, commands)
 
     # -- rows ------------------------------------------------------------------------
 
@@ -279,7 +291,7 @@ class CbfVoController(Controller):
         self.closed_form_solves += int(np.count_nonzero(answer <= 1))
         joint_set = joint.resolve_group(self, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                         inputs)
-        self.stats.hard_row_violations += self._audit(hard, U, joint_set)
+        self.stats.hard_row_violations += hard.violators(U, ROW_TOL, joint_set)   # (the audit)
         self._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
         return U, hmin
 
@@ -319,18 +331,6 @@ class CbfVoController(Controller):
             ranges = tuple(x for off in offs for x in (off[n], off[n + 1]))
             U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                           speed, inputs, ranges)
-
-    @staticmethod
-    def _audit(hard: RowBlock, U: np.ndarray, exempt: np.ndarray | None = None) -> int:
-        """Agents whose input ``U`` (k, nu) violates a hard braking or guard
-        row (pairwise, static) by more than ``ROW_TOL * (1 + max |h|)``; not
-        those of ``exempt`` (k,) (a joint QP set them and audited them
-        against the rows it kept)."""
-        viol, hmax = hard.violation(U)
-        bad = viol > ROW_TOL * (1.0 + hmax)
-        if exempt is not None:
-            bad &= ~exempt
-        return int(np.count_nonzero(bad))
 
     def _exact(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):
         """The compiled exact solver for every agent no shortcut answered

@@ -250,7 +250,6 @@ def _points(ctrl, plan: Plan, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray,
 def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     """One fused group's inputs (k, 2) and smallest ``h_c`` (the unfused
     ``_group``'s results, answers, statistics and ``last`` entry)."""
-    st = ctrl.stats
     arg = ctrl._args
     rows, idx = plan.rows, plan.idx
     k = len(idx)
@@ -283,10 +282,24 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         distmax = static_mod.cutoff(idx, pr.v_i, *plan.query[0])
     else:
         smode, distmax, obstacles = (0 if static is None else 1), _EMPTY, _NO_OBSTACLES
-    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = step_kernel.group_step(
+    res = step_kernel.group_step(
         rows, idx, mode, radius, src, dst, smode,
         *_static_args(static), distmax, obstacles,
         allP, allV, p, v, U_ref, arg(h_spd), pin, *consts, *plan.tail)
+    return finish(ctrl, gi, veh, X_all, pr.U_ref, plan, res)
+
+
+def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
+    """The rest of a fused step after its compiled call: the statistics, the
+    agents left to Python (PIQP, the fallback, the joint QP, then the audit)
+    and the ``last`` entry. ``res`` is
+    :func:`~mjcbf.qp.step_kernel.group_step`'s result, ``U_ref`` (k, 2) the
+    reference inputs it was given. Returns the inputs (k, 2) and the
+    group's smallest ``h_c``."""
+    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = res
+    st = ctrl.stats
+    rows, idx = plan.rows, plan.idx
+    k = len(idx)
     if queries:
         ctrl.static.queries += queries
     ctrl.pairs_considered += n_pairs
@@ -303,10 +316,10 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         ctrl._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
         joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                         inputs)
-        viols = ctrl._audit(hard, U, joint_set)
-        ctrl._last_steps.append(GroupStep(idx, pr.U_ref, U, soft, hard, speed, inputs, answer))
+        viols = hard.violators(U, ctrl.ROW_TOL, joint_set)
+        ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
     else:   # (made when CbfVoController.last is read)
-        ctrl._last_steps.append(functools.partial(_record, idx, pr.U_ref, U, k, fb, ib, sizes,
+        ctrl._last_steps.append(functools.partial(_record, idx, U_ref, U, k, fb, ib, sizes,
                                                   answer))
     ctrl.closed_form_solves += closed
     st.hard_row_violations += viols

@@ -1,0 +1,205 @@
+"""The whole CBF-VO step of a double-integrator world in one compiled call.
+
+Where the scene allows it (:func:`plan`), :func:`step` replaces the
+controller's per-step Python (reading ``MjData``, the PD reference, the
+speed rows' offsets, the fused group step of :mod:`.fused`, writing
+``ctrl``) by one call of :func:`whole_step`. That kernel runs the vehicle's
+own compiled pieces (:func:`mjcbf.vehicles.double_integrator.pd_law`,
+:func:`mjcbf.fma.speed_offsets`) and the fused step's
+(:func:`mjcbf.qp.step_kernel.group_step`) on the same values, so the
+inputs, answers, statistics and ``last`` entries are those of the fused
+path to the bit (tests/test_whole_step.py, and the shipped scenes' digests).
+
+At N = 12 the Python around the kernels was over half of the step (issue
+17): reading the snapshot, the reference law, the speed rows and writing
+``ctrl`` cost ~15 us a step, each a few numpy calls on 12 rows.
+
+Scope: one vehicle group of :class:`~mjcbf.vehicles.double_integrator.DoubleIntegrator`
+agents (exactly that class: a subclass may change what it reads or
+writes), a fused plan with every pair as a candidate (the VO rows'
+sensing radius is infinite), no boxes or capsules, no pins, no observation
+or reference filters and no vehicle method replaced on the instance
+(checked every step: a wrapper may add one). Disc
+obstacles and passive agents are fine. Agents left to PIQP or the fallback
+go through the same Python as in the fused path; ``ctrl`` is then written
+by the controller, after them.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from ...fma import speed_offsets
+from ...qp import jitcache
+from ...qp.step_kernel import EVERY, _take2, group_step
+from ...vehicles.double_integrator import DoubleIntegrator, pd_law
+from ..base import Controller
+from . import fused
+
+_EMPTY = np.empty(0)
+_METHODS = frozenset({"read_state", "point_dynamics", "reference", "input_rows",
+                      "input_vertices", "write_ctrl"})
+"""The vehicle methods the kernel does itself: one set on the instance (a
+test's or a wrapper's patch) hands the step back to the fused path."""
+
+
+class WholePlan(NamedTuple):
+    """The constants of a world's whole step."""
+
+    io: tuple           # DoubleIntegrator.compiled_io(), as a plain tuple
+    consts: tuple       # group_step's arguments a .. uniform (fused.Args.consts)
+    obs_pos: np.ndarray  # disc obstacles' centres (n_obs, 2) [m]
+    no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
+    vehicle: DoubleIntegrator
+
+
+@numba.njit(cache=True)
+def whole_step(read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, rows, idx, pin,
+               consts, tail):
+    """One step of every agent of a double-integrator group.
+
+    Args:
+        read: Fill ``X`` (k_all, 4) from ``qpos``, ``qvel`` (else ``X`` is
+            the state already read).
+        qpos, qvel, ctrl: ``MjData``'s arrays (``ctrl`` is written when no
+            agent is left to Python: ``result[5] >= 0``).
+        io: :class:`~mjcbf.vehicles.double_integrator.CompiledIO`'s fields.
+        goals: The group's goals (k_all, 2) [m]. prev, has_prev: The PD
+            law's memory (k_all, 2) [m], if it has one.
+        obs_pos: Disc obstacles' centres (n_obs, 2) [m].
+        rows, idx, pin, consts, tail: As :func:`.fused.group_step` passes
+            them to :func:`~mjcbf.qp.step_kernel.group_step`.
+
+    Returns:
+        ``(result, ref, PV)``: ``group_step``'s result; the reference inputs
+        and the new PD memory (2, k_all, 2); every object's position and
+        velocity (2, M, 2) (agents, then disc obstacles).
+    """
+    qadr, vadr, cadr, p_gain, d_gain, v_pref, u_max, h0, normals = io
+    k_all = X.shape[0]
+    if read:
+        for n in range(k_all):
+            X[n, 0] = qpos[qadr[n, 0]]
+            X[n, 1] = qpos[qadr[n, 1]]
+            X[n, 2] = qvel[vadr[n, 0]]
+            X[n, 3] = qvel[vadr[n, 1]]
+    PV = np.zeros((2, k_all + obs_pos.shape[0], 2))
+    P_all = PV[0]
+    V_all = PV[1]
+    p = np.empty((k_all, 2))
+    v = np.empty((k_all, 2))
+    for n in range(k_all):
+        for c in range(2):
+            p[n, c] = X[n, c]
+            v[n, c] = X[n, 2 + c]
+            P_all[n, c] = p[n, c]
+            V_all[n, c] = v[n, c]
+    for o in range(obs_pos.shape[0]):
+        P_all[k_all + o, 0] = obs_pos[o, 0]
+        P_all[k_all + o, 1] = obs_pos[o, 1]
+    if not has_prev:   # (the first error: no derivative kick, as DoubleIntegrator.reference)
+        prev = np.empty((k_all, 2))
+        for n in range(k_all):
+            prev[n, 0] = goals[n, 0] - X[n, 0]
+            prev[n, 1] = goals[n, 1] - X[n, 1]
+    ref = pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, tail[-2])
+    U_ref = _take2(ref[0], rows)
+    h_spd = speed_offsets(h0, v, normals)
+    res = group_step(rows, idx, EVERY, math.inf, np.empty(0, np.int64), np.empty(0, np.int64), 0,
+                     np.empty(0, np.int64), np.empty((0, 2)), np.empty(0), np.empty(0),
+                     (np.empty(0), np.empty(0, np.int64), np.empty((0, 2)),
+                      np.empty((0, 2, 2)), np.empty((0, 2)), np.empty(0)),
+                     P_all, V_all, p, v, U_ref, h_spd, pin, *consts, *tail)
+    if res[5] >= 0:
+        U = res[0]
+        for n in range(rows.shape[0]):
+            ctrl[cadr[rows[n], 0]] = U[n, 0]
+            ctrl[cadr[rows[n], 1]] = U[n, 1]
+    return res, ref, PV
+
+
+def plan(ctrl) -> WholePlan | None:
+    """The whole step's constants for controller ``ctrl``, or ``None``
+    where its scene is out of scope (module docstring)."""
+    world = ctrl.world
+    if len(world.groups) != 1 or not ctrl.use_fused or ctrl.static.active or ctrl.pinning:
+        return None
+    g = world.groups[0]
+    veh = g.vehicle
+    p = ctrl._plans[0]
+    if type(veh) is not DoubleIntegrator or p is None or not p.every_pair \
+            or not ctrl.snapshot_points or type(ctrl).reference is not Controller.reference \
+            or not isinstance(p.span, slice):
+        return None
+    X = np.zeros((len(g.index), 4))   # (the double integrator's constants: any state)
+    _, _, a, B = veh.point_dynamics(X)
+    G_in, h_in, G_spd, _ = veh.input_rows(X, ctrl.dt)
+    consts = ctrl._args.consts(0, p, a, B, veh.input_vertices(X), G_in, h_in, G_spd)
+    if not consts[7]:   # (not the vehicle's frozen constants: not cached)
+        return None
+    return WholePlan(tuple(veh.compiled_io()), consts,
+                     np.ascontiguousarray(ctrl.obs_pos, dtype=float).reshape(-1, 2),
+                     np.zeros((len(g.index), 2)), veh)
+
+
+def warm_up(ctrl, wp: WholePlan) -> float:
+    """Compile (or load) :func:`whole_step` for ``ctrl``'s argument types by
+    one call on copies (nothing of the run changes); returns the seconds."""
+    t0 = time.perf_counter()
+    p = ctrl._plans[0]
+    data = ctrl.world.data
+    whole_step(True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)), wp.io,
+               data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False, wp.obs_pos, p.rows,
+               p.idx, _EMPTY, wp.consts, p.tail)
+    return time.perf_counter() - t0
+
+
+def applies(ctrl) -> bool:
+    """Does this step take :func:`step` (a plan, and no filters now)?"""
+    wp = ctrl._whole
+    return wp is not None and not ctrl.observation_filters and not ctrl.reference_filters \
+        and not (vars(wp.vehicle).keys() & _METHODS)
+
+
+def step(ctrl, data) -> list[np.ndarray]:
+    """This step's inputs of the only group (k, 2), as the fused path's;
+    sets ``ctrl._ctrl_written`` when the kernel wrote ``data.ctrl``."""
+    wp = ctrl._whole
+    p = ctrl._plans[0]
+    veh = ctrl.world.groups[0].vehicle
+    snap = ctrl._snapshot
+    read = snap is None or snap.time != data.time
+    X = None if read else snap.states[0]
+    if X is None or not (X.dtype == np.float64 and X.flags.c_contiguous and X.flags.writeable):
+        X, read = np.empty((len(wp.no_prev), 4)), True
+    prev = veh.pd_memory
+    has_prev = prev is not None and prev.shape == wp.no_prev.shape
+    res, ref, PV = whole_step(read, data.qpos, data.qvel, X, wp.io, data.ctrl,
+                              ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev,
+                              wp.obs_pos, p.rows, p.idx, _EMPTY, wp.consts, p.tail)
+    veh.pd_memory = ref[1]
+    ctrl._PV = (PV[0], PV[1])
+    ctrl._last_steps = []
+    ctrl._failed = []
+    U_ref = ref[0] if p.full else ref[0][p.rows]
+    ctrl._ctrl_written = res[5] >= 0
+    U, hmin = fused.finish(ctrl, 0, veh, X, U_ref, p, res)
+    st = ctrl.stats
+    st.min_h_c = min(st.min_h_c, hmin)
+    if hmin < 0:
+        st.negative_h_c_steps += 1
+    return [U]
+
+
+_DEPENDS = ("whole", "../../fma", "../../vehicles/double_integrator", "../../qp/step_kernel",
+            "../../qp/candidates", "../../qp/exact", "../../qp/pair_kernel",
+            "../../qp/pair_terms", "../../qp/rows", "../../qp/shortcuts",
+            "../../qp/static_kernel", "../../shapes/closest")
+"""Sources whose kernels :func:`whole_step` compiles in (group_step's with theirs)."""
+
+jitcache.refresh("whole", (whole_step,), _DEPENDS, __file__)
