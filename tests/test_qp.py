@@ -118,7 +118,9 @@ def test_controller_steps_compile_nothing():
         assert out.returncode == 0, out.stdout[-3000:]
         return
     from mjcbf import qp, sim
-    from mjcbf.controllers.cbfvo import static
+    from mjcbf import fma
+    from mjcbf.controllers import make_controller
+    from mjcbf.controllers.cbfvo import static, whole
     from mjcbf.qp import pair_kernel, problem, rows, shortcuts, static_kernel, step_kernel
     from mjcbf.scenefile import load_scene, read_document
     from mjcbf.shapes import closest
@@ -128,10 +130,12 @@ def test_controller_steps_compile_nothing():
     kernels = [pair_kernel.group_rows, rows.violation, rows.polygon_keep,
                shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator.pd_law,
                static_kernel.merge, closest.closest_points, static.cutoff,
-               step_kernel.group_step]
+               step_kernel.group_step, whole.whole_step, fma.speed_offsets]
     qp.warm_up()
     static.warm_up()                            # (the controller's, when boxes are near)
     World(load_scene("scenes/circle2.toml"))   # a disc vehicle warms its PD kernel
+    # (a controller of circle4 warms the whole step at its setup)
+    make_controller("cbfvo", World(load_scene("scenes/circle4.toml")))
     before = [len(kf.signatures) for kf in kernels]
     assert all(before)
     for name in ("circle4", "doorway", "cars2", "pillars"):
