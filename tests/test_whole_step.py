@@ -87,6 +87,16 @@ def test_passive_agents_and_discs_whole_equals_fused(solver, monkeypatch):
     assert stats["qp_solves"] + stats["exact_solves"] > 0
 
 
+@pytest.mark.parametrize("solver", ["piqp", "exact"])
+@pytest.mark.parametrize("name, steps", [("doorway_narrow", 195), ("pillars", 120)])
+def test_boxes_capsules_and_discs_whole_equals_fused(name, steps, solver, monkeypatch):
+    """Closest points of boxes and capsules found in the kernel; doorway_narrow
+    past its first failed QPs (the fallback, in Python)."""
+    scene = load_scene(f"scenes/{name}.toml", overrides=[f'params.qp_solver="{solver}"'])
+    stats = _same(scene, steps, monkeypatch)
+    assert stats["qp_failures"] > 0 if name == "doorway_narrow" else stats["closed_form"] > 0
+
+
 def test_loop_snapshot_trajectories_equal(monkeypatch):
     """sim.run hands the controller its snapshot (the kernel does not read
     MjData): the same trajectory and metrics as the fused step."""
@@ -103,9 +113,9 @@ def test_loop_snapshot_trajectories_equal(monkeypatch):
 
 
 def test_scope_and_filters(monkeypatch):
-    """Boxes, finite sensing or cars: no plan. A filter added after the
+    """Finite sensing, cars, two groups: no plan. A filter added after the
     start: the fused step takes over for that step, with the same result."""
-    for name in ("doorway", "circle100", "cars4"):
+    for name in ("circle100", "cars4", "hard/mixed_cars_discs"):
         world = World(load_scene(f"scenes/{name}.toml"))
         assert make_controller("cbfvo", world)._whole is None, name
     scene = load_scene("scenes/circle4.toml")

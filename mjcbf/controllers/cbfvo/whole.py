@@ -17,7 +17,8 @@ At N = 12 the Python around the kernels was over half of the step (issue
 Scope: one vehicle group of :class:`~mjcbf.vehicles.double_integrator.DoubleIntegrator`
 agents (exactly that class: a subclass may change what it reads or
 writes), a fused plan with every pair as a candidate (the VO rows'
-sensing radius is infinite), no boxes or capsules, no pins, no observation
+sensing radius is infinite), boxes and capsules only where the fused step
+finds their closest points itself (no pins, no plug-in shapes), no observation
 or reference filters and no vehicle method replaced on the instance
 (checked every step: a wrapper may add one). Disc
 obstacles and passive agents are fine. Agents left to PIQP or the fallback
@@ -40,8 +41,14 @@ from ...qp.step_kernel import EVERY, _take2, group_step
 from ...vehicles.double_integrator import DoubleIntegrator, pd_law
 from ..base import Controller
 from . import fused
+from .static import cutoff
 
 _EMPTY = np.empty(0)
+_NO_CUT = (np.zeros(0, dtype=np.bool_), *(np.empty(0) for _ in range(6)), 0.0)
+_NO_OBSTACLES = (np.empty(0), np.empty(0, dtype=np.int64), np.empty((0, 2)),
+                 np.empty((0, 2, 2)), np.empty((0, 2)), np.empty(0))
+"""Stand-ins of :func:`whole_step`'s ``cut`` and ``obstacles`` without boxes
+or capsules (the types of :meth:`.static.StaticRows.compiled_query`'s)."""
 _METHODS = frozenset({"read_state", "point_dynamics", "reference", "input_rows",
                       "input_vertices", "write_ctrl"})
 """The vehicle methods the kernel does itself: one set on the instance (a
@@ -52,6 +59,7 @@ class WholePlan(NamedTuple):
     """The constants of a world's whole step."""
 
     io: tuple           # DoubleIntegrator.compiled_io(), as a plain tuple
+    static: tuple       # (smode, cut, obstacles) of whole_step
     consts: tuple       # group_step's arguments a .. uniform (fused.Args.consts)
     obs_pos: np.ndarray  # disc obstacles' centres (n_obs, 2) [m]
     no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
@@ -59,8 +67,8 @@ class WholePlan(NamedTuple):
 
 
 @numba.njit(cache=True)
-def whole_step(read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, rows, idx, pin,
-               consts, tail):
+def whole_step(read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, smode, cut,
+               obstacles, rows, idx, pin, consts, tail):
     """One step of every agent of a double-integrator group.
 
     Args:
@@ -72,6 +80,11 @@ def whole_step(read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, ro
         goals: The group's goals (k_all, 2) [m]. prev, has_prev: The PD
             law's memory (k_all, 2) [m], if it has one.
         obs_pos: Disc obstacles' centres (n_obs, 2) [m].
+        smode, cut, obstacles: Boxes and capsules: ``smode`` 2 finds their
+            closest points in ``group_step`` from the cut-off
+            :func:`.static.cutoff` ``(idx, v, *cut)`` and ``obstacles``
+            (:meth:`.static.StaticRows.compiled_query`); 0 none (then
+            ``cut``, ``obstacles`` are empty stand-ins of the same types).
         rows, idx, pin, consts, tail: As :func:`.fused.group_step` passes
             them to :func:`~mjcbf.qp.step_kernel.group_step`.
 
@@ -110,11 +123,10 @@ def whole_step(read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, ro
     ref = pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, tail[-2])
     U_ref = _take2(ref[0], rows)
     h_spd = speed_offsets(h0, v, normals)
-    res = group_step(rows, idx, EVERY, math.inf, np.empty(0, np.int64), np.empty(0, np.int64), 0,
-                     np.empty(0, np.int64), np.empty((0, 2)), np.empty(0), np.empty(0),
-                     (np.empty(0), np.empty(0, np.int64), np.empty((0, 2)),
-                      np.empty((0, 2, 2)), np.empty((0, 2)), np.empty(0)),
-                     P_all, V_all, p, v, U_ref, h_spd, pin, *consts, *tail)
+    distmax = cutoff(idx, _take2(v, rows), *cut) if smode == 2 else np.empty(0)
+    res = group_step(rows, idx, EVERY, math.inf, np.empty(0, np.int64), np.empty(0, np.int64),
+                     smode, np.empty(0, np.int64), np.empty((0, 2)), np.empty(0), distmax,
+                     obstacles, P_all, V_all, p, v, U_ref, h_spd, pin, *consts, *tail)
     if res[5] >= 0:
         U = res[0]
         for n in range(rows.shape[0]):
@@ -127,14 +139,14 @@ def plan(ctrl) -> WholePlan | None:
     """The whole step's constants for controller ``ctrl``, or ``None``
     where its scene is out of scope (module docstring)."""
     world = ctrl.world
-    if len(world.groups) != 1 or not ctrl.use_fused or ctrl.static.active or ctrl.pinning:
+    if len(world.groups) != 1 or not ctrl.use_fused or ctrl.pinning:
         return None
     g = world.groups[0]
     veh = g.vehicle
     p = ctrl._plans[0]
     if type(veh) is not DoubleIntegrator or p is None or not p.every_pair \
             or not ctrl.snapshot_points or type(ctrl).reference is not Controller.reference \
-            or not isinstance(p.span, slice):
+            or not isinstance(p.span, slice) or (ctrl.static.active and p.query is None):
         return None
     X = np.zeros((len(g.index), 4))   # (the double integrator's constants: any state)
     _, _, a, B = veh.point_dynamics(X)
@@ -142,7 +154,8 @@ def plan(ctrl) -> WholePlan | None:
     consts = ctrl._args.consts(0, p, a, B, veh.input_vertices(X), G_in, h_in, G_spd)
     if not consts[7]:   # (not the vehicle's frozen constants: not cached)
         return None
-    return WholePlan(tuple(veh.compiled_io()), consts,
+    static = (2, *p.query) if p.query is not None else (0, _NO_CUT, _NO_OBSTACLES)
+    return WholePlan(tuple(veh.compiled_io()), static, consts,
                      np.ascontiguousarray(ctrl.obs_pos, dtype=float).reshape(-1, 2),
                      np.zeros((len(g.index), 2)), veh)
 
@@ -154,8 +167,8 @@ def warm_up(ctrl, wp: WholePlan) -> float:
     p = ctrl._plans[0]
     data = ctrl.world.data
     whole_step(True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)), wp.io,
-               data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False, wp.obs_pos, p.rows,
-               p.idx, _EMPTY, wp.consts, p.tail)
+               data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False, wp.obs_pos, *wp.static,
+               p.rows, p.idx, _EMPTY, wp.consts, p.tail)
     return time.perf_counter() - t0
 
 
@@ -181,7 +194,7 @@ def step(ctrl, data) -> list[np.ndarray]:
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
     res, ref, PV = whole_step(read, data.qpos, data.qvel, X, wp.io, data.ctrl,
                               ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev,
-                              wp.obs_pos, p.rows, p.idx, _EMPTY, wp.consts, p.tail)
+                              wp.obs_pos, *wp.static, p.rows, p.idx, _EMPTY, wp.consts, p.tail)
     veh.pd_memory = ref[1]
     ctrl._PV = (PV[0], PV[1])
     ctrl._last_steps = []
@@ -196,7 +209,7 @@ def step(ctrl, data) -> list[np.ndarray]:
     return [U]
 
 
-_DEPENDS = ("whole", "../../fma", "../../vehicles/double_integrator", "../../qp/step_kernel",
+_DEPENDS = ("whole", "static", "../../fma", "../../vehicles/double_integrator", "../../qp/step_kernel",
             "../../qp/candidates", "../../qp/exact", "../../qp/pair_kernel",
             "../../qp/pair_terms", "../../qp/rows", "../../qp/shortcuts",
             "../../qp/static_kernel", "../../shapes/closest")
