@@ -9,7 +9,7 @@ import pytest
 
 from mjcbf.controllers import make_controller
 from mjcbf.controllers.cbfvo import CbfVoController
-from mjcbf.qp import step_kernel
+from mjcbf.qp import packed
 from mjcbf.qp.rows import LazyRowBlock, RowBlock, keep_rows, polygon_best, polygon_keep
 from mjcbf.scenefile import load_scene
 from mjcbf.state import index_span
@@ -39,9 +39,9 @@ def test_packed_results_unpack_to_the_blocks():
                                      (Qi, 2), Qi))
     answer, status, nc, nv, ns, ni = (rng.integers(0, 9, size=s)
                                       for s in (k, k, Qc, Qv, Qs, Qi))
-    fb, ib = step_kernel._pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(),
-                                hs, Gi.ravel(), hi), (answer, status, nc, nv, ns, ni))
-    got = [step_kernel.unpack(fb, ib, k, Qc, Qv, Qs, Qi, b) for b in range(5)]
+    fb, ib = packed.pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(),
+                          hs, Gi.ravel(), hi), (answer, status, nc, nv, ns, ni))
+    got = [packed.unpack(fb, ib, k, Qc, Qv, Qs, Qi, b) for b in range(5)]
     for x, y in zip(got[0], (hmin_a, answer, status)):
         assert np.array_equal(x, y)
     for block, want in zip(got[1:], ((Gc, bc, nc, sc), (Gv, bv, nv, wv), (Gs, hs, ns),
@@ -50,6 +50,58 @@ def test_packed_results_unpack_to_the_blocks():
             assert x.dtype == y.dtype and np.array_equal(x, y)
         assert block[0].flags.c_contiguous
     assert got[3][3].shape == got[4][3].shape == (0,)
+
+
+def test_packed_problems_and_audit_are_the_controllers(monkeypatch):
+    """circle12 with PIQP: each problem the compiled step packs is the one
+    the controller's _solve builds from the unpacked blocks (the same bytes),
+    and packed.audit counts what RowBlock.violators counts, for the applied
+    inputs and for random ones, with and without exempt agents."""
+    from mjcbf.controllers.cbfvo import fused
+    from mjcbf.qp import problem
+
+    seen = []
+    original = fused.finish
+
+    def finish(ctrl, gi, veh, X_all, U_ref, plan, res):
+        seen.append((ctrl.k_u[plan.idx].copy(), U_ref.copy(), res))
+        return original(ctrl, gi, veh, X_all, U_ref, plan, res)
+
+    monkeypatch.setattr(fused, "finish", finish)
+    scene = load_scene("scenes/circle12.toml")
+    world = World(scene)
+    ctrl = make_controller(scene.method, world)
+    for _ in range(120):
+        ctrl(world.model, world.data)
+        mujoco.mj_step(world.model, world.data)
+    rng = np.random.default_rng(4)
+    checked = 0
+    for k_u, U_ref, res in seen:
+        U, fb, ib, *_, qb, qi = res
+        k = len(U_ref)
+        sizes = res[9:13]
+        hard, soft, speed, inputs = fused._blocks(k, fb, ib, sizes)
+        offs = [b._offsets() for b in (soft, hard, speed, inputs)]
+        for n in range(k):
+            got = packed.packed_problem(qb, qi.tolist(), n)
+            if got is None:
+                continue
+            (v0, v1), (c0, c1), (s0, s1), (i0, i1) = ((o[n], o[n + 1]) for o in offs)
+            E2, E1 = np.zeros((0, 2)), np.zeros(0)
+            want = problem.agent_arrays(U_ref[n], float(k_u[n]), False, soft.G, soft.h, soft.w,
+                                        v0, v1, E2, E1, E1, hard.G, hard.h, c0, c1, E2, E1,
+                                        speed.G, speed.h, s0, s1, inputs.G, inputs.h, i0, i1)
+            for x, y in zip(got[:4], want):
+                assert x.shape == y.shape and x.tobytes(order="F") == y.tobytes(order="F")
+            assert got[0].flags.f_contiguous and got[2].flags.f_contiguous
+            assert got[4] == v1 - v0
+            checked += 1
+        for V in (U, rng.normal(size=U.shape) * 2.0):
+            for exempt in (None, rng.random(k) < 0.5):
+                ex = np.zeros(0, dtype=bool) if exempt is None else exempt
+                assert packed.audit(fb, ib, k, sizes[0], V, 1e-6, ex) == \
+                    hard.violators(V, 1e-6, exempt)
+    assert checked > 100
 
 
 def test_lazy_row_block_loads_once_on_first_read():

@@ -77,7 +77,6 @@ class SolverPool:
             return Solution(np.zeros(prob.P.shape[0]), False, f"error: {exc}",
                             time.perf_counter() - t0)
         x = np.array(solver.result.x)
-        # Any inf or nan entry makes the sum inf or nan (cheaper than
-        # isfinite().all() for these sizes).
-        ok = status == _SOLVED and math.isfinite(float(x.sum()))
+        # (Python floats: cheaper than isfinite().all() or a sum for these sizes.)
+        ok = status == _SOLVED and all(map(math.isfinite, x.tolist()))
         return Solution(x, ok, "PIQP_SOLVED" if ok else status.name, time.perf_counter() - t0)

@@ -15,7 +15,7 @@ Python and dispatch overhead between them is gone (at N = 12 it was most of
 the controller time). What does not change between steps while the vehicle
 returns the same arrays (the speed rows' largest value on the input polygon
 of the double integrator) is computed once, by :func:`polygon_consts`, and
-the results are returned as few arrays (:func:`unpack`): boxing a returned
+the results are returned as few arrays (:mod:`mjcbf.qp.packed`): boxing a returned
 array costs ~0.35 us.
 
 Scope: two inputs (``nu = 2``) in the plane, soft VO rows (not hVO).
@@ -32,6 +32,7 @@ from . import jitcache
 from .candidates import DENSE, EDGES, EVERY, candidate_pairs
 from .exact import solve_batch
 from .pair_kernel import group_rows
+from .packed import audit, pack, problems
 from .rows import _compact, _per_agent, keep_rows, offsets, polygon_best, violated, violation
 from .shortcuts import soft_minimiser_2d
 from .static_kernel import merge
@@ -108,8 +109,9 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
 
     Returns:
         ``(U, fb, ib, closed_form, exact_solves, violations, hmin, pairs,
-        queries, Qc, Qv, Qs, Qi)``: the inputs so far (k, 2); two packed arrays
-        (:func:`unpack`) of the smallest ``h_c`` per agent (k,), the answers
+        queries, Qc, Qv, Qs, Qi, qb, qi)``: the inputs so far (k, 2); two
+        packed arrays (:func:`mjcbf.qp.packed.unpack`) of the smallest
+        ``h_c`` per agent (k,), the answers
         (k,) as :class:`mjcbf.controllers.cbfvo.step.GroupStep`'s (-1:
         PIQP's), the exact solver's status (k,) (1: certified infeasible, for
         the fallback; -1 not run) and the hard, VO (soft) and kept speed rows
@@ -120,7 +122,9 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
         is left to Python: audit after it); the group's smallest ``h_c``; the
         number of candidate pairs (closest points not included); the
         closest-point queries past the bounding-disc test; the numbers of
-        hard, VO, speed and input-set rows.
+        hard, VO, speed and input-set rows; the PIQP problems of the agents
+        left to PIQP, packed (:func:`mjcbf.qp.packed.problems`,
+        :func:`~mjcbf.qp.packed.packed_problem`).
     """
     k = rows.shape[0]
     # Every agent controlled: rows is 0..k-1, and these are only read.
@@ -212,10 +216,12 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
         for n in range(k):
             if viol[n] > tol * (1.0 + hmax[n]):
                 viols += 1
-    fb, ib = _pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(), hs,
+    fb, ib = pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(), hs,
                     Gi.ravel(), hi), (answer, status, nc, nv, ns, ni, jc))
+    qb, qi = problems(U_ref, k_u, answer, status, left, Gv, bv, wv, nv, Gc, bc, nc, Gs, hs,
+                       off_s, Gi, hi, off_i)
     return (U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, bc.shape[0],
-            bv.shape[0], hs.shape[0], hi.shape[0])
+            bv.shape[0], hs.shape[0], hi.shape[0], qb, qi)
 
 
 @numba.njit(cache=True)
@@ -235,53 +241,8 @@ def polygon_consts(verts, have_verts, G_spd):
     return uniform, polygon_best(G_spd, verts)
 
 
-@numba.njit(cache=True)
-def _pack(floats, ints):
-    """The arrays of ``floats`` and of ``ints`` (tuples of 1-D arrays) each
-    concatenated into one: a returned array costs ~0.35 us to box, so
-    :func:`group_step` returns two (:func:`unpack` has the layout)."""
-    n = 0
-    for x in floats:
-        n += x.shape[0]
-    fb = np.empty(n)
-    t = 0
-    for x in floats:
-        fb[t:t + x.shape[0]] = x
-        t += x.shape[0]
-    n = 0
-    for x in ints:
-        n += x.shape[0]
-    ib = np.empty(n, dtype=np.int64)
-    t = 0
-    for x in ints:
-        ib[t:t + x.shape[0]] = x
-        t += x.shape[0]
-    return fb, ib
-
-
-def unpack(fb: np.ndarray, ib: np.ndarray, k: int, Qc: int, Qv: int, Qs: int, Qi: int,
-           block: int) -> tuple[np.ndarray, ...]:
-    """Views of :func:`group_step`'s packed results ``fb``, ``ib`` for ``k``
-    agents and ``Qc``, ``Qv``, ``Qs``, ``Qi`` hard, VO, speed and input-set
-    rows: ``block`` 0 ``(hmin_a, answer, status)``; 1, 2, 3, 4 the hard, VO,
-    speed, input-set rows ``(G, h, owner, w)`` (``w``: the hard rows'
-    shares, the VO rows' weights; empty for the others); 5 the hard rows'
-    objects (Qc,)."""
-    if block == 0:
-        return fb[:k], ib[:k], ib[k:2 * k]
-    if block == 5:
-        i = 2 * k + Qc + Qv + Qs + Qi
-        return ib[i:i + Qc]
-    f, i = k, 2 * k
-    for Q, w in ((Qc, 1), (Qv, 1), (Qs, 0), (Qi, 0))[:block - 1]:
-        f, i = f + (3 + w) * Q, i + Q
-    Q, w = (Qc, Qv, Qs, Qi)[block - 1], block < 3
-    return (fb[f:f + 2 * Q].reshape(Q, 2), fb[f + 2 * Q:f + 3 * Q], ib[i:i + Q],
-            fb[f + 3 * Q:f + 4 * Q] if w else np.zeros(0))
-
-
-_DEPENDS = ("candidates", "exact", "pair_kernel", "pair_terms", "rows", "shortcuts",
-            "static_kernel", "step_kernel", "../shapes/closest")
+_DEPENDS = ("candidates", "exact", "packed", "pair_kernel", "pair_terms", "problem", "rows",
+            "shortcuts", "static_kernel", "step_kernel", "../shapes/closest")
 """Modules whose kernels :func:`group_step` compiles in (with theirs), relative
 to this package."""
 
@@ -311,10 +272,12 @@ def warm_up() -> None:
                  np.ones((1, 2)), np.ones(1))
     uniform, best = polygon_consts(verts, True, G)
     for mode, exact_on, static in ((EVERY, True, 0), (DENSE, False, 1), (EDGES, True, 2)):
-        group_step(rows, rows.copy(), mode, 5.0, n_, j_, static, S, np.ones((1, 2)),
-                   np.ones(1), k2.copy(), obstacles, P, V, P[:2].copy(), V[:2].copy(),
-                   np.array([[1.0, 0.0], [-1.0, 0.0]]), h.copy(), np.zeros(0),
-                   np.zeros((2, 2)), B, verts, True, verts.copy(), h.copy(), G, static == 1,
-                   best, uniform, k3, k3.copy(), k3 * 2.0, np.ones(3, dtype=np.bool_),
-                   k3.copy(), k2, k2 * 10.0, k2.copy(), k2 * np.inf, k2 * np.inf, k2.copy(),
-                   k2.copy(), True, False, True, True, False, False, exact_on, 0.05, 1e-6)
+        res = group_step(rows, rows.copy(), mode, 5.0, n_, j_, static, S, np.ones((1, 2)),
+                         np.ones(1), k2.copy(), obstacles, P, V, P[:2].copy(), V[:2].copy(),
+                         np.array([[1.0, 0.0], [-1.0, 0.0]]), h.copy(), np.zeros(0),
+                         np.zeros((2, 2)), B, verts, True, verts.copy(), h.copy(), G, static == 1,
+                         best, uniform, k3, k3.copy(), k3 * 2.0, np.ones(3, dtype=np.bool_),
+                         k3.copy(), k2, k2 * 10.0, k2.copy(), k2 * np.inf, k2 * np.inf, k2.copy(),
+                         k2.copy(), True, False, True, True, False, False, exact_on, 0.05, 1e-6)
+        for exempt in (np.zeros(0, dtype=np.bool_), np.zeros(2, dtype=np.bool_)):
+            audit(res[1], res[2], 2, res[9], res[0], 1e-6, exempt)

@@ -30,9 +30,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ... import qp
 from ...qp import step_kernel
 from ...qp.rows import LazyRowBlock
-from ...qp.step_kernel import unpack
+from ...qp import packed
+from ...qp.packed import unpack
 from . import neighbours as nb_mod
 from . import joint
 from . import static as static_mod
@@ -45,6 +47,7 @@ _NO_OBSTACLES = (_EMPTY, _EMPTY_I, _EMPTY2, np.empty((0, 2, 2)), _EMPTY2, _EMPTY
 """Stands in for the query's radii and packed obstacles where it is not run."""
 _NO_POINTS = (_EMPTY_I, _EMPTY2, _EMPTY)
 _EMPTY22 = np.empty((0, 0))
+_NO_EXEMPT = np.zeros(0, dtype=bool)
 
 
 class Plan(NamedTuple):
@@ -296,7 +299,7 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
     :func:`~mjcbf.qp.step_kernel.group_step`'s result, ``U_ref`` (k, 2) the
     reference inputs it was given. Returns the inputs (k, 2) and the
     group's smallest ``h_c``."""
-    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = res
+    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes, qb, qi = res
     st = ctrl.stats
     rows, idx = plan.rows, plan.idx
     k = len(idx)
@@ -313,10 +316,12 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
         for n in np.nonzero(status == 1)[0].tolist():
             U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                          speed, inputs)
-        ctrl._solve_rest(veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs)
+        _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
+                   qb, qi)
         joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                         inputs)
-        viols = hard.violators(U, ctrl.ROW_TOL, joint_set)
+        viols = packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
+                                  _NO_EXEMPT if joint_set is None else joint_set)
         ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
     else:   # (made when CbfVoController.last is read)
         ctrl._last_steps.append(functools.partial(_record, idx, U_ref, U, k, fb, ib, sizes,
@@ -324,6 +329,25 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
     ctrl.closed_form_solves += closed
     st.hard_row_violations += viols
     return U, hmin
+
+
+def _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, blocks, qb, qi) -> None:
+    """PIQP (then the fallback if it fails) for every agent ``answer`` (k,)
+    leaves at -1, on the problems the compiled step packed (the arrays the
+    controller's ``_solve`` builds, so the same solves); ``U`` and ``answer``
+    are updated in place."""
+    st = ctrl.stats
+    nu = veh.nu
+    qi = qi.tolist()
+    for n in np.nonzero(answer < 0)[0].tolist():
+        P, c, G, h, m = packed.packed_problem(qb, qi, n)
+        sol = ctrl.pool.solve(qp.Problem(P, c, G, h, *qp.variable_bounds(nu, m), nu))
+        st.qp_solves += 1
+        st.solve_seconds.append(sol.seconds)
+        if sol.ok:
+            U[n], answer[n] = sol.x[:nu], 2
+        else:
+            U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, *blocks)
 
 
 def _blocks(k: int, fb: np.ndarray, ib: np.ndarray, sizes) -> tuple[LazyRowBlock, ...]:
