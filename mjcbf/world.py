@@ -22,6 +22,7 @@ import numpy as np
 from dm_control import mjcf
 
 from .errors import ParameterError, SceneError
+from .mjcf_append import append_only
 from .shapes import SHAPES
 from .vehicles import Vehicle, get_vehicle, params_array
 from .params import Params
@@ -107,23 +108,24 @@ def build_mjcf(scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN,
                        dir=[0, 0, -1], directional=True, castshadow=False)
 
     n = scene.n_agents
-    for i, spec in enumerate(scene.agents):
-        rgba = PASSIVE_RGBA if spec.passive else agent_color(i, n)
-        cls = get_vehicle(spec.dynamics)
-        child = cls.build_mjcf(spec, params[i], rgba=rgba, z=z)
-        child.model = f"agent{i}"
-        root.worldbody.attach(child)
-        if not spec.passive:
-            if len(spec.goal) == 2:
-                # Goal marker: a flat site (sites never collide).
-                root.worldbody.add("site", name=f"goal{i}", type="cylinder",
-                                   size=[0.25 * spec.radius, 0.005],
-                                   pos=[spec.goal[0], spec.goal[1], 0.01],
-                                   rgba=[rgba[0], rgba[1], rgba[2], 0.6])
-            else:  # a goal in space: a small sphere at it
-                root.worldbody.add("site", name=f"goal{i}", type="sphere",
-                                   size=[0.25 * spec.radius], pos=list(spec.goal),
-                                   rgba=[rgba[0], rgba[1], rgba[2], 0.6])
+    with append_only(root):   # (PyMJCF's revision counter: O(N) instead of O(N^2))
+        for i, spec in enumerate(scene.agents):
+            rgba = PASSIVE_RGBA if spec.passive else agent_color(i, n)
+            cls = get_vehicle(spec.dynamics)
+            child = cls.build_mjcf(spec, params[i], rgba=rgba, z=z)
+            child.model = f"agent{i}"
+            root.worldbody.attach(child)
+            if not spec.passive:
+                if len(spec.goal) == 2:
+                    # Goal marker: a flat site (sites never collide).
+                    root.worldbody.add("site", name=f"goal{i}", type="cylinder",
+                                       size=[0.25 * spec.radius, 0.005],
+                                       pos=[spec.goal[0], spec.goal[1], 0.01],
+                                       rgba=[rgba[0], rgba[1], rgba[2], 0.6])
+                else:  # a goal in space: a small sphere at it
+                    root.worldbody.add("site", name=f"goal{i}", type="sphere",
+                                       size=[0.25 * spec.radius], pos=list(spec.goal),
+                                       rgba=[rgba[0], rgba[1], rgba[2], 0.6])
     for k, o in enumerate(scene.obstacles):
         add_obstacle(root, k, o, z)
     return root

@@ -124,7 +124,9 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
     from mjcbf.sim.contacts import ContactMonitor
     from mjcbf.world import World
 
+    t_build = time.perf_counter()
     world = World(scene)
+    t_build = time.perf_counter() - t_build
     model, data = world.model, world.data
     ctrl = make_controller(scene.method, world)
     monitor = ContactMonitor(model, world.agent_geoms, world.obstacle_geoms)
@@ -166,7 +168,7 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "mj_ms": float(np.mean(mj) * 1e3), "monitor_ms": float(np.mean(mon) * 1e3),
         "steps": st.steps, "done": done,
         "collisions": monitor.report.collisions, "qp_failures": st.qp_failures,
-        "sim_time": float(data.time), "captured": captured,
+        "sim_time": float(data.time), "captured": captured, "build_s": t_build,
     }
 
 
@@ -379,7 +381,8 @@ def write_md(args, rows, block, obstacles=(), three_d=()) -> None:
         f"at most {args.steps} steps ({args.steps * 0.05:.0f} s). ORCA runs on the same "
         "starts and goals (radius inflated by 10 %, v_max, neighbour distance = sensing "
         "radius, 20 neighbours, time horizon 3 s). Memory is the process's peak RSS after "
-        "that N (monotone over the table). Each N ran "
+        "that N (monotone over the table). World build: composing and compiling the "
+        "scene's model (`World(scene)`, the median run's). Each N ran "
         f"{args.repeats} times (CBF-VO and ORCA interleaved); the table shows the median run "
         "by mean controller time (ORCA: by doStep time), the last column every run's "
         "mean.", "",
@@ -388,8 +391,9 @@ def write_md(args, rows, block, obstacles=(), three_d=()) -> None:
         "closed form | pairs/agent | mj_step [ms/step] | ContactMonitor [ms/step] | "
         "peak RSS [MB] | contacts | QP fail "
         "| ORCA doStep [us/agent-step] | CBF-VO / ORCA | ORCA collisions | ORCA not at goal "
-        "| ORCA doStep CPU | CBF-VO / ORCA (CPU) | CBF-VO all at goal | ctrl mean, each run |",
-        "|" + "---|" * 22,
+        "| ORCA doStep CPU | CBF-VO / ORCA (CPU) | CBF-VO all at goal | ctrl mean, each run "
+        "| World build [s] |",
+        "|" + "---|" * 23,
     ]
     for n, name, c, o, rss, _ in rows:
         ratio = c["ctrl_mean"] / o["step_us"] if o["step_us"] > 0 else float("nan")
@@ -401,7 +405,8 @@ def write_md(args, rows, block, obstacles=(), three_d=()) -> None:
             f"{c['qp_failures']} | "
             f"{o['step_us']:.2f} | {ratio:.0f}x | {o['collisions']} | {o['not_at_goal']} | "
             f"{o['cpu_us']:.2f} | {c['ctrl_cpu'] / max(o['cpu_us'], 1e-9):.0f}x | {c['done']} | "
-            + " / ".join(f"{x:.1f}" for x in c.get("ctrl_runs", [c["ctrl_mean"]])) + " |")
+            + " / ".join(f"{x:.1f}" for x in c.get("ctrl_runs", [c["ctrl_mean"]]))
+            + f" | {c['build_s']:.1f} |")
     lines += ["", "## The exact solver (`params.qp_solver = \"exact\"`) beside PIQP", "",
               "The same scenes with the compiled exact solver, run in the same process, "
               "interleaved with the PIQP and ORCA runs (median of the repeats by mean "
