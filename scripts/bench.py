@@ -45,6 +45,7 @@ Timings depend on the machine and its load; the file records the CPU model.
 from __future__ import annotations
 
 import argparse
+import gc
 import platform
 import resource
 import sys
@@ -124,6 +125,7 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
     from mjcbf.sim.contacts import ContactMonitor
     from mjcbf.world import World
 
+    gc.collect()   # (the previous run's worlds are cyclic garbage: start from a collected heap)
     t_build = time.perf_counter()
     world = World(scene)
     t_build = time.perf_counter() - t_build
@@ -180,6 +182,7 @@ def run_orca(scene, steps: int):
     n = scene.n_agents
     r = np.array([a.radius for a in scene.agents])
     goal = np.array([a.goal for a in scene.agents])
+    gc.collect()
     sim = pyrvo.RVOSimulator()
     sim.set_time_step(dt)
     # neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, radius, max_speed

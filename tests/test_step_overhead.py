@@ -83,7 +83,7 @@ def test_packed_problems_and_audit_are_the_controllers(monkeypatch):
         hard, soft, speed, inputs = fused._blocks(k, fb, ib, sizes)
         offs = [b._offsets() for b in (soft, hard, speed, inputs)]
         for n in range(k):
-            got = packed.packed_problem(qb, qi.tolist(), n)
+            got = packed.packed_problem(qb, qi, n)
             if got is None:
                 continue
             (v0, v1), (c0, c1), (s0, s1), (i0, i1) = ((o[n], o[n + 1]) for o in offs)

@@ -140,6 +140,19 @@ def test_scope_and_filters(monkeypatch):
     assert results[0] == results[1]
 
 
+def test_compute_alone_writes_no_ctrl():
+    """Only Controller.act writes data.ctrl: compute called directly (a
+    wrapper computing commands to filter them) leaves it as it was."""
+    world = World(load_scene("scenes/circle4.toml"))
+    ctrl = make_controller("cbfvo", world)
+    assert ctrl._whole is not None
+    world.data.ctrl[:] = 7.0
+    U = ctrl.compute(world.data)[0]
+    assert np.all(world.data.ctrl == 7.0) and not ctrl._ctrl_written
+    ctrl.act(world.data)
+    assert np.array_equal(world.data.ctrl.reshape(-1, 2), U)
+
+
 def test_speed_offsets_round_the_dot_product_once():
     """h0 - fma(v1, n1, v0 n0): the exact value of v1 n1 + fl(v0 n0),
     rounded once (Fraction arithmetic), then subtracted from h0."""

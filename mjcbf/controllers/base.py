@@ -145,6 +145,9 @@ class Controller(abc.ABC):
         self._last_time: float | None = None
         self._last: list[np.ndarray] | None = None
         self._snapshot: Snapshot | None = None
+        self.acting = False
+        """True while :meth:`compute` runs inside :meth:`act` (its commands are
+        then written to ``data.ctrl``; a compiled step may write them itself)."""
         self._ctrl_rows = [np.nonzero(~world.passive[g.index])[0] for g in world.groups]
         self.n_controlled = int(len(world.controlled))
         self.observation_filters: list[ObservationFilter] = []
@@ -186,10 +189,12 @@ class Controller(abc.ABC):
             return
         t0 = time.perf_counter()
         self._snapshot = snapshot
+        self.acting = True
         try:
             commands = self.compute(data)
         finally:
             self._snapshot = None
+            self.acting = False
         self._write(data, commands)
         self.stats.step_seconds.append(time.perf_counter() - t0)
         self.stats.steps += 1

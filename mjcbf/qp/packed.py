@@ -133,11 +133,13 @@ def audit(fb, ib, k, Qc, U, tol, exempt):
     return count
 
 
-def packed_problem(qb: np.ndarray, qi: list[int], n: int) -> tuple | None:
+def packed_problem(qb: np.ndarray, qi: np.ndarray, n: int) -> tuple | None:
     """Agent ``n``'s problem ``(P, c, G, h, m)`` of :func:`group_step`'s packed
-    PIQP problems ``qb`` and ``qi`` (as a list; views; ``P``, ``G``
-    Fortran-ordered, as PIQP takes them), or ``None`` if none was packed for it."""
-    t, nn, r, m = qi[4 * n:4 * n + 4]
+    PIQP problems ``qb`` and ``qi`` (views; ``P``, ``G`` Fortran-ordered, as
+    PIQP takes them), or ``None`` if none was packed for it."""
+    # (Only this agent's entries become Python ints: qi has 4 per agent of
+    # the group, and a list of all of them each step feeds the garbage collector.)
+    t, nn, r, m = qi[4 * n:4 * n + 4].tolist()
     if t < 0:
         return None
     P = qb[t:t + nn * nn].reshape((nn, nn), order="F")

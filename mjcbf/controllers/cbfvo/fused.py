@@ -338,7 +338,6 @@ def _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, blocks, qb, qi) ->
     are updated in place."""
     st = ctrl.stats
     nu = veh.nu
-    qi = qi.tolist()
     for n in np.nonzero(answer < 0)[0].tolist():
         P, c, G, h, m = packed.packed_problem(qb, qi, n)
         sol = ctrl.pool.solve(qp.Problem(P, c, G, h, *qp.variable_bounds(nu, m), nu))

@@ -63,6 +63,7 @@ class WholePlan(NamedTuple):
     consts: tuple       # group_step's arguments a .. uniform (fused.Args.consts)
     obs_pos: np.ndarray  # disc obstacles' centres (n_obs, 2) [m]
     no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
+    scratch: np.ndarray  # (nu,): the kernel's ctrl outside Controller.act
     vehicle: DoubleIntegrator
 
 
@@ -157,7 +158,7 @@ def plan(ctrl) -> WholePlan | None:
     static = (2, *p.query) if p.query is not None else (0, _NO_CUT, _NO_OBSTACLES)
     return WholePlan(tuple(veh.compiled_io()), static, consts,
                      np.ascontiguousarray(ctrl.obs_pos, dtype=float).reshape(-1, 2),
-                     np.zeros((len(g.index), 2)), veh)
+                     np.zeros((len(g.index), 2)), np.zeros(world.model.nu), veh)
 
 
 def warm_up(ctrl, wp: WholePlan) -> float:
@@ -181,7 +182,8 @@ def applies(ctrl) -> bool:
 
 def step(ctrl, data) -> list[np.ndarray]:
     """This step's inputs of the only group (k, 2), as the fused path's;
-    sets ``ctrl._ctrl_written`` when the kernel wrote ``data.ctrl``."""
+    sets ``ctrl._ctrl_written`` when the kernel wrote ``data.ctrl`` (only
+    inside :meth:`~mjcbf.controllers.base.Controller.act`)."""
     wp = ctrl._whole
     p = ctrl._plans[0]
     veh = ctrl.world.groups[0].vehicle
@@ -192,7 +194,9 @@ def step(ctrl, data) -> list[np.ndarray]:
         X, read = np.empty((len(wp.no_prev), 4)), True
     prev = veh.pd_memory
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
-    res, ref, PV = whole_step(read, data.qpos, data.qvel, X, wp.io, data.ctrl,
+    # (ctrl is written by the kernel only inside act: compute alone has no side effect)
+    res, ref, PV = whole_step(read, data.qpos, data.qvel, X, wp.io,
+                              data.ctrl if ctrl.acting else wp.scratch,
                               ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev,
                               wp.obs_pos, *wp.static, p.rows, p.idx, _EMPTY, wp.consts, p.tail)
     veh.pd_memory = ref[1]
@@ -200,7 +204,7 @@ def step(ctrl, data) -> list[np.ndarray]:
     ctrl._last_steps = []
     ctrl._failed = []
     U_ref = ref[0] if p.full else ref[0][p.rows]
-    ctrl._ctrl_written = res[5] >= 0
+    ctrl._ctrl_written = ctrl.acting and res[5] >= 0
     U, hmin = fused.finish(ctrl, 0, veh, X, U_ref, p, res)
     st = ctrl.stats
     st.min_h_c = min(st.min_h_c, hmin)
