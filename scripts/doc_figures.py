@@ -737,6 +737,8 @@ FIGURES: list[Figure] = [
             Calc(lambda r: f"{float(r.cell('ctrl mean, exact', {'N': '10000'})) * 10:.0f}",
                  "exact us/agent-step x 10 000 agents / 1000"),
             Cell("peak RSS [MB]", {"N": "10000"}))),
+    Figure("docs/scale.md", "building the world (`World(scene)`, `results/bench_10k.md`) | {} s |",
+           "results/bench_10k.md", (Cell("World build [s]", {"N": "10000"}),)),
     Figure("docs/scale.md", "a whole step <= 50 ms: met (~{} ms: the sum of the three;",
            "results/bench_10k.md",
            (Calc(lambda r: f"{_whole_step_ms(r):.0f}",
