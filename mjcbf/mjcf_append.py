@@ -12,7 +12,7 @@ append-only build the recursion does no work.
 from __future__ import annotations
 
 import contextlib
-from typing import Iterator
+from collections.abc import Iterator
 
 from dm_control import mjcf
 

@@ -215,3 +215,32 @@ def test_vehicle_arrays_that_are_not_frozen_are_converted_every_step(monkeypatch
     b, sb, ctrl = _commands(scene, 40, True, fresh_rows, monkeypatch)
     assert len(plain._args._consts) == 1 and len(ctrl._args._consts) == 0
     assert sa == sb and a == b
+
+
+def _reference3_numpy(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
+    """DoubleIntegrator3D.reference as numpy wrote it before _pd_law3."""
+    err = goals - X[:, 0:3]
+    prev = err if prev is None else prev
+    dist = np.linalg.norm(err, axis=1, keepdims=True)
+    unit = np.divide(err, dist, out=np.zeros_like(err), where=dist > 1e-12)
+    u = (p_gain[:, None] * (v_pref[:, None] * unit - X[:, 3:6])
+         + d_gain[:, None] * (err - prev) / dt)
+    return np.clip(u, -u_max[:, None], u_max[:, None]), err
+
+
+def test_compiled_3d_pd_law_is_the_numpy_form():
+    from mjcbf.vehicles.double_integrator_3d import _pd_law3
+
+    rng = np.random.default_rng(7)
+    for scale in (1e-6, 1.0, 30.0):
+        k = 9
+        X = rng.normal(size=(k, 6)) * scale
+        goals = rng.normal(size=(k, 3)) * scale
+        goals[0] = X[0, :3]                       # at the goal: no direction
+        prev = rng.normal(size=(k, 3)) * scale
+        gains = [rng.uniform(0.1, 2.0, k) for _ in range(4)]
+        for first in (True, False):
+            want = _reference3_numpy(X, goals, None if first else prev, *gains, 0.05)
+            got = _pd_law3(X, goals, goals if first else prev, first, *gains, 0.05)
+            assert got[0].tobytes() == want[0].tobytes()
+            assert got[1].tobytes() == want[1].tobytes()

@@ -24,7 +24,10 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import Sequence
 
+import math
+
 import mujoco
+import numba
 import numpy as np
 from dm_control import mjcf
 
@@ -85,6 +88,30 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+
+@numba.njit(cache=True)
+def _pd_law3(X, goals, prev, first, p_gain, d_gain, v_pref, u_max, dt):
+    """:meth:`DoubleIntegrator3D.reference` in one compiled loop, the same
+    operations in the same order as the numpy form it replaced (the norm
+    summed ``(e0^2 + e1^2) + e2^2``, ``d (e - e_prev) / dt`` left to right);
+    ``first``: no memory yet (``e_prev = e``). Returns ``u`` and ``err`` in
+    one array (2, k, 3)."""
+    k = X.shape[0]
+    out = np.empty((2, k, 3))
+    u = out[0]
+    err = out[1]
+    for n in range(k):
+        for c in range(3):
+            err[n, c] = goals[n, c] - X[n, c]
+        dist = math.sqrt(err[n, 0] * err[n, 0] + err[n, 1] * err[n, 1] + err[n, 2] * err[n, 2])
+        for c in range(3):
+            e = err[n, c]
+            unit = e / dist if dist > 1e-12 else 0.0
+            q = e if first else prev[n, c]
+            x = p_gain[n] * (v_pref[n] * unit - X[n, 3 + c]) + d_gain[n] * (e - q) / dt
+            u[n, c] = min(max(x, -u_max[n]), u_max[n])
+    return out
+
 class DoubleIntegrator3D(Vehicle):
     """Double integrators in space (see the module docstring)."""
 
@@ -124,6 +151,8 @@ class DoubleIntegrator3D(Vehicle):
         self._h_in = _frozen(self.u_max[:, None] * offsets[None, :])
         self._verts = _frozen(self.u_max[:, None, None] * verts[None, :, :])
         self._G_spd: dict[float, np.ndarray] = {}
+        one, z = np.ones(1), np.zeros((1, 3))   # (compile or load the PD kernel now)
+        _pd_law3(np.zeros((1, 6)), z, z, True, one, one, one, one, 1.0)
 
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
@@ -176,17 +205,14 @@ class DoubleIntegrator3D(Vehicle):
         """The planar double integrator's PD law in 3-D:
         ``u_ref = P (v_pref unit(goal - p) - v) + D (e - e_prev) / dt``,
         clipped to +-u_max per axis; ``e_prev`` starts at the first error."""
-        X = np.asarray(X, dtype=float)
-        err = np.asarray(goals, dtype=float) - X[:, 0:3]
+        X = np.ascontiguousarray(X, dtype=float)
+        goals = np.ascontiguousarray(goals, dtype=float)
         prev = self._prev_err
-        if prev is None or prev.shape != err.shape:
-            prev = err
-        dist = np.linalg.norm(err, axis=1, keepdims=True)
-        unit = np.divide(err, dist, out=np.zeros_like(err), where=dist > 1e-12)
-        u = (self.p_gain[:, None] * (self.v_pref[:, None] * unit - X[:, 3:6])
-             + self.d_gain[:, None] * (err - prev) / dt)
-        self._prev_err = err
-        return np.clip(u, -self.u_max[:, None], self.u_max[:, None])
+        first = prev is None or prev.shape != goals.shape
+        out = _pd_law3(X, goals, goals if first else prev, first, self.p_gain, self.d_gain,
+                       self.v_pref, self.u_max, float(dt))
+        self._prev_err = out[1]
+        return out[0]
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         """Deceleration at the capacity along ``-v_hat`` (inside the polyhedron:

@@ -30,7 +30,7 @@ from ... import qp
 from ...errors import ParameterError
 from ...qp import exact, exact3, pair_kernel, shortcuts, static_kernel
 from ...qp.problem import agent_arrays
-from ...qp.rows import RowBlock, polygon_keep
+from ...qp.rows import RowBlock, keep_rows
 from ...world import World
 from ..base import Controller
 from .config import CBFVO, CbfVoConfig
@@ -142,9 +142,8 @@ class CbfVoController(Controller):
         self.pairs_considered = 0
         self._last_steps: list = []    # GroupStep, or a callable making one (see last)
         self._plans = fused.plans(self)
-        # P, V are World.snapshot's copies of each group's point_dynamics
-        # (unless observation filters change them, or a subclass observes
-        # otherwise, e.g. the safety filter's given states).
+        # P, V are World.snapshot's copies of each group's point_dynamics (unless observation
+        # filters change them, or a subclass observes otherwise: the safety filter's states).
         self.snapshot_points = type(self).observe is Controller.observe
         self._args = fused.Args()
         self._accel: dict = {}
@@ -239,7 +238,8 @@ class CbfVoController(Controller):
         k = len(idx)
         nu = veh.nu
         dt = self.dt
-        G_in, h_in, G_spd, h_spd = (q[rows] for q in veh.input_rows(X_all, dt))
+        rows_all = veh.input_rows(X_all, dt)
+        G_in, h_in, G_spd, h_spd = (q[rows] for q in rows_all)
         nb = self.neighbours
         sampled = self.modes[gi] == "sampled"
         stopping = self.modes[gi] == "stopping"
@@ -260,7 +260,8 @@ class CbfVoController(Controller):
                 c_(n_), c_(j_), dist, static.n, static.p, static.kappa, c_(p_i), *objs)
         P_o, V_o, R_o, Rg_o, share_o, cap_o = objs
         # Same input polygon for every agent (the usual case).
-        uniform = verts is not None and (k == 1 or bool(np.all(verts == verts[:1])))
+        best, uniform = (None, False) if verts is None else self._args.polygon(
+            gi, rows, rows_all.G_spd, veh.input_vertices(X_all))
         use_vo = cfg.use_vo and bool(self.k_vo[idx].max() > 0 or cfg.vo_hard)
         hmin, Gc, bc, nc, sc, Gv, bv, nv, wv, bad, soft_bad, hmin_a, jc = pair_kernel.group_rows(
             c_(n_), c_(j_), kappa, idx, P_o, V_o, c_(p_i), c_(v_i), c_(a), c_(B),
@@ -280,8 +281,7 @@ class CbfVoController(Controller):
         hard = RowBlock(Gc, bc, nc, k, sc, jc)
         soft = RowBlock(Gv, bv, nv, k, wv)
         G_spd, h_spd = c_(G_spd), c_(h_spd)
-        spd_keep = polygon_keep(G_spd, h_spd, c_(verts), ROW_TOL) if verts is not None \
-            else None
+        spd_keep = None if verts is None else keep_rows(best, h_spd, ROW_TOL)
         speed = RowBlock.per_agent(G_spd, h_spd, spd_keep)
         inputs = RowBlock.per_agent(c_(G_in), c_(h_in))
         U, answer = self._shortcuts(U_ref, idx, bad, soft_bad, hard, soft, speed, inputs)
@@ -349,15 +349,12 @@ class CbfVoController(Controller):
             U_ref, np.ascontiguousarray(self.k_u[idx]), (soft_blocks[0],), (soft_blocks[1],),
             (soft_blocks[2],), (soft_blocks[3],), tuple(b.G for b in hard_list),
             tuple(b.h for b in hard_list), tuple(b.offsets_array() for b in hard_list), todo)
-        st = self.stats
-        for n in np.nonzero(todo)[0].tolist():
-            if status[n] == 0:
-                U[n], answer[n] = U_e[n], 5
-                st.exact_solves += 1
-            elif status[n] == 1:
-                st.exact_solves += 1
-                U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard,
-                                             soft, speed, inputs)
+        ok, infeasible = todo & (status == 0), todo & (status == 1)
+        U[ok], answer[ok] = U_e[ok], 5
+        self.stats.exact_solves += int(np.count_nonzero(ok | infeasible))
+        for n in np.nonzero(infeasible)[0].tolist():   # (the fallback does not read U)
+            U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
+                                         speed, inputs)
 
     def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, ranges):
         """One agent's exact QP with PIQP; the fallback if it fails. ``ranges``:

@@ -32,7 +32,7 @@ import numpy as np
 
 from ... import qp
 from ...qp import step_kernel
-from ...qp.rows import LazyRowBlock
+from ...qp.rows import LazyRowBlock, polygon_best
 from ...qp import packed
 from ...qp.packed import unpack
 from . import neighbours as nb_mod
@@ -165,6 +165,26 @@ class Args:
     def __init__(self):
         self._copies: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._consts: dict[int, tuple[tuple, tuple]] = {}
+        self._best: dict[int, tuple[tuple, tuple]] = {}
+
+    def polygon(self, gi: int, rows: np.ndarray, G_spd: np.ndarray,
+                verts: np.ndarray) -> tuple[np.ndarray, bool]:
+        """For the unfused path (the fused step has :meth:`consts`): the
+        controlled ``rows``' speed rows' :func:`mjcbf.qp.rows.polygon_best`
+        over their input polygons (the part of ``polygon_keep`` that does not
+        depend on the state), and whether all those polygons are one; computed
+        once while group ``gi``'s vehicle returns the same frozen ``G_spd``
+        and ``verts``."""
+        hit = self._best.get(gi)
+        if hit is not None and hit[0][0] is G_spd and hit[0][1] is verts:
+            return hit[1]
+        C = np.ascontiguousarray
+        V = C(verts[rows], dtype=float)
+        out = (polygon_best(C(G_spd[rows], dtype=float), V),
+               len(V) == 1 or bool(np.all(V == V[:1])))
+        if _frozen(G_spd) and _frozen(verts):
+            self._best[gi] = ((G_spd, verts), out)
+        return out
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         fl = x.flags
