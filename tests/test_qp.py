@@ -127,7 +127,7 @@ def test_controller_steps_compile_nothing():
     from mjcbf.vehicles import double_integrator
     from mjcbf.world import World
 
-    kernels = [pair_kernel.group_rows, rows.violation, rows.polygon_keep,
+    kernels = [pair_kernel.group_rows, rows.violation, rows.violators, rows.polygon_keep,
                shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator.pd_law,
                static_kernel.merge, closest.closest_points, static.cutoff,
                step_kernel.group_step, whole.whole_step, fma.speed_offsets]

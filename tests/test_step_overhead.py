@@ -218,7 +218,7 @@ def test_vehicle_arrays_that_are_not_frozen_are_converted_every_step(monkeypatch
 
 
 def _reference3_numpy(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
-    """DoubleIntegrator3D.reference as numpy wrote it before _pd_law3."""
+    """DoubleIntegrator3D.reference as numpy wrote it before the compiled law."""
     err = goals - X[:, 0:3]
     prev = err if prev is None else prev
     dist = np.linalg.norm(err, axis=1, keepdims=True)
@@ -228,8 +228,8 @@ def _reference3_numpy(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
     return np.clip(u, -u_max[:, None], u_max[:, None]), err
 
 
-def test_compiled_3d_pd_law_is_the_numpy_form():
-    from mjcbf.vehicles.double_integrator_3d import _pd_law3
+def test_compiled_pd_law_in_3d_is_the_numpy_form():
+    from mjcbf.vehicles.double_integrator import pd_law
 
     rng = np.random.default_rng(7)
     for scale in (1e-6, 1.0, 30.0):
@@ -241,6 +241,6 @@ def test_compiled_3d_pd_law_is_the_numpy_form():
         gains = [rng.uniform(0.1, 2.0, k) for _ in range(4)]
         for first in (True, False):
             want = _reference3_numpy(X, goals, None if first else prev, *gains, 0.05)
-            got = _pd_law3(X, goals, goals if first else prev, first, *gains, 0.05)
+            got = pd_law(X, goals, goals - X[:, :3] if first else prev, *gains, 0.05)
             assert got[0].tobytes() == want[0].tobytes()
             assert got[1].tobytes() == want[1].tobytes()

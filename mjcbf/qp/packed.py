@@ -14,7 +14,7 @@ import numpy as np
 
 from . import jitcache
 from .problem import agent_arrays
-from .rows import offsets, violation
+from .rows import offsets, violators
 
 
 @numba.njit(cache=True)
@@ -124,13 +124,8 @@ def audit(fb, ib, k, Qc, U, tol, exempt):
     by more than ``tol * (1 + max |h|)``, not counting those of ``exempt``
     (k,) bool (or empty): :meth:`mjcbf.qp.rows.RowBlock.violators` of the
     hard block, without unpacking it in Python."""
-    G = fb[k:k + 2 * Qc].reshape((Qc, 2))
-    viol, hmax = violation(ib[2 * k:2 * k + Qc], G, fb[k + 2 * Qc:k + 3 * Qc], U, k)
-    count = 0
-    for n in range(k):
-        if viol[n] > tol * (1.0 + hmax[n]) and not (exempt.shape[0] and exempt[n]):
-            count += 1
-    return count
+    return violators(ib[2 * k:2 * k + Qc], fb[k:k + 2 * Qc].reshape((Qc, 2)),
+                     fb[k + 2 * Qc:k + 3 * Qc], U, k, tol, exempt)
 
 
 def packed_problem(qb: np.ndarray, qi: np.ndarray, n: int) -> tuple | None:

@@ -15,6 +15,7 @@ import numpy as np
 
 _EMPTY_W = np.zeros(0)
 _EMPTY_I = np.zeros(0, dtype=np.int64)
+_NO_EXEMPT = np.zeros(0, dtype=np.bool_)
 _OWNERS: dict[tuple[int, int], np.ndarray] = {}
 """Owner arrays of unmasked per-agent blocks, by (k, r) (never written to)."""
 
@@ -101,11 +102,8 @@ class RowBlock:
     def violators(self, U: np.ndarray, tol: float, exempt: np.ndarray | None = None) -> int:
         """Agents whose input ``U`` (k, nu) violates one of their rows by more
         than ``tol * (1 + max |h|)``, not counting those of ``exempt`` (k,)."""
-        viol, hmax = self.violation(U)
-        bad = viol > tol * (1.0 + hmax)
-        if exempt is not None:
-            bad &= ~exempt
-        return int(np.count_nonzero(bad))
+        return violators(self.owner, self.G, self.h, U, self.k, tol,
+                         _NO_EXEMPT if exempt is None else exempt)
 
     def violated(self, U: np.ndarray) -> np.ndarray:
         """(k,) true where ``U[n]`` violates one of agent ``n``'s rows
@@ -138,6 +136,19 @@ class LazyRowBlock(RowBlock):
             raise AttributeError(name)
         self.G, self.h, self.owner, self.w = load(*args)
         return getattr(self, name)
+
+
+@numba.njit(cache=True)
+def violators(owner, G, h, U, k, tol, exempt):
+    """:meth:`RowBlock.violators` on plain arrays (compiled): the agents (of
+    ``k``) whose rows ``U`` violates by more than ``tol * (1 + max |h|)``,
+    not those of ``exempt`` (k,) bool (empty: none exempt)."""
+    viol, hmax = violation(owner, G, h, U, k)
+    count = 0
+    for n in range(k):
+        if viol[n] > tol * (1.0 + hmax[n]) and not (exempt.shape[0] and exempt[n]):
+            count += 1
+    return count
 
 
 @numba.njit(cache=True)
@@ -319,6 +330,7 @@ def warm_up() -> None:
     verts = np.array([[[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]])
     violation(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1)
     violated(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1)
+    violators(np.zeros(1, dtype=np.int64), np.ones((1, 2)), np.ones(1), X2, 1, 1e-6, _NO_EXEMPT)
     keep = polygon_keep(np.ones((1, 4, 2)), np.ones((1, 4)), verts, 1e-6)
     keep_rows(polygon_best(np.ones((1, 4, 2)), verts), np.ones((1, 4)), 1e-6)
     _compact(np.ones((1, 4, 2)), np.ones((1, 4)), keep)

@@ -8,7 +8,7 @@ the speed rows' :func:`mjcbf.qp.rows.polygon_keep` and compaction, the
 ``u_ref`` checks (:func:`mjcbf.qp.rows.violated`), the slack-eliminated
 shortcut (:func:`mjcbf.qp.shortcuts.soft_minimiser_2d`), the exact solver
 (:func:`mjcbf.qp.exact.solve_batch`) and the hard-row audit
-(:func:`mjcbf.qp.rows.violation`). :func:`group_step` chains the very same
+(:func:`mjcbf.qp.rows.violators`). :func:`group_step` chains the very same
 compiled functions inside one ``numba.njit`` call, so every floating-point
 operation is the one the unfused path does, in the same order; only the
 Python and dispatch overhead between them is gone (at N = 12 it was most of
@@ -33,7 +33,7 @@ from .candidates import DENSE, EDGES, EVERY, candidate_pairs
 from .exact import solve_batch
 from .pair_kernel import group_rows
 from .packed import audit, pack, problems
-from .rows import _compact, _per_agent, keep_rows, offsets, polygon_best, violated, violation
+from .rows import _compact, _per_agent, keep_rows, offsets, polygon_best, violated, violators
 from .shortcuts import soft_minimiser_2d
 from .static_kernel import merge
 
@@ -211,15 +211,11 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
     # -- hard-row audit of the applied inputs (when nothing is left to Python) ------
     viols = -1
     if left == 0:
-        viol, hmax = violation(nc, Gc, bc, U, k)
-        viols = 0
-        for n in range(k):
-            if viol[n] > tol * (1.0 + hmax[n]):
-                viols += 1
+        viols = violators(nc, Gc, bc, U, k, tol, np.zeros(0, dtype=np.bool_))
     fb, ib = pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(), hs,
-                    Gi.ravel(), hi), (answer, status, nc, nv, ns, ni, jc))
+                   Gi.ravel(), hi), (answer, status, nc, nv, ns, ni, jc))
     qb, qi = problems(U_ref, k_u, answer, status, left, Gv, bv, wv, nv, Gc, bc, nc, Gs, hs,
-                       off_s, Gi, hi, off_i)
+                      off_s, Gi, hi, off_i)
     return (U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, bc.shape[0],
             bv.shape[0], hs.shape[0], hi.shape[0], qb, qi)
 

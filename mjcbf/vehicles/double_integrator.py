@@ -27,28 +27,29 @@ MASS = 1.0
 
 @numba.njit(cache=True)
 def pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, dt):
-    """:meth:`DoubleIntegrator.reference` for all agents in one compiled loop
-    (same expressions and order as the numpy form it replaced); returns
-    ``u`` and ``err`` in one array (2, k, 2) (one returned array costs
-    ~0.35 us to box; its two halves are C-contiguous views)."""
-    k = X.shape[0]
-    out = np.empty((2, k, 2))
+    """:meth:`DoubleIntegrator.reference` (and the 3-D double integrator's) for
+    all agents in one compiled loop, in ``d = goals.shape[1]`` dimensions
+    (positions ``X[:, :d]``, velocities ``X[:, d:2d]``), with the same
+    expressions and order as the numpy form it replaced (the distance
+    ``sqrt((e0^2 + e1^2) + e2^2)``, ``D (e - e_prev) / dt`` left to right);
+    returns ``u`` and ``err`` in one array (2, k, d) (one returned array
+    costs ~0.35 us to box; its two halves are C-contiguous views)."""
+    k, d = goals.shape
+    out = np.empty((2, k, d))
     u = out[0]
     err = out[1]
     for n in range(k):
-        e0 = goals[n, 0] - X[n, 0]
-        e1 = goals[n, 1] - X[n, 1]
-        err[n, 0] = e0
-        err[n, 1] = e1
-        dist = math.sqrt(e0 * e0 + e1 * e1)
-        d0 = e0 / dist if dist > 1e-12 else 0.0
-        d1 = e1 / dist if dist > 1e-12 else 0.0
-        q0 = prev[n, 0]
-        q1 = prev[n, 1]
-        u[n, 0] = _clip(p_gain[n] * (v_pref[n] * d0 - X[n, 2]) + d_gain[n] * (e0 - q0) / dt,
-                        u_max[n])
-        u[n, 1] = _clip(p_gain[n] * (v_pref[n] * d1 - X[n, 3]) + d_gain[n] * (e1 - q1) / dt,
-                        u_max[n])
+        for c in range(d):
+            err[n, c] = goals[n, c] - X[n, c]
+        s = err[n, 0] * err[n, 0]
+        for c in range(1, d):
+            s += err[n, c] * err[n, c]
+        dist = math.sqrt(s)
+        for c in range(d):
+            e = err[n, c]
+            unit = e / dist if dist > 1e-12 else 0.0
+            u[n, c] = _clip(p_gain[n] * (v_pref[n] * unit - X[n, d + c])
+                            + d_gain[n] * (e - prev[n, c]) / dt, u_max[n])
     return out
 
 

@@ -24,16 +24,14 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import Sequence
 
-import math
-
 import mujoco
-import numba
 import numpy as np
 from dm_control import mjcf
 
 from ..params import Limits, Params, PdReference, Task
 from ..spec import AgentSpec
 from .base import InputRows, PointDynamics, Vehicle, params_array
+from .double_integrator import pd_law
 
 MASS = 1.0
 """Mass of a sphere agent, in [kg]."""
@@ -88,30 +86,6 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-
-@numba.njit(cache=True)
-def _pd_law3(X, goals, prev, first, p_gain, d_gain, v_pref, u_max, dt):
-    """:meth:`DoubleIntegrator3D.reference` in one compiled loop, the same
-    operations in the same order as the numpy form it replaced (the norm
-    summed ``(e0^2 + e1^2) + e2^2``, ``d (e - e_prev) / dt`` left to right);
-    ``first``: no memory yet (``e_prev = e``). Returns ``u`` and ``err`` in
-    one array (2, k, 3)."""
-    k = X.shape[0]
-    out = np.empty((2, k, 3))
-    u = out[0]
-    err = out[1]
-    for n in range(k):
-        for c in range(3):
-            err[n, c] = goals[n, c] - X[n, c]
-        dist = math.sqrt(err[n, 0] * err[n, 0] + err[n, 1] * err[n, 1] + err[n, 2] * err[n, 2])
-        for c in range(3):
-            e = err[n, c]
-            unit = e / dist if dist > 1e-12 else 0.0
-            q = e if first else prev[n, c]
-            x = p_gain[n] * (v_pref[n] * unit - X[n, 3 + c]) + d_gain[n] * (e - q) / dt
-            u[n, c] = min(max(x, -u_max[n]), u_max[n])
-    return out
-
 class DoubleIntegrator3D(Vehicle):
     """Double integrators in space (see the module docstring)."""
 
@@ -152,7 +126,7 @@ class DoubleIntegrator3D(Vehicle):
         self._verts = _frozen(self.u_max[:, None, None] * verts[None, :, :])
         self._G_spd: dict[float, np.ndarray] = {}
         one, z = np.ones(1), np.zeros((1, 3))   # (compile or load the PD kernel now)
-        _pd_law3(np.zeros((1, 6)), z, z, True, one, one, one, one, 1.0)
+        pd_law(np.zeros((1, 6)), z, z, one, one, one, one, 1.0)
 
     @classmethod
     def build_mjcf(cls, spec: AgentSpec, params: Params, *, rgba: Sequence[float],
@@ -208,9 +182,10 @@ class DoubleIntegrator3D(Vehicle):
         X = np.ascontiguousarray(X, dtype=float)
         goals = np.ascontiguousarray(goals, dtype=float)
         prev = self._prev_err
-        first = prev is None or prev.shape != goals.shape
-        out = _pd_law3(X, goals, goals if first else prev, first, self.p_gain, self.d_gain,
-                       self.v_pref, self.u_max, float(dt))
+        if prev is None or prev.shape != goals.shape:
+            prev = goals - X[:, 0:3]  # the first error: no derivative kick
+        out = pd_law(X, goals, prev, self.p_gain, self.d_gain, self.v_pref, self.u_max,
+                     float(dt))
         self._prev_err = out[1]
         return out[0]
 

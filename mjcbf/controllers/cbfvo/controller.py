@@ -205,10 +205,9 @@ class CbfVoController(Controller):
         return commands
 
     def _write(self, data, commands: list[np.ndarray]) -> None:
-        if self._ctrl_written:   # (by the whole step's kernel, this step)
-            self._ctrl_written = False
-            return
-        super()._write(data, commands)
+        if not self._ctrl_written:   # (else the whole step's kernel wrote it, this step)
+            super()._write(data, commands)
+        self._ctrl_written = False
 
     # -- rows ------------------------------------------------------------------------
 
@@ -359,22 +358,26 @@ class CbfVoController(Controller):
     def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, ranges):
         """One agent's exact QP with PIQP; the fallback if it fails. ``ranges``:
         its row ranges in ``soft``, ``hard``, ``speed``, ``inputs`` (8 ints)."""
-        st = self.stats
-        nu = veh.nu
-        E2 = _EMPTY2 if nu == 2 else np.zeros((0, nu))
+        E2 = _EMPTY2 if veh.nu == 2 else np.zeros((0, veh.nu))
         v0, v1, c0, c1, s0, s1, i0, i1 = ranges
         P, c, G, h = agent_arrays(u_ref, float(self.k_u[i]), self.config.vo_hard,
                                   soft.G, soft.h, soft.w, v0, v1, E2, _EMPTY, _EMPTY,
                                   hard.G, hard.h, c0, c1, E2, _EMPTY, speed.G, speed.h, s0, s1,
                                   inputs.G, inputs.h, i0, i1)
-        m = 0 if self.config.vo_hard else v1 - v0
-        prob = qp.Problem(P, c, G, h, *qp.variable_bounds(nu, m), nu)
-        sol = self.pool.solve(prob)
+        return self._solve_qp(veh, X_all, row, i, u_ref, n, (hard, soft, speed, inputs),
+                              (P, c, G, h, 0 if self.config.vo_hard else v1 - v0))
+
+    def _solve_qp(self, veh, X_all, row, i, u_ref, n, blocks, arrays):
+        """PIQP on one agent's ``arrays = (P, c, G, h, m slacks)``; if it fails, the
+        fallback on the group's hard, soft, speed and input-set ``blocks``."""
+        st = self.stats
+        sol = self.pool.solve(qp.Problem(*arrays[:4], *qp.variable_bounds(veh.nu, arrays[4]),
+                                         veh.nu))
         st.qp_solves += 1
         st.solve_seconds.append(sol.seconds)
         if sol.ok:
             return sol.x[:veh.nu], 2
-        return self._fail(veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs)
+        return self._fail(veh, X_all, row, i, u_ref, n, *blocks)
 
     def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs):
         """An exact QP without a solution: count it, then the fallback."""

@@ -30,11 +30,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ... import qp
-from ...qp import step_kernel
-from ...qp.rows import LazyRowBlock, polygon_best
-from ...qp import packed
+from ...qp import packed, step_kernel
 from ...qp.packed import unpack
+from ...qp.rows import LazyRowBlock
 from . import neighbours as nb_mod
 from . import joint
 from . import static as static_mod
@@ -179,9 +177,9 @@ class Args:
         if hit is not None and hit[0][0] is G_spd and hit[0][1] is verts:
             return hit[1]
         C = np.ascontiguousarray
-        V = C(verts[rows], dtype=float)
-        out = (polygon_best(C(G_spd[rows], dtype=float), V),
-               len(V) == 1 or bool(np.all(V == V[:1])))
+        uniform, best = step_kernel.polygon_consts(C(verts[rows], dtype=float), True,
+                                                   C(G_spd[rows], dtype=float))
+        out = (best, bool(uniform))
         if _frozen(G_spd) and _frozen(verts):
             self._best[gi] = ((G_spd, verts), out)
         return out
@@ -341,7 +339,7 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
         joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                         inputs)
         viols = packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
-                                  _NO_EXEMPT if joint_set is None else joint_set)
+                             _NO_EXEMPT if joint_set is None else joint_set)
         ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
     else:   # (made when CbfVoController.last is read)
         ctrl._last_steps.append(functools.partial(_record, idx, U_ref, U, k, fb, ib, sizes,
@@ -356,17 +354,9 @@ def _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, blocks, qb, qi) ->
     leaves at -1, on the problems the compiled step packed (the arrays the
     controller's ``_solve`` builds, so the same solves); ``U`` and ``answer``
     are updated in place."""
-    st = ctrl.stats
-    nu = veh.nu
     for n in np.nonzero(answer < 0)[0].tolist():
-        P, c, G, h, m = packed.packed_problem(qb, qi, n)
-        sol = ctrl.pool.solve(qp.Problem(P, c, G, h, *qp.variable_bounds(nu, m), nu))
-        st.qp_solves += 1
-        st.solve_seconds.append(sol.seconds)
-        if sol.ok:
-            U[n], answer[n] = sol.x[:nu], 2
-        else:
-            U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, *blocks)
+        U[n], answer[n] = ctrl._solve_qp(veh, X_all, rows[n], idx[n], U_ref[n], n, blocks,
+                                         packed.packed_problem(qb, qi, n))
 
 
 def _blocks(k: int, fb: np.ndarray, ib: np.ndarray, sizes) -> tuple[LazyRowBlock, ...]:

@@ -36,7 +36,7 @@ import numba
 import numpy as np
 
 from ...fma import speed_offsets
-from ...qp import jitcache
+from ...qp import jitcache, step_kernel
 from ...qp.step_kernel import EVERY, _take2, group_step
 from ...vehicles.double_integrator import DoubleIntegrator, pd_law
 from ..base import Controller
@@ -213,10 +213,8 @@ def step(ctrl, data) -> list[np.ndarray]:
     return [U]
 
 
-_DEPENDS = ("whole", "static", "../../fma", "../../vehicles/double_integrator", "../../qp/step_kernel",
-            "../../qp/candidates", "../../qp/exact", "../../qp/pair_kernel",
-            "../../qp/pair_terms", "../../qp/rows", "../../qp/shortcuts",
-            "../../qp/static_kernel", "../../shapes/closest")
+_DEPENDS = ("whole", "static", "../../fma", "../../vehicles/double_integrator") \
+    + tuple(f"../../qp/{d}" for d in step_kernel._DEPENDS)
 """Sources whose kernels :func:`whole_step` compiles in (group_step's with theirs)."""
 
 jitcache.refresh("whole", (whole_step,), _DEPENDS, __file__)
