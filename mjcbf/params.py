@@ -42,7 +42,10 @@ QP_SOLVERS = ("piqp", "exact")
 BARRIERS = ("sampled", "continuous", "stopping")
 """Values of ``params.barrier``."""
 
-_CHOICES = {"qp_solver": QP_SOLVERS, "barrier": BARRIERS}
+MIXED_PAIRS = ("shared", "whole")
+"""Values of ``params.mixed_pairs``."""
+
+_CHOICES = {"qp_solver": QP_SOLVERS, "barrier": BARRIERS, "mixed_pairs": MIXED_PAIRS}
 _FLAGS = ("discrete_guard", "joint_conflicts")
 
 
@@ -139,6 +142,13 @@ class CbfVoGains(_Section):
             sampled-data row instead (:mod:`mjcbf.barriers.bicycle`:
             ``h = d - delta - sigma(v_i) - sigma(v_j)``, exact for one
             zero-order-hold step, no guard row; ``docs/safety.md``).
+        mixed_pairs: A pair of a double-integrator disc and a kinematic-bicycle
+            car, both with ``barrier = "sampled"``. ``"shared"`` (the
+            default): one barrier both keep,
+            ``h = d - delta - sigma_car - sigma_disc``, each taking half of its
+            decay (:mod:`mjcbf.barriers.mixed`; a guarantee while both QPs
+            are solved). ``"whole"``: each takes the pair whole against the
+            other at constant velocity (no guarantee: neither does).
         pin_range: Uneven split of the sampled row between two controlled
             agents (:mod:`mjcbf.controllers.cbfvo.pinning`), in [m]: an agent
             whose braking barrier against a non-braking object (obstacle,
@@ -164,6 +174,7 @@ class CbfVoGains(_Section):
     guard_fraction: float = 0.5
     discrete_guard: bool = True
     barrier: str = "sampled"
+    mixed_pairs: str = "shared"
     pin_range: float = 0.0
     pin_share: float = 0.5
 

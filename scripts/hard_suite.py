@@ -118,7 +118,11 @@ def rows() -> list[Row]:
             jitter=JITTER, note=f"duration 240 s, the file 60 s; jittered {JITTER} m"),
         Row("crossing100", "scenes/hard/crossing100.toml", note="lattice drawn from the seed"),
         Row("mixed_cars_discs", "scenes/hard/mixed_cars_discs.toml", jitter=JITTER,
-            note=f"jittered {JITTER} m"),
+            note=f"jittered {JITTER} m; discs and cars share one barrier"),
+        # (the reading before the shared barrier: each side takes the pair whole)
+        Row("mixed_cars_discs-whole", "scenes/hard/mixed_cars_discs.toml",
+            ('params.mixed_pairs="whole"',), jitter=JITTER,
+            note=f"jittered {JITTER} m; params.mixed_pairs=\"whole\""),
     ]
     return out
 

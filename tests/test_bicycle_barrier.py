@@ -163,6 +163,7 @@ def test_kernel_equals_the_specification():
     share = np.where(np.arange(M) < 8, 2.0, 1.0)
     cap = np.full(M, CAP)
     brakes = np.arange(M) < 5
+    lin = np.where(np.arange(M) < 3, 0.5, 0.0)   # (3 cars, then discs of the shared barrier)
     idx = np.arange(k)
     n_ = np.repeat(np.arange(k), M)
     j_ = np.tile(np.arange(M), k)
@@ -175,11 +176,11 @@ def test_kernel_equals_the_specification():
     U_ref = np.stack([np.zeros(k), np.full(k, UMAX)], 1)
     ones = np.ones(k)
     hmin, G, b, owner, shares, bad, hmin_a = bicycle_kernel.bicycle_rows(
-        n_, j_, kappa, idx, P, V, R, share, cap, brakes, p_i, theta, speed, U_ref, CAP * ones,
+        n_, j_, kappa, idx, P, V, R, share, cap, brakes, lin, p_i, theta, speed, U_ref, CAP * ones,
         UMAX * ones, _a_top(speed), KAPPA * ones, ALPHA * ones, DT, 1e-6)
     h, _, b_spec = bb.bicycle_brake_row(P[j_] - p_i[n_], theta[n_], speed[n_], V[j_],
                                         R[j_] + R[n_], CAP, CAP, _a_top(speed)[n_], KAPPA,
-                                        ALPHA, DT, brakes[j_])
+                                        ALPHA, DT, brakes[j_], lin[j_])
     kept = UMAX > b_spec - 1e-6
     assert kept.sum() >= 5
     np.testing.assert_allclose(b, b_spec[kept], rtol=1e-12, atol=1e-12)
@@ -259,15 +260,17 @@ def test_no_row_binds_beyond_the_query_radius():
 
 
 def test_agents_with_another_braking_row_count_as_objects_that_do_not_brake():
-    """In mixed_cars_discs the discs keep the sampled row and the cars their
-    own; neither row is half of the other's pair condition, so each
-    group sees the other's controlled agents with share 1 and capacity inf
-    (its rows take the whole pair), and its own with share 2. A world with
-    one row for every group gets the controller's arrays themselves."""
+    """In mixed_cars_discs with ``params.mixed_pairs = "whole"`` the discs
+    keep the sampled row and the cars their own; neither row is half of the
+    other's pair condition, so each group sees the other's controlled agents
+    with share 1 and capacity inf (its rows take the whole pair), and its own
+    with share 2 (the shared barrier, the default: tests/test_mixed_barrier.py).
+    A world with one row for every group gets the controller's arrays themselves."""
     from mjcbf.controllers import make_controller
 
     root = Path(__file__).resolve().parents[1]
-    world = World(load_scene(root / "scenes/hard/mixed_cars_discs.toml"))
+    world = World(load_scene(root / "scenes/hard/mixed_cars_discs.toml",
+                             overrides=['params.mixed_pairs="whole"']))
     ctrl = make_controller("cbfvo", world)
     assert len(set(ctrl.modes)) == 2      # (the cars keep their default, continuous, row)
     for gi, g in enumerate(world.groups):

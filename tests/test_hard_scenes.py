@@ -82,7 +82,8 @@ def test_rows_cover_the_issue_and_reference_the_shipped_doorways():
     names = [r.name for r in ROWS]
     assert names == ["circle16_r3-code", "circle16_r3-paper", "circle32_r6-code",
                      "circle32_r6-paper", "random20", "cross4_fast", "radii8", "doorway",
-                     "doorway_narrow", "crossing100", "mixed_cars_discs"]
+                     "doorway_narrow", "crossing100", "mixed_cars_discs",
+                     "mixed_cars_discs-whole"]
     for r in ROWS:
         assert (ROOT / r.scene).is_file(), r.scene
     by = {r.name: r for r in ROWS}

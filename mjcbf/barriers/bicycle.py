@@ -98,7 +98,7 @@ def bicycle_brake_row(p: np.ndarray, theta: np.ndarray, v: np.ndarray, v_j: np.n
                       delta: np.ndarray | float, cap: np.ndarray | float,
                       cap_j: np.ndarray | float, a_top: np.ndarray | float,
                       kappa: np.ndarray | float, alpha: np.ndarray | float, dt: float,
-                      brakes: np.ndarray | bool
+                      brakes: np.ndarray | bool, lin_j: np.ndarray | float = 0.5
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sampled-data braking row of a kinematic bicycle ``i`` against an object ``j``.
 
@@ -135,7 +135,11 @@ def bicycle_brake_row(p: np.ndarray, theta: np.ndarray, v: np.ndarray, v_j: np.n
             (``min(u_max, (v_max - v) / dt)``): sets ``s_max``.
         kappa: Largest curvature ``steer_max / L`` of ``i`` (...), in [1/m].
         alpha: Gain (...), in [1/s]. dt: Control period, in [s].
-        brakes: ``j`` is a controlled car with this barrier (...).
+        brakes: ``j`` is a controlled car with this barrier, or a disc that
+            shares it (:mod:`mjcbf.barriers.mixed`) (...).
+        lin_j: Coefficient of ``dt |v_j|`` in ``j``'s stopping distance
+            (...): 0.5 a car's :func:`sigma`, 0 a disc's
+            (:func:`mjcbf.barriers.mixed.sigma_disc`).
 
     Returns:
         ``(h, G, b)``: ``h`` (...) in [m]; the row ``G u <= b``, ``G = (0, 1)``
@@ -150,7 +154,9 @@ def bicycle_brake_row(p: np.ndarray, theta: np.ndarray, v: np.ndarray, v_j: np.n
     d = np.sqrt(np.einsum("...i,...i->...", p, p))
     p_hat = p / np.maximum(d, _EPS)[..., None]
     speed_j = np.sqrt(np.einsum("...i,...i->...", v_j, v_j))
-    h = d - delta - sigma(v, cap, dt) - np.where(rec, sigma(speed_j, cap_j, dt), 0.0)
+    cap_j = np.asarray(cap_j, dtype=float)
+    sig_j = speed_j * speed_j / (2.0 * cap_j) + np.asarray(lin_j, dtype=float) * dt * speed_j
+    h = d - delta - sigma(v, cap, dt) - np.where(rec, sig_j, 0.0)
     gamma = np.minimum(1.0, np.asarray(alpha, dtype=float) * dt)
     rhs = np.where(rec, -0.5 * gamma * h,
                    -gamma * h - dt * np.einsum("...i,...i->...", p_hat, v_j))

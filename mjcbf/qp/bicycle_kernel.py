@@ -44,7 +44,7 @@ def _upper_root(cb, beta, v, cap, dt, rhs):
 
 
 @numba.njit(cache=True)
-def bicycle_rows(n_, j_, kappa, idx, P_all, V_all, R, share, cap, brakes, p_i, theta, speed,
+def bicycle_rows(n_, j_, kappa, idx, P_all, V_all, R, share, cap, brakes, lin, p_i, theta, speed,
                  U_ref, cap_i, u_max, a_top, kmax, alpha_c, dt, tol):
     """Sampled-data braking rows of every candidate pair of a bicycle group.
 
@@ -55,8 +55,11 @@ def bicycle_rows(n_, j_, kappa, idx, P_all, V_all, R, share, cap, brakes, p_i, t
         P_all, V_all: Object positions and velocities (M, 2), [m], [m/s].
         R, share, cap: Per object (M,): inflated radius [m], share (2 for a
             controlled agent), braking deceleration [m/s^2] (used where ``brakes``).
-        brakes: Per object (<= M,): a controlled car with this barrier
-            (objects past its end never brake).
+        brakes: Per object (<= M,): a controlled car with this barrier, or a
+            disc that shares it (:mod:`mjcbf.barriers.mixed`) (objects past
+            its end never brake).
+        lin: Per object (as ``brakes``): the coefficient of ``dt |v_j|`` in
+            its stopping distance (0.5 a car's ``sigma``, 0 a disc's).
         p_i, theta, speed: Agents' reference point (k, 2), heading (k,) [rad],
             speed (k,) >= 0 [m/s]. U_ref: Reference inputs (k, 2).
         cap_i, u_max, a_top, kmax, alpha_c: Per local agent (k,): braking
@@ -95,7 +98,8 @@ def bicycle_rows(n_, j_, kappa, idx, P_all, V_all, R, share, cap, brakes, p_i, t
         v = speed[n]
         h = d - (R[j] + R[i]) - _sigma(v, cap_i[n], dt)
         if rec:
-            h -= _sigma(math.sqrt(vjx * vjx + vjy * vjy), cap[j], dt)
+            sj = math.sqrt(vjx * vjx + vjy * vjy)
+            h -= sj * sj / (2.0 * cap[j]) + lin[j] * dt * sj
         static = have_kappa and kappa[q] >= 0.0
         if h < hmin and not static:
             hmin = h
@@ -138,6 +142,6 @@ def warm_up() -> None:
     P = np.array([[0.0, 0.0], [3.0, 0.0]])
     one, two = np.ones(1), np.ones(2)
     bicycle_rows(one_i, one_i + 1, one.copy(), one_i.copy(), P, P.copy(), two, two.copy(),
-                 two.copy(), np.ones(2, dtype=np.bool_), np.zeros((1, 2)), one.copy(),
+                 two.copy(), np.ones(2, dtype=np.bool_), np.full(2, 0.5), np.zeros((1, 2)), one.copy(),
                  one.copy(), np.zeros((1, 2)), one.copy(), one.copy(), one.copy(), one.copy(),
                  one.copy(), 0.05, 1e-6)

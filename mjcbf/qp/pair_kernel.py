@@ -75,7 +75,9 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
         p_i, v_i, a: Agents' reference point, velocity, drift (k, d).
         B: Input maps (k, d, nu). U_ref: Reference inputs (k, nu).
         R, R_guard, share: Per object (M,): inflated radius [m], guard radius
-            [m], guard share ``c`` (2 controlled, 1 otherwise).
+            [m], guard share ``c`` (2 controlled, 1 otherwise; 0: a car whose
+            pair with this disc keeps the shared barrier of
+            :mod:`mjcbf.barriers.mixed`, no braking row here).
         use_guard: Per object (M,): the agent's ``discrete_guard``.
         u_max, alpha_c, alpha_vo, horizon, sensing, k_vo: Per local agent (k,).
         dist: Centre distance per pair (Q,), or empty (no sensing test).
@@ -172,11 +174,14 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
         else:
             h = d - r - nuv * nuv / (2.0 * um)
         static = have_kappa and kappa[q] >= 0.0
-        if h < hmin and not static:  # (the run's min_h_c: agents and discs)
+        # Share 0: a car of a disc-car pair that keeps the barrier both share
+        # (its rows and h: mjcbf.qp.mixed_kernel); its VO row is built here.
+        other_row = share[j] == 0.0
+        if h < hmin and not static and not other_row:  # (the run's min_h_c: agents and discs)
             hmin = h
-        if h < hmin_a[n]:
+        if h < hmin_a[n] and not other_row:
             hmin_a[n] = h
-        if use_brake and sampled:
+        if use_brake and sampled and not other_row:
             # -- sampled-data braking row (barriers.sampled_brake_row) ----------
             g = min(1.0, alpha_c[n] * dt)
             cc = share[j] * dt

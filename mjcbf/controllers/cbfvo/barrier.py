@@ -13,12 +13,14 @@ kinematic-bicycle cars (vehicles with ``bicycle_barrier``): their
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ... import barriers
 from ...barriers import bicycle
 from ...errors import ParameterError
-from ...qp import bicycle_kernel
+from ...qp import bicycle_kernel, mixed_kernel
 from ...world import World
 
 
@@ -62,29 +64,71 @@ def barrier_of_groups(world: World) -> tuple[list[str], np.ndarray]:
     return modes, cap
 
 
-def split_by_group(world: World, modes: list[str], share: np.ndarray, cap: np.ndarray
-                   ) -> list[tuple[np.ndarray, np.ndarray]]:
+def shared_pairs(world: World, modes: list[str]) -> np.ndarray:
+    """Per agent (N,): a controlled agent of a ``"sampled"`` (disc) or a
+    ``"bicycle"`` (car) group in a world with both, where every agent of
+    those groups has ``params.mixed_pairs = "shared"``: its pairs with the
+    other kind keep the barrier both share (:mod:`mjcbf.barriers.mixed`)."""
+    out = np.zeros(world.n, dtype=bool)
+    if not {"sampled", "bicycle"} <= set(modes):
+        return out
+    both = [g for g, m in zip(world.groups, modes) if m in ("sampled", "bicycle")]
+    if any(world.params[i].mixed_pairs != "shared" for g in both for i in g.index):
+        return out
+    for g in both:
+        out[g.index] = ~world.passive[g.index]
+    return out
+
+
+def split_by_group(world: World, modes: list[str], share: np.ndarray, cap: np.ndarray,
+                   shared: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per group, the objects' shares and braking capacities (M,) its rows
     see: a controlled agent of a group with *another* braking row counts as
     an object that does not brake (share 1, capacity ``inf``), since the
     split of a pair's row in halves holds only if both agents keep the same
     barrier; a disc's sampled row and a car's bicycle row are not halves of
-    one condition. Groups whose other groups all share their row get
-    ``share``, ``cap`` themselves (the same arrays: nothing changes where
-    every group has one row)."""
+    one condition. The exception are the pairs of :func:`shared_pairs`
+    (``shared`` (N,)): a disc group sees those cars with share 0 (their
+    rows are the shared barrier's, :mod:`mjcbf.qp.mixed_kernel`, not the
+    pair kernel's) and their ``u_max``; a car group sees those discs as
+    they are (share 2, the polygon's capacity: they brake). Groups whose
+    other groups all share their row get ``share``, ``cap`` themselves (the
+    same arrays: nothing changes where every group has one row)."""
+    shared = np.zeros(world.n, dtype=bool) if shared is None else shared
     out = []
-    for gi in range(len(world.groups)):
+    for gi, g in enumerate(world.groups):
         other = np.zeros(len(share), dtype=bool)
         for h, m in zip(world.groups, modes):
             if m != modes[gi]:
                 other[h.index] = ~world.passive[h.index]
-        if not other.any():
+        mine = bool(shared[g.index].any())
+        zero = np.zeros(len(share), dtype=bool)
+        if mine:
+            zero[:world.n] = other[:world.n] & shared
+            other[:world.n] &= ~shared
+        if not other.any() and not zero.any():
             out.append((share, cap))
             continue
         s, c = share.copy(), cap.copy()
         s[other], c[other] = 1.0, np.inf
+        if modes[gi] == "sampled":
+            s[zero] = 0.0
         out.append((s, c))
     return out
+
+
+def extra_radius(ctrl, gi: int, idx: np.ndarray, radius: float, bike: bool) -> float:
+    """The candidate-pair radius (m) of group ``gi``'s agents ``idx`` widened
+    to where the bicycle rows (``bike``) or the shared disc-car rows can bind."""
+    if not math.isfinite(radius):
+        return radius
+    delta = float(ctrl.R[idx].max() + ctrl.R.max())
+    speed = ctrl.neighbours.speed_max
+    if bike:
+        radius = max(radius, ctrl.bike.radius(idx, delta, speed))
+    if ctrl.mixed is not None and gi in ctrl.mixed.groups:
+        radius = max(radius, ctrl.mixed.radius(idx, delta, ctrl.cap, speed))
+    return radius
 
 
 class BicycleRows:
@@ -98,12 +142,19 @@ class BicycleRows:
         n_objects: Number of objects ``M`` (agents, then disc obstacles).
     """
 
-    def __init__(self, world: World, modes: list[str], n_objects: int):
-        # An object brakes with this barrier: a controlled agent of a bicycle group.
+    def __init__(self, world: World, modes: list[str], n_objects: int,
+                 shared: np.ndarray | None = None):
+        # An object brakes with this barrier: a controlled agent of a bicycle
+        # group, or a disc of a shared pair (shared (N,)); its stopping
+        # distance has the term lin dt |v| (0.5 a car's, 0 a disc's).
         self.brakes = np.zeros(n_objects, dtype=bool)
+        self.lin = np.zeros(n_objects)
         for g, m in zip(world.groups, modes):
             if m == "bicycle":
                 self.brakes[g.index] = ~world.passive[g.index]
+                self.lin[g.index] = 0.5
+        if shared is not None:
+            self.brakes[:world.n] |= shared
         self.u_max = world.param_array("u_max").copy()
         self.v_max = world.param_array("v_max").copy()
         self.alpha_c = world.param_array("alpha_c").copy()
@@ -138,6 +189,58 @@ class BicycleRows:
         kmax = veh.steer_max[rows] / veh.L[rows]
         c_ = np.ascontiguousarray
         return bicycle_kernel.bicycle_rows(
-            *pairs, idx, *(c_(o) for o in objects), self.brakes, c_(p_i), c_(X[:, 2]),
+            *pairs, idx, *(c_(o) for o in objects), self.brakes, self.lin, c_(p_i), c_(X[:, 2]),
             c_(speed), c_(U_ref), c_(cap), c_(u_max), c_(a_top), c_(kmax),
             c_(self.alpha_c[idx]), dt, tol)
+
+
+class MixedRows:
+    """The disc rows of the barrier discs and cars share
+    (:func:`shared_pairs`; :mod:`mjcbf.barriers.mixed`, compiled:
+    :func:`mjcbf.qp.mixed_kernel.mixed_rows`), merged into a disc group's
+    hard block.
+
+    Args:
+        world: The compiled world. modes: Each group's mode.
+        shared: :func:`shared_pairs` (N,).
+    """
+
+    def __init__(self, world: World, modes: list[str], shared: np.ndarray):
+        self.groups = {gi for gi, (g, m) in enumerate(zip(world.groups, modes))
+                       if m == "sampled" and shared[g.index].any()}
+        self.u_max = world.param_array("u_max").copy()
+        self.alpha_c = world.param_array("alpha_c").copy()
+        self.dt = float(world.scene.timestep)
+        mixed_kernel.warm_up()
+
+    def radius(self, idx: np.ndarray, delta: float, cap: np.ndarray, speed: float) -> float:
+        """Centre distance (m) beyond which no row of discs ``idx`` binds:
+        with ``x`` = ``speed`` bounding every speed [m/s], ``h >= d - delta -
+        2 s(x)`` (``s`` the larger of the two stopping distances, at the
+        smallest capacity of ``cap`` (M,)) and the row's left side is at least
+        ``-W``, ``W = dt (x + u dt) + ((x + u dt)^2 - x^2 + dt^2 u^2) / (2 a)``;
+        it holds on the polygon once ``(gamma / 2) h >= W``."""
+        x, u, dt = float(speed), float(self.u_max[idx].max()), self.dt
+        a = float(cap[idx].min())
+        gamma = min(1.0, float(self.alpha_c[idx].min()) * dt)
+        a_min = float(min(a, np.min(cap[np.isfinite(cap)], initial=a)))
+        s = float(bicycle.sigma(x, a_min, dt))
+        W = dt * (x + u * dt) + ((x + u * dt) ** 2 - x * x + dt * dt * u * u) / (2.0 * a)
+        return 1.01 * (delta + 2.0 * s + 2.0 * W / gamma) + 1e-3
+
+    def merge(self, n_, j_, idx, objects: tuple, p_i, v_i, a, B, verts, uniform: bool,
+              U_ref, tol: float, out: tuple) -> tuple:
+        """The pair kernel's ``out = (hmin, Gc, bc, nc, sc, bad, hmin_a, jc)``
+        with the shared pairs' rows merged in by owner (share 2: the car
+        brakes too) and their barriers in the minima; ``objects = (P, V, R,
+        share, cap)`` of the group's view (:func:`split_by_group`)."""
+        hmin, Gc, bc, nc, sc, bad, hmin_a, jc = out
+        c_ = np.ascontiguousarray
+        hm, G, b, owner, obj, bad_m, hmin_m = mixed_kernel.mixed_rows(
+            n_, j_, idx, *(c_(o) for o in objects), c_(p_i), c_(v_i), c_(a), c_(B), c_(verts),
+            uniform, c_(U_ref), self.alpha_c[idx], self.dt, tol)
+        order = np.argsort(np.concatenate([nc, owner]), kind="stable")
+        return (min(hmin, hm), np.concatenate([Gc, G])[order], np.concatenate([bc, b])[order],
+                np.concatenate([nc, owner])[order],
+                np.concatenate([sc, np.full(len(b), 2.0)])[order], bad | bad_m,
+                np.minimum(hmin_a, hmin_m), np.concatenate([jc, obj])[order])

@@ -7,11 +7,10 @@ snapshot of ``MjData``, the agent's QP (``docs/method.md``, ``docs/safety.md``):
 * **VO guidance rows** (soft, slack weight ``k_vo / T_col``) where a collision
   is predicted and the inflated radii do not overlap;
 * **braking rows** (hard): the sampled-data row of the double integrators
-  (``params.barrier = "sampled"``, exact for one zero-order-hold step; two
-  controlled agents split it, evenly or as :mod:`.pinning` says), or the
-  paper's continuous row with the discrete-time guard row (cars), or the
-  stopping-distance row, or the bicycle's sampled-data row (cars with
-  ``"sampled"``: :class:`.barrier.BicycleRows`);
+  (exact for one zero-order-hold step; split evenly or as :mod:`.pinning`
+  says), the paper's continuous row with the guard row (cars), the stopping
+  row, the bicycle's sampled-data row, or the disc-car pairs' shared barrier
+  (:mod:`.barrier`);
 * **input set and speed limit** (hard): the vehicle's polygon rows.
 
 Rows that no admissible input can violate are dropped. Candidate pairs:
@@ -34,23 +33,19 @@ from ...qp.rows import RowBlock, keep_rows
 from ...world import World
 from ..base import Controller
 from .config import CBFVO, CbfVoConfig
-from .barrier import BicycleRows, barrier_of_groups, split_by_group
+from .barrier import (BicycleRows, MixedRows, barrier_of_groups, extra_radius, shared_pairs,
+                      split_by_group)
 from .fallback import certified_infeasible, relaxed_of_agent
 from . import fused, joint, pinning, whole
 from .neighbours import Neighbours
 from .static import StaticRows
-from .step import GroupInputs, GroupStep
+from .step import GroupInputs, GroupStep, plain
 
 ROW_TOL = 1e-6
 """Tolerance of the "can bind" tests and of the hard-row audit (relative to ``1 + max |h|``)."""
 _EMPTY = np.empty(0)
 _EMPTY2 = np.empty((0, 2))
 _EMPTY_I = np.empty(0, dtype=np.int64)
-
-
-def _plain(a: np.ndarray) -> bool:
-    """C-contiguous float64, as a concatenation would return it."""
-    return a.dtype == np.float64 and a.flags.c_contiguous
 
 
 class CbfVoController(Controller):
@@ -127,8 +122,11 @@ class CbfVoController(Controller):
         for g, m in zip(world.groups, self.modes):
             mode[g.index] = m
         self.static.set_capacity(cap, mode == "sampled", mode == "stopping", mode == "bicycle")
-        self.bike = BicycleRows(world, self.modes, self.M) if "bicycle" in self.modes else None
-        self.group_objects = split_by_group(world, self.modes, self.guard_share, self.cap)
+        shared = shared_pairs(world, self.modes)   # (disc-car pairs of one barrier)
+        self.bike = BicycleRows(world, self.modes, self.M, shared) if "bicycle" in self.modes \
+            else None
+        self.mixed = MixedRows(world, self.modes, shared) if shared.any() else None
+        self.group_objects = split_by_group(world, self.modes, self.guard_share, self.cap, shared)
         self.pin_range = world.param_array("pin_range").copy()
         self.pin_share = world.param_array("pin_share").copy()
         # Uneven split (sampled groups only): objects that do not brake, share 1 in a
@@ -173,7 +171,7 @@ class CbfVoController(Controller):
             return whole.step(self, data)
         world = self.world
         states, P, V = self.observe(data)
-        if len(self.obs_pos) or not _plain(P) or not _plain(V):
+        if len(self.obs_pos) or not plain(P) or not plain(V):
             allP = np.concatenate([P, self.obs_pos], axis=0)
             allV = np.concatenate([V, np.zeros_like(self.obs_pos)], axis=0)
         else:
@@ -244,9 +242,7 @@ class CbfVoController(Controller):
         stopping = self.modes[gi] == "stopping"
         bike = self.modes[gi] == "bicycle" and cfg.use_brake  # (rows: self.bike.rows)
         radius = nb.query_radius(idx, v_i, a, B, verts, self.modes[gi])
-        if bike:
-            radius = max(radius, self.bike.radius(idx, float(self.R[idx].max() + self.R.max()),
-                                                  nb.speed_max))
+        radius = extra_radius(self, gi, idx, radius, bike)
         n_, j_, dist = nb.pairs(idx, p_i, allP, radius)
         self.pairs_considered += len(n_)
         c_ = np.ascontiguousarray
@@ -276,6 +272,10 @@ class CbfVoController(Controller):
                 (P_o, V_o, R_o, share_o, cap_o), p_i, U_ref, self.cap[idx], ROW_TOL)
             bad = bad | bad_b
             jc = _EMPTY_I   # (the bicycle's rows: no joint resolution)
+        if self.mixed is not None and gi in self.mixed.groups and cfg.use_brake:
+            hmin, Gc, bc, nc, sc, bad, hmin_a, jc = self.mixed.merge(
+                c_(n_), c_(j_), idx, (P_o, V_o, R_o, share_o, cap_o), p_i, v_i, a, B, verts,
+                uniform, U_ref, ROW_TOL, (hmin, Gc, bc, nc, sc, bad, hmin_a, jc))
         self._hmin_a = hmin_a
         hard = RowBlock(Gc, bc, nc, k, sc, jc)
         soft = RowBlock(Gv, bv, nv, k, wv)

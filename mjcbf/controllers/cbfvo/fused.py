@@ -92,7 +92,9 @@ def plans(ctrl) -> list[Plan | None]:
     cfg = ctrl.config
     for gi, (g, rows) in enumerate(zip(ctrl.world.groups, ctrl._ctrl_rows)):
         # (The bicycle's sampled row has its own builder: the unfused path.)
-        if len(rows) == 0 or not eligible(ctrl, g.vehicle) or ctrl.modes[gi] == "bicycle":
+        # (So have the discs' pairs with cars of the shared barrier: share 0.)
+        if len(rows) == 0 or not eligible(ctrl, g.vehicle) or ctrl.modes[gi] == "bicycle" \
+                or not ctrl.group_objects[gi][0].all():
             out.append(None)
             continue
         idx = g.index[rows]

@@ -131,12 +131,18 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
     k, nu = U.shape
     done = np.zeros(k, dtype=bool)
     comps = clusters(failed, hard, idx)
-    if not comps:
-        st.joint_failed += len(failed)
-        return done
-    p_all, v_all, acc_all, B_all = veh.point_dynamics(X_all)
     verts = veh.input_vertices(X_all)
     fails = set(failed)
+    # A failed agent with no controlled neighbour of the group is its own
+    # "joint" QP: it failed, and its rows get the same certificate test.
+    for n in sorted(fails.difference(*comps)):
+        st.joint_failed += 1
+        if verts is not None and farkas.certificate(
+                *_own_rows(n, hard, speed, inputs), [verts[rows[n]]]) is not None:
+            st.joint_infeasible += 1
+    if not comps:
+        return done
+    p_all, v_all, acc_all, B_all = veh.point_dynamics(X_all)
     for comp in comps:
         members = {int(idx[n]): q for q, n in enumerate(comp)}
         inside = set(members)
@@ -196,5 +202,10 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
         answer[comp] = ANSWER
         done[comp] = True
         st.joint_resolved += n_fail
-    st.joint_failed += len(fails) - sum(len(fails.intersection(c)) for c in comps)
     return done
+
+
+def _own_rows(n: int, *blocks: RowBlock) -> tuple[np.ndarray, np.ndarray]:
+    """Agent ``n``'s rows of ``blocks``, stacked: ``(G, h)``."""
+    rows = [blk.rows_of(n)[:2] for blk in blocks]
+    return np.concatenate([g for g, _ in rows]), np.concatenate([h for _, h in rows])

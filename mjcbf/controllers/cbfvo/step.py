@@ -58,3 +58,8 @@ class GroupInputs(NamedTuple):
     U_ref: np.ndarray
     static: tuple | None
     static_h: np.ndarray
+
+
+def plain(a: np.ndarray) -> bool:
+    """C-contiguous float64, as a concatenation would return it."""
+    return a.dtype == np.float64 and a.flags.c_contiguous
