@@ -293,6 +293,13 @@ def sj_row(label: str, setting: str, n: int) -> Figure:
                    *both("episode time [s] mean (max)")))
 
 
+def _certified(res: Results, row: str, part: int) -> str:
+    """results/hard.md's certified conflicts (``part`` 2) or failed joint QPs
+    (4) of ``row``'s ``cbfvo+deadlock`` cell; "0" where no joint QP failed."""
+    toks = TOKEN.findall(res.cell(HARD_FB, {"row": row, "method": "cbfvo+deadlock"}))
+    return toks[part] if len(toks) > part else "0"
+
+
 def hard_successes(res: Results, method: str, random20: bool) -> list[str]:
     """Successful runs of ``method``'s hard-suite rows: random20's only, or
     every other row's."""
@@ -704,6 +711,28 @@ FIGURES: list[Figure] = [
             Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=2),
             Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=4),
             Cell(HARD_FB, {"row": "mixed_cars_discs", "method": "cbfvo+deadlock"}, part=0))),
+    *(Figure(S, f"| {label} | {{}}/10 | {{}} | {{}} ({{}}) | {{}} ({{}}) | {{}} of {{}} | {{}} | "
+                "{} ({}) |", "results/hard.md",
+             (Cell("success", {"row": row, "method": "cbfvo+deadlock"}, part=0),
+              Calc(lambda r, row=row: str(sum(int(r.cell(c, {"row": row,
+                                                               "method": "cbfvo+deadlock"}
+                                                         ).split()[0])
+                                               for c in ("agent-agent contacts (runs)",
+                                                         "agent-obstacle contacts (runs)"))),
+                   f"contacts of {row}, agents and obstacles"),
+              Cell("QP failures (runs)", {"row": row, "method": "cbfvo+deadlock"}, part=0),
+              Cell("QP failures (runs)", {"row": row, "method": "cbfvo+deadlock"}, part=1),
+              Cell(HARD_FB, {"row": row, "method": "cbfvo+deadlock"}, part=0),
+              Cell(HARD_FB, {"row": row, "method": "cbfvo+deadlock"}, part=1),
+              Calc(lambda r, row=row: _certified(r, row, 2), f"certified conflicts of {row}"),
+              Calc(lambda r, row=row: _certified(r, row, 4), f"failed joint QPs of {row}"),
+              Cell("min h_c [m]", {"row": row, "method": "cbfvo+deadlock"}),
+              Cell("episode time [s] mean (max)", {"row": row, "method": "cbfvo+deadlock"},
+                   part=0),
+              Cell("episode time [s] mean (max)", {"row": row, "method": "cbfvo+deadlock"},
+                   part=1)))
+      for label, row in (("shared (the default)", "mixed_cars_discs"),
+                         ("whole", "mixed_cars_discs-whole"))),
     Figure(S, "Success is {}/10 in random20 and {}/10 in every other row, and the "
               "paper-setting circles take {} s and {} s on average.", "results/hard.md",
            (Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock", random20=True)),

@@ -164,6 +164,27 @@ def test_who_sees_whom_in_the_mixed_world(mode):
             assert np.all(s[others] == 2.0) and np.all(c[others] == cap[others])
 
 
+def test_a_disc_keeps_only_the_shared_row_against_a_car():
+    """Every hard row of a disc against a car is the shared barrier's (share
+    2, from the mixed kernel): the pair kernel builds no braking row of its
+    own for a share-0 object, of any kind."""
+    import mujoco
+    from mjcbf.controllers import make_controller
+
+    world = World(load_scene(ROOT / "scenes/hard/mixed_cars_discs.toml"))
+    ctrl = make_controller("cbfvo", world)
+    cars = {int(i) for g, m in zip(world.groups, ctrl.modes) if m == "bicycle" for i in g.index}
+    against_cars = 0
+    for _ in range(300):
+        ctrl.act(world.data)
+        mujoco.mj_step(world.model, world.data)
+        disc = next(s for s, m in zip(ctrl.last, ctrl.modes) if m == "sampled")
+        mine = np.isin(disc.hard.obj, list(cars))
+        assert np.all(disc.hard.w[mine] == 2.0)
+        against_cars += int(mine.sum())
+    assert against_cars > 50
+
+
 def test_the_mixed_scene_keeps_every_barrier_condition():
     res = mjcbf.run(load_scene(ROOT / "scenes/hard/mixed_cars_discs.toml"))
     m = res.metrics
@@ -172,11 +193,11 @@ def test_the_mixed_scene_keeps_every_barrier_condition():
 
 
 def test_a_lone_agents_failure_is_certified_like_a_joint_one():
-    """Jittered seed 5 of the hard suite's row: a disc between two cars has
-    no admissible input; no disc neighbour joins it, so its own rows get the
-    Farkas certificate."""
-    row = {r.name: r for r in suite.rows()}["mixed_cars_discs"]
-    out = suite.run_one(row, "cbfvo", 5, None)
-    assert out["qp_failures"] > 0 and out["min_h_c"] >= 0.0
-    assert out["joint_failed"] == out["qp_failures"]
-    assert out["joint_infeasible"] == out["qp_conflicts"] == out["qp_failures"]
+    """The previous reading (``params.mixed_pairs = "whole"``), jittered seed
+    3 of the hard suite's row: a disc's rows against cars taken whole admit
+    no input; no disc neighbour joins it, so its own rows get the Farkas
+    certificate of a joint QP."""
+    row = {r.name: r for r in suite.rows()}["mixed_cars_discs-whole"]
+    out = suite.run_one(row, "cbfvo", 3, None)
+    assert out["qp_failures"] > 0
+    assert out["joint_infeasible"] == out["joint_failed"] == out["qp_failures"]

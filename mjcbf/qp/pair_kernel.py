@@ -181,7 +181,8 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
             hmin = h
         if h < hmin_a[n] and not other_row:
             hmin_a[n] = h
-        if use_brake and sampled and not other_row:
+        brake_row = use_brake and not other_row
+        if brake_row and sampled:
             # -- sampled-data braking row (barriers.sampled_brake_row) ----------
             g = min(1.0, alpha_c[n] * dt)
             cc = share[j] * dt
@@ -201,7 +202,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
                 if keep and have_verts:
                     keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
                 keep_b[q] = keep
-        elif use_brake and stopping:
+        elif brake_row and stopping:
             # -- stopping-distance row (barriers.stopping_row) ------------------
             ci = cap[i]
             for c in range(nu):
@@ -216,7 +217,7 @@ def group_rows(n_, j_, kappa, idx, P_all, V_all, p_i, v_i, a, B, U_ref, R, R_gua
             if keep and have_verts:
                 keep = _support(Gb, q, verts, m, nu) > bb[q] - tol
             keep_b[q] = keep
-        elif use_brake:
+        elif brake_row:
             kk = nuv / um
             if have_kappa and kappa[q] >= 0.0:
                 for e in range(dim):
