@@ -705,12 +705,19 @@ FIGURES: list[Figure] = [
             Cell("relaxed / brake fallback steps", {"runs": "with passive agents"}, part=0,
                  src="results/soak_fallback.md"))),
     Figure(S, "the fallback acts only in doorway_narrow ({} answers; {} of the {} agents whose "
-              "joint QP failed are certified infeasible) and in mixed_cars_discs ({}, between",
-           "results/hard.md",
+              "joint QP failed are certified infeasible) and in the row that keeps the "
+              "previous reading of disc-car pairs, mixed_cars_discs-whole ({} answers; *Discs "
+              "and cars*, above); mixed_cars_discs itself, with the shared barrier, has {} QP "
+              "failures.", "results/hard.md",
            (Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=0),
             Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=2),
             Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=4),
-            Cell(HARD_FB, {"row": "mixed_cars_discs", "method": "cbfvo+deadlock"}, part=0))),
+            Cell(HARD_FB, {"row": "mixed_cars_discs-whole", "method": "cbfvo+deadlock"}, part=0),
+            Cell("QP failures (runs)", {"row": "mixed_cars_discs", "method": "cbfvo+deadlock"},
+                 part=0))),
+    Figure(S, "`min h` stays at or above 0 (against {} m with each side taking the pair",
+           "results/hard.md",
+           (Cell("min h_c [m]", {"row": "mixed_cars_discs-whole", "method": "cbfvo+deadlock"}),)),
     *(Figure(S, f"| {label} | {{}}/10 | {{}} | {{}} ({{}}) | {{}} ({{}}) | {{}} of {{}} | {{}} | "
                 "{} ({}) |", "results/hard.md",
              (Cell("success", {"row": row, "method": "cbfvo+deadlock"}, part=0),
