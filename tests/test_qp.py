@@ -106,6 +106,36 @@ def test_solver_objects_are_reused_per_size():
     assert len(pool._solvers) == 2
 
 
+def test_a_reused_solver_skips_only_the_bounds_it_holds():
+    """Problems of one size (n, r) with other variable bounds share a solver:
+    2 inputs and 2 slacks (>= 0), or 4 free inputs (a joint QP of two agents).
+    The pool passes the bounds only when they are other arrays than the
+    solver holds; the answers equal those of a pool that always passes them
+    (fresh read-only copies each time), to the bit."""
+    from mjcbf import qp
+
+    def frozen(a):
+        a = a.copy()
+        a.flags.writeable = False
+        return a
+
+    rng = np.random.default_rng(7)
+    skip, full = SolverPool(), SolverPool()
+    for t in range(60):
+        G = rng.normal(size=(6, 4))
+        h = rng.uniform(0.1, 1.0, 6)
+        P = np.diag(rng.uniform(1.0, 3.0, 4))
+        c = rng.normal(size=4) * 3.0
+        lb, ub = qp.variable_bounds(2, 2) if t % 3 else qp.variable_bounds(4, 0)
+        nu = 2 if t % 3 else 4
+        a = skip.solve(qp.Problem(P, c, G, h, lb, ub, nu))
+        b = full.solve(qp.Problem(P, c, G, h, frozen(lb), frozen(ub), nu))
+        assert a.ok and b.ok
+        np.testing.assert_array_equal(a.x, b.x)
+        assert np.all(a.x[2:] >= -1e-9) or nu == 4   # (the slacks' bounds held)
+    assert len(skip._solvers) == 1
+
+
 def test_controller_steps_compile_nothing():
     """The warm-up at construction covers every argument type a run uses, so
     no control step (timed) pays for compilation. Run in a fresh process:

@@ -43,6 +43,9 @@ class SolverPool:
 
     def __init__(self, eps_abs: float = 1e-8, eps_rel: float = 1e-9, max_iter: int = 200):
         self._solvers: dict[tuple[int, int], piqp.DenseSolver] = {}
+        # The variable bounds each solver holds: problems share one read-only
+        # (lb, ub) pair per shape (qp.variable_bounds), which needs no update.
+        self._bounds: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self.eps_abs = eps_abs
         self.eps_rel = eps_rel
         self.max_iter = max_iter
@@ -63,17 +66,25 @@ class SolverPool:
         h = prob.h if prob.G.shape[0] else None
         P = np.asfortranarray(prob.P)
         try:
+            held = self._bounds.get(key)
+            # (identity is sameness only for arrays nobody can write to)
+            same = held is not None and held[0] is prob.lb and held[1] is prob.ub \
+                and not (prob.lb.flags.writeable or prob.ub.flags.writeable)
             if solver is None:
                 solver = self._new()
                 solver.setup(P, prob.c, None, None, G, None, h, prob.lb, prob.ub)
                 self._solvers[key] = solver
             elif G is None:
                 solver.update(P=P, c=prob.c, x_l=prob.lb, x_u=prob.ub)
+            elif same:   # (the same answers to the bit, ~2 us less per solve)
+                solver.update(P=P, c=prob.c, G=G, h_u=h)
             else:
                 solver.update(P=P, c=prob.c, G=G, h_u=h, x_l=prob.lb, x_u=prob.ub)
+            self._bounds[key] = (prob.lb, prob.ub)
             status = solver.solve()
         except (ValueError, RuntimeError) as exc:  # malformed data: never crash a run
             self._solvers.pop(key, None)
+            self._bounds.pop(key, None)
             return Solution(np.zeros(prob.P.shape[0]), False, f"error: {exc}",
                             time.perf_counter() - t0)
         x = np.array(solver.result.x)
