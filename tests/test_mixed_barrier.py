@@ -144,6 +144,32 @@ def test_both_kernels_compute_the_same_barrier():
                                                        CAP_C, DT), atol=1e-12)
 
 
+def test_no_disc_row_binds_beyond_the_candidate_radius():
+    """MixedRows.radius: a disc and a car (the mixed scene's parameters:
+    car u_max 3, alpha_c 10, dt 0.05) farther apart than it, every speed
+    below the bound, give a disc row that holds on the whole polygon."""
+    from mjcbf.controllers.cbfvo.barrier import MixedRows
+
+    world = World(load_scene(ROOT / "scenes/hard/mixed_cars_discs.toml"))
+    modes, cap = barrier_of_groups(world)
+    rows = MixedRows(world, modes, shared_pairs(world, modes))
+    discs = next(g.index for g, m in zip(world.groups, modes) if m == "sampled")
+    assert float(cap[discs[0]]) == pytest.approx(CAP_D) and world.scene.timestep == DT
+    rng = np.random.default_rng(4)
+    for x in (0.0, 0.5, 2.0, 4.0):
+        R = rows.radius(discs, DELTA, cap, x)
+        for _ in range(300):
+            v = rng.normal(size=2)
+            v *= rng.uniform(0, x) / max(np.linalg.norm(v), 1e-12)
+            ang = rng.uniform(-np.pi, np.pi)
+            p = R * rng.uniform(1.0, 1.2) * np.array([np.cos(ang), np.sin(ang)])
+            _, gx, gy, b = mixed_kernel.disc_row(p[0], p[1], v[0], v[1], 0.0, 0.0, EYE, 0,
+                                                 U_D ** 2, rng.uniform(0, x), DELTA, CAP_D,
+                                                 CAP_C, GAMMA, DT)
+            slack = b - (W @ np.array([gx, gy])).max()
+            assert slack >= 0.0
+
+
 @pytest.mark.parametrize("mode", ["shared", "whole"])
 def test_who_sees_whom_in_the_mixed_world(mode):
     scene = load_scene(ROOT / "scenes/hard/mixed_cars_discs.toml",
