@@ -152,12 +152,12 @@ def test_no_disc_row_binds_beyond_the_candidate_radius():
 
     world = World(load_scene(ROOT / "scenes/hard/mixed_cars_discs.toml"))
     modes, cap = barrier_of_groups(world)
-    rows = MixedRows(world, modes, shared_pairs(world, modes))
+    rows = MixedRows(world, modes, shared_pairs(world, modes), cap)
     discs = next(g.index for g, m in zip(world.groups, modes) if m == "sampled")
     assert float(cap[discs[0]]) == pytest.approx(CAP_D) and world.scene.timestep == DT
     rng = np.random.default_rng(4)
     for x in (0.0, 0.5, 2.0, 4.0):
-        R = rows.radius(discs, DELTA, cap, x)
+        R = rows.radius(discs, DELTA, x)
         for _ in range(300):
             v = rng.normal(size=2)
             v *= rng.uniform(0, x) / max(np.linalg.norm(v), 1e-12)

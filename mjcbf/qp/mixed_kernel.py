@@ -92,6 +92,14 @@ def mixed_rows(n_, j_, idx, P_all, V_all, R, share, cap, p_i, v_i, a, B, verts, 
     bad = np.zeros(k, dtype=np.bool_)
     hmin = math.inf
     hmin_a = np.full(k, math.inf)
+    # max |B u|^2 over each disc's polygon (a vertex's), once per disc
+    rho2 = np.zeros(k)
+    for n in range(k):
+        m = 0 if uniform else n
+        for e in range(K):
+            bx = B[n, 0, 0] * verts[m, e, 0] + B[n, 0, 1] * verts[m, e, 1]
+            by = B[n, 1, 0] * verts[m, e, 0] + B[n, 1, 1] * verts[m, e, 1]
+            rho2[n] = max(rho2[n], bx * bx + by * by)
     t = 0
     for q in range(Q):
         j = j_[q]
@@ -100,14 +108,9 @@ def mixed_rows(n_, j_, idx, P_all, V_all, R, share, cap, p_i, v_i, a, B, verts, 
         n = n_[q]
         i = idx[n]
         m = 0 if uniform else n
-        rho2 = 0.0
-        for e in range(K):
-            bx = B[n, 0, 0] * verts[m, e, 0] + B[n, 0, 1] * verts[m, e, 1]
-            by = B[n, 1, 0] * verts[m, e, 0] + B[n, 1, 1] * verts[m, e, 1]
-            rho2 = max(rho2, bx * bx + by * by)
         h, gx, gy, bq = disc_row(
             P_all[j, 0] - p_i[n, 0], P_all[j, 1] - p_i[n, 1], v_i[n, 0], v_i[n, 1], a[n, 0],
-            a[n, 1], B, n, rho2, math.sqrt(V_all[j, 0] ** 2 + V_all[j, 1] ** 2), R[i] + R[j],
+            a[n, 1], B, n, rho2[n], math.sqrt(V_all[j, 0] ** 2 + V_all[j, 1] ** 2), R[i] + R[j],
             cap[i], cap[j], min(1.0, alpha_c[n] * dt), dt)
         hmin = min(hmin, h)
         hmin_a[n] = min(hmin_a[n], h)

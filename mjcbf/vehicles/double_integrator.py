@@ -88,6 +88,20 @@ def pair_slice(first: np.ndarray, second: np.ndarray) -> slice | None:
     return slice(int(first[0]), int(first[0]) + 2 * k)
 
 
+def pd_reference(veh, X: np.ndarray, goals: np.ndarray, dt: float) -> np.ndarray:
+    """One step of :func:`pd_law` for vehicle ``veh`` (a double integrator in
+    ``d`` = ``goals.shape[1]`` dimensions, its memory in ``veh._prev_err``):
+    the reference inputs (k, d); ``e_prev`` starts at the first error."""
+    X = np.ascontiguousarray(X, dtype=float)
+    goals = np.ascontiguousarray(goals, dtype=float)
+    prev = veh._prev_err
+    if prev is None or prev.shape != goals.shape:
+        prev = goals - X[:, 0:goals.shape[1]]  # the first error: no derivative kick
+    out = pd_law(X, goals, prev, veh.p_gain, veh.d_gain, veh.v_pref, veh.u_max, float(dt))
+    veh._prev_err = out[1]
+    return out[0]
+
+
 class CompiledIO(NamedTuple):
     """What a compiled step needs to do :class:`DoubleIntegrator`'s
     :meth:`~DoubleIntegrator.read_state`, :meth:`~DoubleIntegrator.reference`,
@@ -255,15 +269,7 @@ class DoubleIntegrator(Vehicle):
         clipped to +-u_max per axis. Unlike the authors' code, ``e_prev``
         starts at the first error, so the first step gets no derivative kick.
         """
-        X = np.ascontiguousarray(X, dtype=float)
-        goals = np.ascontiguousarray(goals, dtype=float)
-        prev = self._prev_err
-        if prev is None or prev.shape != goals.shape:
-            prev = goals - X[:, 0:2]  # the first error: no derivative kick
-        out = pd_law(X, goals, prev, self.p_gain, self.d_gain, self.v_pref, self.u_max,
-                      float(dt))
-        self._prev_err = out[1]
-        return out[0]
+        return pd_reference(self, X, goals, dt)
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         v = X[:, 2:4]

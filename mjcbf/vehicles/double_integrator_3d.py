@@ -31,7 +31,7 @@ from dm_control import mjcf
 from ..params import Limits, Params, PdReference, Task
 from ..spec import AgentSpec
 from .base import InputRows, PointDynamics, Vehicle, params_array
-from .double_integrator import pd_law
+from .double_integrator import pd_law, pd_reference
 
 MASS = 1.0
 """Mass of a sphere agent, in [kg]."""
@@ -179,15 +179,7 @@ class DoubleIntegrator3D(Vehicle):
         """The planar double integrator's PD law in 3-D:
         ``u_ref = P (v_pref unit(goal - p) - v) + D (e - e_prev) / dt``,
         clipped to +-u_max per axis; ``e_prev`` starts at the first error."""
-        X = np.ascontiguousarray(X, dtype=float)
-        goals = np.ascontiguousarray(goals, dtype=float)
-        prev = self._prev_err
-        if prev is None or prev.shape != goals.shape:
-            prev = goals - X[:, 0:3]  # the first error: no derivative kick
-        out = pd_law(X, goals, prev, self.p_gain, self.d_gain, self.v_pref, self.u_max,
-                     float(dt))
-        self._prev_err = out[1]
-        return out[0]
+        return pd_reference(self, X, goals, dt)
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         """Deceleration at the capacity along ``-v_hat`` (inside the polyhedron:

@@ -127,7 +127,7 @@ def extra_radius(ctrl, gi: int, idx: np.ndarray, radius: float, bike: bool) -> f
     if bike:
         radius = max(radius, ctrl.bike.radius(idx, delta, speed))
     if ctrl.mixed is not None and gi in ctrl.mixed.groups:
-        radius = max(radius, ctrl.mixed.radius(idx, delta, ctrl.cap, speed))
+        radius = max(radius, ctrl.mixed.radius(idx, delta, speed))
     return radius
 
 
@@ -203,28 +203,31 @@ class MixedRows:
     Args:
         world: The compiled world. modes: Each group's mode.
         shared: :func:`shared_pairs` (N,).
+        cap: Braking capacity per object (M,), in [m/s^2] (``inf``: none).
     """
 
-    def __init__(self, world: World, modes: list[str], shared: np.ndarray):
+    def __init__(self, world: World, modes: list[str], shared: np.ndarray, cap: np.ndarray):
         self.groups = {gi for gi, (g, m) in enumerate(zip(world.groups, modes))
                        if m == "sampled" and shared[g.index].any()}
+        self.cap = np.asarray(cap, dtype=float)
+        # (the smallest finite braking capacity of any object: it sets s(x))
+        self.cap_min = float(np.min(self.cap[np.isfinite(self.cap)], initial=np.inf))
         self.u_max = world.param_array("u_max").copy()
         self.alpha_c = world.param_array("alpha_c").copy()
         self.dt = float(world.scene.timestep)
         mixed_kernel.warm_up()
 
-    def radius(self, idx: np.ndarray, delta: float, cap: np.ndarray, speed: float) -> float:
+    def radius(self, idx: np.ndarray, delta: float, speed: float) -> float:
         """Centre distance (m) beyond which no row of discs ``idx`` binds:
         with ``x`` = ``speed`` bounding every speed [m/s], ``h >= d - delta -
         2 s(x)`` (``s`` the larger of the two stopping distances, at the
-        smallest capacity of ``cap`` (M,)) and the row's left side is at least
+        smallest capacity of any object) and the row's left side is at least
         ``-W``, ``W = dt (x + u dt) + ((x + u dt)^2 - x^2 + dt^2 u^2) / (2 a)``;
         it holds on the polygon once ``(gamma / 2) h >= W``."""
         x, u, dt = float(speed), float(self.u_max[idx].max()), self.dt
-        a = float(cap[idx].min())
+        a = float(self.cap[idx].min())
         gamma = min(1.0, float(self.alpha_c[idx].min()) * dt)
-        a_min = float(min(a, np.min(cap[np.isfinite(cap)], initial=a)))
-        s = float(bicycle.sigma(x, a_min, dt))
+        s = float(bicycle.sigma(x, min(a, self.cap_min), dt))
         W = dt * (x + u * dt) + ((x + u * dt) ** 2 - x * x + dt * dt * u * u) / (2.0 * a)
         return 1.01 * (delta + 2.0 * s + 2.0 * W / gamma) + 1e-3
 

@@ -125,7 +125,7 @@ class CbfVoController(Controller):
         shared = shared_pairs(world, self.modes)   # (disc-car pairs of one barrier)
         self.bike = BicycleRows(world, self.modes, self.M, shared) if "bicycle" in self.modes \
             else None
-        self.mixed = MixedRows(world, self.modes, shared) if shared.any() else None
+        self.mixed = MixedRows(world, self.modes, shared, self.cap) if shared.any() else None
         self.group_objects = split_by_group(world, self.modes, self.guard_share, self.cap, shared)
         self.pin_range = world.param_array("pin_range").copy()
         self.pin_share = world.param_array("pin_share").copy()
