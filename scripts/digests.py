@@ -8,6 +8,13 @@ revisions are compared with ``--compare``: every entry must be equal; keys
 that only one side has are listed separately (a new metric is not a change of
 behaviour).
 
+Bit-equal digests are a promise of one machine and one library stack: another
+CPU can round differently (for instance through the SIMD paths that numpy,
+BLAS and numba pick for the host), and the jammed scenes amplify that (one Intel
+Xeon and one AMD EPYC gave different trajectories for 37 of the 42 cases). The file
+therefore records where it was made (``_machine``), and ``--compare`` says
+when the two files come from different ones.
+
 Usage::
 
     python scripts/digests.py --out /tmp/digests_before.json
@@ -95,8 +102,42 @@ def jobs() -> list[tuple[str, str | None]]:
     return [(s, None) for s in scenes] + [(circle, m) for m in methods] + options
 
 
+MACHINE = "_machine"
+"""Key of the entry that says where a digest file was made."""
+
+
+def machine() -> dict[str, str]:
+    """The CPU, Python and the numerical libraries whose rounding the digests
+    depend on."""
+    import platform
+    from importlib import metadata
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    out = {"cpu": cpu, "python": platform.python_version()}
+    for dist in ("numpy", "scipy", "numba", "mujoco", "piqp"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "absent"
+    return out
+
+
 def compare(new: dict, old: dict) -> int:
     changed, only_new, only_old = [], [], []
+    here, there = new.get(MACHINE), old.get(MACHINE)
+    if here != there:
+        print(f"note: the files were made on different machines or library stacks "
+              f"(new: {here}; old: {there or 'not recorded'}); rounding-level "
+              f"differences are then expected: compare digests made on one machine")
+    new = {k: v for k, v in new.items() if k != MACHINE}
+    old = {k: v for k, v in old.items() if k != MACHINE}
     for label in sorted(set(new) | set(old)):
         if label not in old:
             only_new.append(label)
@@ -136,8 +177,9 @@ def main(argv: list[str] | None = None) -> int:
         for label, digests in pool.map(case, todo):
             results[label] = digests
             print(f"{label}: {len(digests)} digests", flush=True)
+    results[MACHINE] = machine()
     args.out.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {args.out} ({len(results)} cases, {time.perf_counter() - t0:.0f} s)")
+    print(f"wrote {args.out} ({len(results) - 1} cases, {time.perf_counter() - t0:.0f} s)")
     if args.compare is not None:
         return compare(results, json.loads(args.compare.read_text()))
     return 0

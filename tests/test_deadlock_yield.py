@@ -21,7 +21,9 @@ def _ring(yield_distance: float) -> dict:
     for k in range(6):
         p = [1.3 * math.cos(math.pi * k / 3), 1.3 * math.sin(math.pi * k / 3)]
         agents.append({"position": p, "goal": p, "radius": 0.5})
-    return {"name": "ring", "timestep": 0.05, "duration": 40.0, "agents": agents,
+    # 90 s: the symmetric ring resolves at 27 s on one Intel Xeon and 61 s on
+    # one AMD EPYC (rounding-level differences pick which neighbours yield).
+    return {"name": "ring", "timestep": 0.05, "duration": 90.0, "agents": agents,
             "deadlock": {"enabled": True, "yield_distance": yield_distance}}
 
 

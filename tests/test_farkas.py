@@ -110,10 +110,12 @@ def test_random_infeasible_systems_are_certified():
 
 
 def test_doorway_narrow_conflicts_are_certified_and_confirmed_infeasible():
-    """The joint QPs of doorway_narrow (jittered seed 5, the hard suite's run)
-    that PIQP does not solve: each has a certificate, and an independent
-    feasibility LP over the same rows (largest violation minimised) stays
-    positive."""
+    """The joint QPs of doorway_narrow (the first jittered seed of the hard
+    suite's run with any) that PIQP does not solve: each has a certificate,
+    and an independent feasibility LP over the same rows (largest violation
+    minimised) stays positive. Which seeds have them moves with the
+    machine's rounding (seed 5 on one Intel Xeon, 8 on one AMD EPYC); a run
+    takes about 0.4 s."""
     from mjcbf import qp
     from mjcbf.controllers.cbfvo import joint
     from mjcbf.scenefile import load_scene, with_agents
@@ -122,12 +124,6 @@ def test_doorway_narrow_conflicts_are_certified_and_confirmed_infeasible():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    scene = load_scene(root / "scenes" / "doorway_narrow.toml", seed=5,
-                       overrides=["deadlock.enabled=true", "duration=24"])
-    rng = np.random.default_rng(5)
-    scene = with_agents(scene, [replace(a, position=(a.position[0] + float(rng.normal(0, 0.05)),
-                                                     a.position[1] + float(rng.normal(0, 0.05))))
-                                for a in scene.agents])
     cases = []
     original = farkas.certificate
 
@@ -138,7 +134,17 @@ def test_doorway_narrow_conflicts_are_certified_and_confirmed_infeasible():
 
     joint.farkas.certificate = recording
     try:
-        m = run(scene).metrics
+        for seed in range(20):
+            scene = load_scene(root / "scenes" / "doorway_narrow.toml", seed=seed,
+                               overrides=["deadlock.enabled=true", "duration=24"])
+            rng = np.random.default_rng(seed)
+            scene = with_agents(scene, [
+                replace(a, position=(a.position[0] + float(rng.normal(0, 0.05)),
+                                     a.position[1] + float(rng.normal(0, 0.05))))
+                for a in scene.agents])
+            m = run(scene).metrics
+            if m["joint_failed"]:
+                break
     finally:
         joint.farkas.certificate = original
     assert m["joint_failed"] > 0 and cases

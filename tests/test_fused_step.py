@@ -43,8 +43,10 @@ def _block(b):
             b.obj.tolist())
 
 
-def _run(scene, fused, steps, vmax=None, monkeypatch=None):
-    """Per step: commands, and every GroupStep field; then the statistics."""
+def _run(scene, fused, steps, vmax=None, monkeypatch=None, past_failure=None):
+    """Per step: commands, and every GroupStep field; then the statistics.
+    With ``past_failure = k`` the run ends ``k`` steps after its first failed
+    QP (at most ``steps``): that step moves with the machine's rounding."""
     monkeypatch.setattr(CbfVoController, "use_fused", fused)
     monkeypatch.setattr(CbfVoController, "use_whole", False)   # (tests/test_whole_step.py)
     monkeypatch.setattr(step_kernel, "group_step", KERNEL)
@@ -55,8 +57,13 @@ def _run(scene, fused, steps, vmax=None, monkeypatch=None):
     calls = []
     monkeypatch.setattr(step_kernel, "group_step", lambda *a: calls.append(a[2]) or KERNEL(*a))
     out = []
-    for _ in range(steps):
+    end = steps
+    for t in range(steps):
+        if t >= end:
+            break
         ctrl(world.model, world.data)
+        if past_failure is not None and end == steps and ctrl.stats.qp_failures:
+            end = min(steps, t + 1 + past_failure)
         out.append((world.data.ctrl.tolist(), [
             (g.index.tolist(), g.u_ref.tolist(), g.u.tolist(), g.answer.tolist(),
              *(_block(b) for b in (g.soft, g.hard, g.speed, g.inputs))) for g in ctrl.last]))
@@ -66,8 +73,9 @@ def _run(scene, fused, steps, vmax=None, monkeypatch=None):
     return out, stats, calls
 
 
-def _same(scene, steps, monkeypatch, vmax=None):
-    a, sa, ca = _run(scene, False, steps, vmax, monkeypatch)
+def _same(scene, steps, monkeypatch, vmax=None, past_failure=None):
+    a, sa, ca = _run(scene, False, steps, vmax, monkeypatch, past_failure)
+    steps = len(a)
     b, sb, cb = _run(scene, True, steps, vmax, monkeypatch)
     assert not ca and len(cb) == steps          # the switch works; every step fused
     assert sa == sb
@@ -88,10 +96,10 @@ def test_circle12_fused_equals_unfused(solver, monkeypatch):
 @pytest.mark.parametrize("solver", ["piqp", "exact"])
 def test_boxes_fused_equals_unfused(solver, monkeypatch):
     """doorway_narrow (boxes: closest points merged as objects) past its
-    first failed QPs (fallback)."""
+    first failed QPs (fallback), 5 steps on."""
     scene = load_scene("scenes/doorway_narrow.toml",
                        overrides=[f'params.qp_solver="{solver}"'])
-    stats, modes = _same(scene, 195, monkeypatch)
+    stats, modes = _same(scene, 400, monkeypatch, past_failure=5)
     assert modes == {step_kernel.EVERY} and stats["qp_failures"] > 0
 
 

@@ -219,11 +219,16 @@ def test_the_mixed_scene_keeps_every_barrier_condition():
 
 
 def test_a_lone_agents_failure_is_certified_like_a_joint_one():
-    """The previous reading (``params.mixed_pairs = "whole"``), jittered seed
-    3 of the hard suite's row: a disc's rows against cars taken whole admit
-    no input; no disc neighbour joins it, so its own rows get the Farkas
-    certificate of a joint QP."""
+    """The previous reading (``params.mixed_pairs = "whole"``), the first
+    jittered seed of the hard suite's row with failed QPs: a disc's rows
+    against cars taken whole admit no input; no disc neighbour joins it, so
+    its own rows get the Farkas certificate of a joint QP. (Which seeds fail
+    moves with the machine's rounding: seed 3 on one Intel Xeon, 5 and 8 on
+    one AMD EPYC; a run takes about 1 s.)"""
     row = {r.name: r for r in suite.rows()}["mixed_cars_discs-whole"]
-    out = suite.run_one(row, "cbfvo", 3, None)
+    for seed in range(10):
+        out = suite.run_one(row, "cbfvo", seed, None)
+        if out["qp_failures"]:
+            break
     assert out["qp_failures"] > 0
     assert out["joint_infeasible"] == out["joint_failed"] == out["qp_failures"]

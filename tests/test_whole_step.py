@@ -28,9 +28,12 @@ def _block(b):
     return (b.G.tobytes(), b.h.tobytes(), b.owner.tolist(), b.w.tobytes(), b.k, b.obj.tolist())
 
 
-def _run(scene, use_whole, steps, monkeypatch, vmax=None):
+def _run(scene, use_whole, steps, monkeypatch, vmax=None, past_failure=None):
     """Per step: ``ctrl``, every GroupStep field, the PD memory; then the
-    statistics and the number of whole steps taken."""
+    statistics and the number of whole steps taken. With ``past_failure = k``
+    the run ends ``k`` steps after its first failed QP (at most ``steps``):
+    where that step falls moves with the machine's rounding (195 on one Intel
+    Xeon, 212 on one AMD EPYC for doorway_narrow), so no fixed count is used."""
     monkeypatch.setattr(CbfVoController, "use_whole", use_whole)
     world = World(scene)
     if vmax is not None:
@@ -42,8 +45,13 @@ def _run(scene, use_whole, steps, monkeypatch, vmax=None):
     monkeypatch.setattr(whole, "whole_step", lambda *a: taken.append(1) or original(*a))
     out = []
     veh = world.groups[0].vehicle
-    for _ in range(steps):
+    end = steps
+    for t in range(steps):
+        if t >= end:
+            break
         ctrl(world.model, world.data)
+        if past_failure is not None and end == steps and ctrl.stats.qp_failures:
+            end = min(steps, t + 1 + past_failure)
         out.append((world.data.ctrl.tobytes(), veh.pd_memory.tobytes(), [
             (g.index.tolist(), g.u_ref.tobytes(), g.u.tobytes(), g.answer.tolist(),
              *(_block(b) for b in (g.soft, g.hard, g.speed, g.inputs))) for g in ctrl.last]))
@@ -53,8 +61,9 @@ def _run(scene, use_whole, steps, monkeypatch, vmax=None):
     return out, stats, len(taken)
 
 
-def _same(scene, steps, monkeypatch, vmax=None):
-    a, sa, na = _run(scene, False, steps, monkeypatch, vmax)
+def _same(scene, steps, monkeypatch, vmax=None, past_failure=None):
+    a, sa, na = _run(scene, False, steps, monkeypatch, vmax, past_failure)
+    steps = len(a)
     b, sb, nb = _run(scene, True, steps, monkeypatch, vmax)
     assert na == 0 and nb == steps          # the switch works; every step whole
     assert sa == sb
@@ -88,12 +97,13 @@ def test_passive_agents_and_discs_whole_equals_fused(solver, monkeypatch):
 
 
 @pytest.mark.parametrize("solver", ["piqp", "exact"])
-@pytest.mark.parametrize("name, steps", [("doorway_narrow", 195), ("pillars", 120)])
+@pytest.mark.parametrize("name, steps", [("doorway_narrow", 400), ("pillars", 120)])
 def test_boxes_capsules_and_discs_whole_equals_fused(name, steps, solver, monkeypatch):
     """Closest points of boxes and capsules found in the kernel; doorway_narrow
-    past its first failed QPs (the fallback, in Python)."""
+    5 steps past its first failed QPs (the fallback, in Python)."""
     scene = load_scene(f"scenes/{name}.toml", overrides=[f'params.qp_solver="{solver}"'])
-    stats = _same(scene, steps, monkeypatch)
+    stats = _same(scene, steps, monkeypatch,
+                  past_failure=5 if name == "doorway_narrow" else None)
     assert stats["qp_failures"] > 0 if name == "doorway_narrow" else stats["closed_form"] > 0
 
 
