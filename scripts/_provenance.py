@@ -21,3 +21,17 @@ def code_version() -> str:
         return "unknown (not a git checkout)"
     return f"commit {head}" + (f", with uncommitted changes in {', '.join(files)}"
                                if files else "")
+
+
+def cpu_model() -> str:
+    """The CPU's model name: jammed scenes' outcomes (which seed fails, how many
+    QPs) move with a machine's rounding, so a results file says where it ran."""
+    import platform
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"

@@ -57,16 +57,8 @@ import numpy as np
 # mjcbf and mujoco are imported where used: --help and --against (which runs
 # each tree in its own subprocess) do not import this tree's package.
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+sys.path.insert(0, str(ROOT / "scripts"))
+from _provenance import cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 
 def scene_for(n: int, steps: int, solver: str = "piqp"):

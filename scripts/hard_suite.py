@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
+from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 OPTIONS = {
@@ -294,7 +294,9 @@ def document(records: list[dict], selected: list[Row], methods: list[str], args,
     lines = [f"Command: `{command}`", "",
              "# Hard scene suite: CBF-VO, CBF-VO with the deadlock scheme, RVO, ORCA", "",
              f"Code: {code_version()}. {args.seeds} seed(s) per cell{rvo}{capped}; wall time "
-             f"{wall:.0f} s with {args.workers} worker(s) on a shared 2-core machine.", "",
+             f"{wall:.0f} s with {args.workers} worker(s) on a shared 2-core machine "
+             f"({cpu_model()}: the outcomes of jammed runs move with a machine's "
+             f"rounding).", "",
              "Rows (`rows()` in scripts/hard_suite.py):", ""]
     for row in selected:
         lines.append(f"- `{row.name}`: `{row.scene}`" + (f" ({row.note})" if row.note else ""))
