@@ -45,7 +45,11 @@ BARRIERS = ("sampled", "continuous", "stopping")
 MIXED_PAIRS = ("shared", "whole")
 """Values of ``params.mixed_pairs``."""
 
-_CHOICES = {"qp_solver": QP_SOLVERS, "barrier": BARRIERS, "mixed_pairs": MIXED_PAIRS}
+CONFLICT_FALLBACKS = ("agent", "cluster")
+"""Values of ``params.conflict_fallback``."""
+
+_CHOICES = {"qp_solver": QP_SOLVERS, "barrier": BARRIERS, "mixed_pairs": MIXED_PAIRS,
+            "conflict_fallback": CONFLICT_FALLBACKS}
 _FLAGS = ("discrete_guard", "joint_conflicts")
 
 
@@ -201,6 +205,12 @@ class QpSettings(_Section):
             QP over it and its controlled neighbours with their pair rows
             un-split (:mod:`mjcbf.controllers.cbfvo.joint`); the fallback acts
             only where that has none either (sampled rows only).
+        conflict_fallback: Where that joint QP has no solution either:
+            ``"agent"`` (the default) keeps each failed agent's own relaxed QP
+            (:mod:`mjcbf.controllers.cbfvo.fallback`); ``"cluster"`` answers
+            the whole cluster by one relaxed QP over the joint QP's rows, so
+            the violation no input can avoid is spread over the members
+            where it costs least (:func:`mjcbf.controllers.cbfvo.joint.relaxed`).
         hard_slack_weight: Weight of the slack that the fallback QP gives the
             hard rows when the exact QP fails (dimensionless).
         sensing_radius: Objects farther than this (centre distance, in [m])
@@ -216,6 +226,7 @@ class QpSettings(_Section):
 
     qp_solver: str = "piqp"
     joint_conflicts: bool = True
+    conflict_fallback: str = "agent"
     hard_slack_weight: float = 1.0e6
     sensing_radius: float = math.inf
 

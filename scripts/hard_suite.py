@@ -15,7 +15,8 @@ symmetry breaker with yielding, the default scheme), ``+noyield``
 ``+ymove`` (``deadlock.yield_moving=true``: blocked agents that block each
 other give way by index too), ``+progress`` (``deadlock.trigger=progress``:
 the breaker fires on too little progress toward the goal instead of too
-little speed). A
+little speed), ``+cluster`` (``params.conflict_fallback="cluster"``: a
+failed joint QP's cluster answered by one relaxed QP). A
 method that cannot drive a row's vehicles (the sampling methods and ORCA need
 double-integrator agents, so not the cars of ``mixed_cars_discs``) is skipped
 with its one-line reason in the table.
@@ -58,6 +59,7 @@ OPTIONS = {
     "nojoint": ("params.joint_conflicts=false",),
     "ymove": ("deadlock.yield_moving=true",),
     "progress": ("deadlock.trigger=progress",),
+    "cluster": ('params.conflict_fallback="cluster"',),
 }
 """The ``--set`` overrides of each ``+option`` of a method name."""
 METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+nojoint",

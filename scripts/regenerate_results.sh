@@ -4,7 +4,7 @@
 #   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
-# Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint hardrvo filter chatter sphere
+# Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint shake hardrvo filter chatter sphere
 # table3d formations3d quad exact robustness bench bench10k episode scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
@@ -21,7 +21,7 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
-[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint hardrvo filter
+[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint shake hardrvo filter
                                chatter sphere table3d formations3d quad exact robustness bench bench10k episode scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
@@ -99,6 +99,9 @@ for s in "${STEPS[@]}"; do
         python scripts/scenes_table.py --seeds 10 --jobs 2 --methods cbfvo,cbfvo+deadlock \
             --set params.joint_conflicts=false --out results/scenes_fallback.md
         python scripts/soak.py --set params.joint_conflicts=false --out results/soak_fallback.md ;;
+    shake)      # results/shake.md (~3 min): rounding-level nudges of the starts
+        step "$s"
+        python scripts/shake.py ;;
     hardrvo)    # results/hard_rvo.md, hard_rvo.json (RVO's sampling: 20-1400 s per run)
         step "$s"
         python scripts/hard_suite.py --seeds 1 --methods rvo \

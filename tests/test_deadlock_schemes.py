@@ -217,6 +217,7 @@ def test_temporary_goal_ends_when_reached_and_the_vehicle_memory_is_kept():
     assert np.array_equal(rule(X, goals, DT, U), U) and not rule.active[0]
 
 
+@pytest.mark.exact_symmetry
 def test_symmetry_breaker_turns_a_cars_goal_not_its_input_pair():
     """(tan phi, a) is no vector to rotate: a car's goal direction is turned."""
     scene = load_scene({"name": "car", "dynamics": "bicycle", "timestep": DT,

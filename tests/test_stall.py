@@ -4,6 +4,7 @@ speed threshold misses, and not a slow steady approach."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import mjcbf
 from mjcbf.sim.metrics import deadlocked
@@ -54,6 +55,7 @@ def test_a_run_behind_a_wall_reports_a_stall_and_a_deadlock():
     assert ev["agent"] == 0 and ev["distance_to_goal"] > 2.0 and ev["time"] >= 10.0
 
 
+@pytest.mark.exact_symmetry
 def test_a_slow_approach_behind_a_passive_agent_is_not_a_stall():
     """The speed rule calls this agent deadlocked (< 0.05 m/s for 5 s), but it
     keeps closing in on its goal at about 0.04 m/s."""

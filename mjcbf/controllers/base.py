@@ -48,7 +48,10 @@ class ControllerStats:
             no input of the members' input polygons, proved by a Farkas
             certificate (:mod:`mjcbf.qp.farkas`): genuine conflicts, not
             solver failures.
-        fallback_relaxed: Failures answered by the relaxed QP.
+        fallback_relaxed: Failures answered by a relaxed QP (the agent's
+            own, or its cluster's: ``joint_relaxed``).
+        joint_relaxed: Those of ``fallback_relaxed`` answered by the
+            cluster's relaxed QP (``params.conflict_fallback = "cluster"``).
         fallback_brake: Failures answered by maximum braking (relaxed QP
             failed too).
         hard_row_violations: Agent-steps whose applied input violates a hard
@@ -75,6 +78,7 @@ class ControllerStats:
     joint_failed: int = 0
     joint_infeasible: int = 0
     fallback_relaxed: int = 0
+    joint_relaxed: int = 0
     fallback_brake: int = 0
     hard_row_violations: int = 0
     min_h_c: float = float("inf")

@@ -277,7 +277,7 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
         "qp_failures": st.qp_failures, "qp_conflicts": st.qp_conflicts,
         "joint_resolved": st.joint_resolved, "joint_failed": st.joint_failed,
         "joint_infeasible": st.joint_infeasible,
-        "fallback_relaxed": st.fallback_relaxed,
+        "fallback_relaxed": st.fallback_relaxed, "joint_relaxed": st.joint_relaxed,
         "fallback_brake": st.fallback_brake, "hard_row_violations": st.hard_row_violations,
         "infeasible_stop": st.infeasible_stop, "min_h_c": _finite(st.min_h_c),
         "negative_h_c_steps": st.negative_h_c_steps, "diverged": r.diverged,

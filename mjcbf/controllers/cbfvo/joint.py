@@ -45,6 +45,8 @@ from ...qp.rows import RowBlock
 
 ANSWER = 6
 """``GroupStep.answer`` of the agents a joint QP set."""
+RELAXED = 7
+"""``GroupStep.answer`` of the agents a cluster's relaxed QP set."""
 
 
 def clusters(failed: list[int], hard: RowBlock, idx: np.ndarray) -> list[list[int]]:
@@ -191,6 +193,16 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
             if verts is not None and farkas.certificate(
                     G, h, [verts[rows[n]] for n in comp]) is not None:
                 st.joint_infeasible += n_fail
+            if ctrl.world.params[int(idx[comp[0]])].conflict_fallback == "cluster":
+                x = relaxed(ctrl, comp, idx, hard, speed, inputs, inside, joint_G, joint_h, u0)
+                if x is not None:
+                    for n in fails.intersection(comp):
+                        if answer[n] == 4:   # (a relaxed QP answers it after all)
+                            st.fallback_brake -= 1
+                            st.fallback_relaxed += 1
+                    st.joint_relaxed += n_fail
+                    U[comp] = x.reshape(len(comp), nu)
+                    answer[comp] = RELAXED
             continue
         for n in comp:
             if n in fails:   # (the fallback's answer is withdrawn)
@@ -203,6 +215,62 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
         done[comp] = True
         st.joint_resolved += n_fail
     return done
+
+
+def relaxed(ctrl, comp: list[int], idx: np.ndarray, hard: RowBlock, speed: RowBlock,
+            inputs: RowBlock, inside: set[int], joint_G: list[np.ndarray],
+            joint_h: list[float], u0: np.ndarray) -> np.ndarray | None:
+    """The relaxed QP of a cluster ``comp`` whose joint QP has no solution
+    (``params.conflict_fallback = "cluster"``): the joint QP's rows with every
+    row but the members' input sets slack-relaxed, the slack weighted
+    ``hard_slack_weight`` on rows against controlled members and outsiders
+    and on speed rows, ``FIRM`` times that on rows against objects that do
+    not brake (obstacles, passive agents), as the agent's own relaxed QP
+    (:mod:`.fallback`) weighs them. It is always feasible (every member at
+    rest meets its input set); its answer spreads the violation no input can
+    avoid over the members and rows where it costs least, where each
+    member's own relaxed QP takes the others' inputs as given.
+
+    Args:
+        comp: The members (local indices, sorted). idx: Scene index of each
+            local agent (k,). hard, speed, inputs: The group's row blocks.
+        inside: Scene indices of the members. joint_G, joint_h: The un-split
+            rows of the pairs inside the cluster (``nu m`` columns each).
+        u0: The members' inputs before (nu m,), whose change is penalised.
+
+    Returns:
+        The members' inputs (nu m,), or ``None`` if PIQP fails on it too.
+    """
+    from .fallback import FIRM
+
+    nu = u0.shape[0] // len(comp)
+    nv = nu * len(comp)
+    soft_G, soft_h, soft_w, in_G, in_h = [], [], [], [], []
+
+    def place(q: int, g: np.ndarray) -> np.ndarray:
+        G = np.zeros((g.shape[0], nv))
+        G[:, q * nu:(q + 1) * nu] = g
+        return G
+
+    for q, n in enumerate(comp):
+        W = float(ctrl.slack_w[idx[n]])
+        t0, t1 = hard.range(n)
+        keep = np.array([int(j) not in inside for j in hard.obj[t0:t1].tolist()], dtype=bool)
+        soft_G.append(place(q, hard.G[t0:t1][keep]))
+        soft_h.append(hard.h[t0:t1][keep])
+        soft_w.append(np.where(hard.w[t0:t1][keep] == 2.0, W, FIRM * W))
+        g, h, _ = speed.rows_of(n)
+        soft_G.append(place(q, g)), soft_h.append(h), soft_w.append(np.full(len(h), W))
+        g, h, _ = inputs.rows_of(n)
+        in_G.append(place(q, g)), in_h.append(h)
+    if joint_h:
+        soft_G.append(np.array(joint_G)), soft_h.append(np.asarray(joint_h, dtype=float))
+        soft_w.append(np.full(len(joint_h), float(ctrl.slack_w[idx[comp]].min())))
+    soft = (np.concatenate(soft_G), np.concatenate(soft_h), np.concatenate(soft_w))
+    prob = qp.build(u0, float(ctrl.k_u[idx[comp]].max()), [soft],
+                    [(np.concatenate(in_G), np.concatenate(in_h))])
+    sol = ctrl.pool.solve(prob)
+    return sol.x[:nv].copy() if sol.ok else None
 
 
 def _own_rows(n: int, *blocks: RowBlock) -> tuple[np.ndarray, np.ndarray]:

@@ -20,7 +20,8 @@ class GroupStep(NamedTuple):
         speed: Kept speed rows. inputs: Input-set rows.
         answer: Per agent (k,): 0 ``u_ref``, 1 slack-eliminated minimiser,
             2 PIQP, 3 relaxed fallback, 4 braking fallback, 5 the exact solver,
-            6 a joint QP with the controlled neighbours (:mod:`.joint`).
+            6 a joint QP with the controlled neighbours (:mod:`.joint`),
+            7 the relaxed QP of such a cluster (``params.conflict_fallback``).
     """
 
     index: np.ndarray

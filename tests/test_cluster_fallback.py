@@ -1,0 +1,90 @@
+"""``params.conflict_fallback = "cluster"``: a cluster whose joint QP has no
+solution is answered by one relaxed QP over the joint QP's rows
+(:func:`mjcbf.controllers.cbfvo.joint.relaxed`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mjcbf.controllers.cbfvo import joint
+from mjcbf.errors import MjcbfError
+from mjcbf.scenefile import load_scene, with_agents
+from mjcbf.sim import run
+
+
+def _nudged(eps: float, fallback: str):
+    """doorway_narrow with agent i's start moved by eps (sin(1 + 2i), sin(2 + 2i))
+    m (scripts/shake.py's pattern), 30 s."""
+    scene = load_scene("scenes/doorway_narrow.toml",
+                       overrides=["duration=30", f'params.conflict_fallback="{fallback}"'])
+    return with_agents(scene, [
+        replace(a, position=(a.position[0] + eps * math.sin(1.0 + 2 * i),
+                             a.position[1] + eps * math.sin(2.0 + 2 * i)))
+        for i, a in enumerate(scene.agents)])
+
+
+def _objective(x, u0, k_u, G, h, w):
+    s = np.maximum(G @ x - h, 0.0)
+    return k_u * float(np.sum((x - u0) ** 2)) + float(np.sum(w * s * s))
+
+
+def test_a_clusters_relaxed_qp_is_optimal_and_beats_the_agents_own(monkeypatch):
+    """On every cluster the first nudge with a failed joint QP produces: the
+    answer meets the members' input sets, is no worse in the relaxed QP's
+    objective than the inputs it started from (each failed member's own
+    relaxed QP, the others' own QPs: a feasible point of the same problem),
+    and no worse than 200 random admissible inputs near it (convex: local is
+    global)."""
+    calls, answers, inside = [], [], []
+    build, original = joint.qp.build, joint.relaxed
+
+    def recording_build(u0, k_u, soft, hard):
+        if inside:   # (the cluster's problem, not an agent's own relaxed QP)
+            calls.append((u0.copy(), k_u, [tuple(b.copy() for b in s) for s in soft],
+                          [tuple(b.copy() for b in hh) for hh in hard]))
+        return build(u0, k_u, soft, hard)
+
+    def recording(*args):
+        inside.append(1)
+        try:
+            x = original(*args)
+        finally:
+            inside.clear()
+        answers.append(None if x is None else x.copy())
+        return x
+
+    monkeypatch.setattr(joint.qp, "build", recording_build)
+    monkeypatch.setattr(joint, "relaxed", recording)
+    for eps in (1e-12, -1e-12, 1e-10, -1e-10, 1e-8):
+        m = run(_nudged(eps, "cluster")).metrics
+        if m["joint_relaxed"]:
+            break
+    assert m["joint_relaxed"] > 0 and answers and len(calls) == len(answers)
+    assert m["joint_relaxed"] <= m["fallback_relaxed"]
+    rng = np.random.default_rng(0)
+    for (u0, k_u, [(G, h, w)], [(Gi, hi)]), x in zip(calls, answers):
+        assert x is not None
+        assert np.all(Gi @ x <= hi + 1e-7)
+        J = _objective(x, u0, k_u, G, h, w)
+        assert J <= _objective(u0, u0, k_u, G, h, w) * (1 + 1e-9) + 1e-9
+        tried = 0
+        while tried < 200:
+            y = x + rng.normal(scale=1e-3, size=x.shape)
+            if np.all(Gi @ y <= hi):
+                tried += 1
+                assert J <= _objective(y, u0, k_u, G, h, w) * (1 + 1e-9) + 1e-12
+
+
+def test_the_default_keeps_each_agents_own_fallback():
+    """"agent" (the default) never calls the cluster's relaxed QP."""
+    m = run(load_scene("scenes/doorway_narrow.toml", overrides=["duration=5"])).metrics
+    assert m["params"]["conflict_fallback"] == "agent" and m["joint_relaxed"] == 0
+
+
+def test_a_bad_value_is_one_clear_error():
+    with pytest.raises(MjcbfError, match="params.conflict_fallback"):
+        load_scene("scenes/doorway_narrow.toml", overrides=['params.conflict_fallback="all"'])
