@@ -65,6 +65,9 @@ OPTIONS = {
 METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+nojoint",
            "cbfvo+deadlock+nojoint", "cbfvo+deadlock+ymove", "cbfvo+deadlock+progress",
            "rvo", "orca")
+"""The methods a run takes by default (``--methods``)."""
+VALID = METHODS + ("cbfvo+cluster", "cbfvo+deadlock+cluster")
+"""Every method name ``--methods`` accepts."""
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""
 
@@ -352,10 +355,10 @@ def main(argv=None) -> int:
         raise SystemExit("hard_suite.py: --duration must be > 0")
     selected = select(all_rows, args.rows)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    bad = [m for m in methods if m not in METHODS]
+    bad = [m for m in methods if m not in VALID]
     if bad:
         raise SystemExit(f"hard_suite.py: --methods: unknown {bad[0]!r} "
-                         f"(valid: {', '.join(METHODS)})")
+                         f"(valid: {', '.join(VALID)})")
     rvo_seeds = args.seeds if args.rvo_seeds is None else args.rvo_seeds
     jobs = [(row, m, s, args.duration) for row in selected for m in methods
             for s in range(rvo_seeds if m == "rvo" else args.seeds)]
