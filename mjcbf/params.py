@@ -206,11 +206,12 @@ class QpSettings(_Section):
             un-split (:mod:`mjcbf.controllers.cbfvo.joint`); the fallback acts
             only where that has none either (sampled rows only).
         conflict_fallback: Where that joint QP has no solution either:
-            ``"agent"`` (the default) keeps each failed agent's own relaxed QP
-            (:mod:`mjcbf.controllers.cbfvo.fallback`); ``"cluster"`` answers
-            the whole cluster by one relaxed QP over the joint QP's rows, so
-            the violation no input can avoid is spread over the members
-            where it costs least (:func:`mjcbf.controllers.cbfvo.joint.relaxed`).
+            ``"cluster"`` (the default) answers the whole cluster by one
+            relaxed QP over the joint QP's rows, so the violation no input
+            can avoid is spread over the members where it costs least
+            (:func:`mjcbf.controllers.cbfvo.joint.relaxed`); ``"agent"`` (the
+            previous behaviour) keeps each failed agent's own relaxed QP
+            (:mod:`mjcbf.controllers.cbfvo.fallback`).
         hard_slack_weight: Weight of the slack that the fallback QP gives the
             hard rows when the exact QP fails (dimensionless).
         sensing_radius: Objects farther than this (centre distance, in [m])
@@ -226,7 +227,7 @@ class QpSettings(_Section):
 
     qp_solver: str = "piqp"
     joint_conflicts: bool = True
-    conflict_fallback: str = "agent"
+    conflict_fallback: str = "cluster"
     hard_slack_weight: float = 1.0e6
     sensing_radius: float = math.inf
 

@@ -79,10 +79,14 @@ def test_a_clusters_relaxed_qp_is_optimal_and_beats_the_agents_own(monkeypatch):
                 assert J <= _objective(y, u0, k_u, G, h, w) * (1 + 1e-9) + 1e-12
 
 
-def test_the_default_keeps_each_agents_own_fallback():
-    """"agent" (the default) never calls the cluster's relaxed QP."""
-    m = run(load_scene("scenes/doorway_narrow.toml", overrides=["duration=5"])).metrics
-    assert m["params"]["conflict_fallback"] == "agent" and m["joint_relaxed"] == 0
+def test_cluster_is_the_default_and_agent_never_takes_it(monkeypatch):
+    """"cluster" is the default; "agent" (the previous behaviour) never calls
+    the cluster's relaxed QP, even where a joint QP fails."""
+    assert load_scene("scenes/doorway_narrow.toml").params.conflict_fallback == "cluster"
+    monkeypatch.setattr(joint, "relaxed", lambda *a: pytest.fail("relaxed called"))
+    for eps in (1e-12, -1e-12):
+        m = run(_nudged(eps, "agent")).metrics
+        assert m["joint_relaxed"] == 0
 
 
 def test_a_bad_value_is_one_clear_error():
