@@ -15,8 +15,8 @@ symmetry breaker with yielding, the default scheme), ``+noyield``
 ``+ymove`` (``deadlock.yield_moving=true``: blocked agents that block each
 other give way by index too), ``+progress`` (``deadlock.trigger=progress``:
 the breaker fires on too little progress toward the goal instead of too
-little speed), ``+cluster`` (``params.conflict_fallback="cluster"``: a
-failed joint QP's cluster answered by one relaxed QP). A
+little speed), ``+peragent`` (``params.conflict_fallback="agent"``: where a
+joint QP fails, each failed agent's own relaxed QP, the previous default). A
 method that cannot drive a row's vehicles (the sampling methods and ORCA need
 double-integrator agents, so not the cars of ``mixed_cars_discs``) is skipped
 with its one-line reason in the table.
@@ -59,14 +59,14 @@ OPTIONS = {
     "nojoint": ("params.joint_conflicts=false",),
     "ymove": ("deadlock.yield_moving=true",),
     "progress": ("deadlock.trigger=progress",),
-    "cluster": ('params.conflict_fallback="cluster"',),
+    "peragent": ('params.conflict_fallback="agent"',),
 }
 """The ``--set`` overrides of each ``+option`` of a method name."""
 METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+nojoint",
            "cbfvo+deadlock+nojoint", "cbfvo+deadlock+ymove", "cbfvo+deadlock+progress",
            "rvo", "orca")
 """The methods a run takes by default (``--methods``)."""
-VALID = METHODS + ("cbfvo+cluster", "cbfvo+deadlock+cluster")
+VALID = METHODS + ("cbfvo+peragent", "cbfvo+deadlock+peragent")
 """Every method name ``--methods`` accepts."""
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""

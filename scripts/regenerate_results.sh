@@ -99,15 +99,15 @@ for s in "${STEPS[@]}"; do
         python scripts/scenes_table.py --seeds 10 --jobs 2 --methods cbfvo,cbfvo+deadlock \
             --set params.joint_conflicts=false --out results/scenes_fallback.md
         python scripts/soak.py --set params.joint_conflicts=false --out results/soak_fallback.md ;;
-    shake)      # results/shake.md, shake_cluster.md, hard_cluster.md (~8 min): rounding-level
-                # nudges of the starts, with each agent's and with the cluster's relaxed QP
+    shake)      # results/shake.md, shake_agent.md, hard_fallback.md (~5 min): rounding-level
+                # nudges of the starts, with the cluster's and with each agent's relaxed QP
         step "$s"
         python scripts/shake.py
-        python scripts/shake.py --set 'params.conflict_fallback="cluster"' \
-            --out results/shake_cluster.md
+        python scripts/shake.py --set 'params.conflict_fallback="agent"' \
+            --out results/shake_agent.md
         python scripts/hard_suite.py --seeds 10 --rows doorway_narrow \
-            --methods cbfvo,cbfvo+cluster,cbfvo+deadlock,cbfvo+deadlock+cluster --workers 2 \
-            --out results/hard_cluster.md ;;
+            --methods cbfvo,cbfvo+peragent,cbfvo+deadlock,cbfvo+deadlock+peragent --workers 2 \
+            --out results/hard_fallback.md ;;
     hardrvo)    # results/hard_rvo.md, hard_rvo.json (RVO's sampling: 20-1400 s per run)
         step "$s"
         python scripts/hard_suite.py --seeds 1 --methods rvo \

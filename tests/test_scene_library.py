@@ -45,8 +45,9 @@ def _safe_unless_certified_conflict(m: dict) -> None:
     certified conflict (no admissible input meets the rows), and without
     such a conflict there is no contact on the true geometry. After one the
     barrier can start below zero and only the inflation margin is left: a
-    start moved by 1e-12 m can give doorway_narrow certified conflicts and a
-    contact (results/shake.md), so a contact after one is not asserted away."""
+    start moved by 1e-12 m can give doorway_narrow certified conflicts and,
+    with each agent's own relaxed QP, a contact (results/shake_agent.md), so
+    a contact after one is not asserted away."""
     assert m["joint_infeasible"] == m["joint_failed"], m["joint_failed"]
     if m["joint_infeasible"]:
         return
