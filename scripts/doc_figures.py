@@ -748,6 +748,28 @@ FIGURES: list[Figure] = [
                  "successes of every other row (one common value)"),
             *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock"}, part=0)
               for c in ("circle16_r3-paper", "circle32_r6-paper")))),
+    # docs/safety.md: after a conflict, the cluster's relaxed QP
+    Figure(S, "deadlock scheme, `results/hard_fallback.md`): {} relaxed fallbacks and min `h_c` "
+              "{} m with each agent's own QP, {} and {} m with the cluster's; success {}/10 with "
+              "each.", "results/hard_fallback.md",
+           (Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock+peragent"}, part=0),
+            Cell("min h_c [m]", {"row": "doorway_narrow", "method": "cbfvo+deadlock+peragent"}),
+            Cell(HARD_FB, {"row": "doorway_narrow", "method": "cbfvo+deadlock"}, part=0),
+            Cell("min h_c [m]", {"row": "doorway_narrow", "method": "cbfvo+deadlock"}),
+            Calc(lambda r: same([r.cell("success", {"row": "doorway_narrow", "method": m}
+                                        ).split("/")[0]
+                                 for m in ("cbfvo+deadlock", "cbfvo+deadlock+peragent")]),
+                 "doorway_narrow successes with either fallback (one common value)"))),
+    Figure(S, "doorway_narrow had {} certified conflicts, min `h_c` {} m and {} MuJoCo contact "
+              "with each agent's own QP (`results/shake_agent.md`), and {} conflicts, {} m and "
+              "{} contacts with the cluster's (`results/shake.md`).", "results/shake.md",
+           tuple(c for src in ("results/shake_agent.md", "results/shake.md") for c in (
+               Cell("joint QPs failed / certified", {"scene": "doorway_narrow",
+                                                     "nudge [m]": "1e-12"},
+                    piece=("/", 1), src=src),
+               Cell("min h_c [m]", {"scene": "doorway_narrow", "nudge [m]": "1e-12"},
+                    fmt=".3f", src=src),
+               Cell("contacts", {"scene": "doorway_narrow", "nudge [m]": "1e-12"}, src=src)))),
     Figure("README.md", "(`mjcbf/qp/farkas.py`; {} of {} such agents in `results/scenes.md`)",
            "results/scenes.md",
            (scene("doorway_narrow", "cbfvo", SC_QP, 4), scene("doorway_narrow", "cbfvo", SC_QP, 6))),
