@@ -92,3 +92,21 @@ def test_cluster_is_the_default_and_agent_never_takes_it(monkeypatch):
 def test_a_bad_value_is_one_clear_error():
     with pytest.raises(MjcbfError, match="params.conflict_fallback"):
         load_scene("scenes/doorway_narrow.toml", overrides=['params.conflict_fallback="all"'])
+
+
+def test_shake_script_rejects_bad_input_in_one_line(tmp_path):
+    """scripts/shake.py: a bad option is one line naming it, exit 2, nothing written."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "shake.py"
+    out = tmp_path / "shake.md"
+    for args, field in ((["--nudges", "1e-12,abc"], "--nudges"),
+                        (["--scenes", "no_such_scene"], "--scenes"),
+                        (["--workers", "0"], "--workers")):
+        r = subprocess.run([sys.executable, str(script), *args, "--out", str(out)],
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and field in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+        assert not out.exists()
