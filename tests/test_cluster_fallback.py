@@ -110,3 +110,36 @@ def test_shake_script_rejects_bad_input_in_one_line(tmp_path):
         assert r.returncode == 2 and field in r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
         assert not out.exists()
+
+
+def test_a_failed_cluster_grows_to_its_component_and_is_solved_again(monkeypatch):
+    """A cluster whose joint QP fails is solved once more with every controlled
+    agent joined to it through pair rows: on the first nudge where that
+    happens and succeeds, the grown QP's answer meets all its rows, and a
+    grown cluster is only ever tried after the smaller one failed."""
+    original = joint._joint_qp
+    log = []
+
+    def recording(ctrl, comp, *args):
+        out = original(ctrl, comp, *args)
+        log.append((ctrl.stats.steps, tuple(comp), out))
+        return out
+
+    monkeypatch.setattr(joint, "_joint_qp", recording)
+    found = None
+    for eps in (-1e-12, 1e-12, 1e-10, -1e-10):
+        log.clear()
+        run(_nudged(eps, "cluster"))
+        for t, (step, comp, out) in enumerate(log):
+            smaller = [c for s, c, o in log[:t] if s == step and set(c) < set(comp)]
+            if smaller or any(s == step and set(c) < set(comp) for s, c, _ in log[:t]):
+                assert all(o[0] is None for s, c, o in log[:t] if s == step and c in smaller)
+                if out[0] is not None:
+                    found = (smaller, comp, out)
+        if found:
+            break
+    assert found is not None
+    smaller, comp, (x, G, h, joint_G, joint_h, inside, u0) = found
+    assert len(comp) > max(len(c) for c in smaller)
+    assert np.all(G @ x - h <= 1e-6 * (1.0 + np.abs(h).max()))
+    assert len(joint_h) >= len(comp) - 1     # (joined through pair rows)

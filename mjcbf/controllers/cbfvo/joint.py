@@ -28,10 +28,17 @@ pair keeps its barrier condition: pairs inside the cluster through their
 sum, pairs with outsiders through each side's own half (the outsider's own QP
 keeps its half), obstacles and passive agents through the full row. Where it
 has a solution (PIQP, audited against every row) the members take it and the
-fallback's answers are withdrawn; where not, the fallback's answers stay, and
+fallback's answers are withdrawn. Where not, the cluster grows by every
+controlled agent joined to it through pair rows, transitively (:func:`component`;
+not the agents another cluster's joint QP set this step), since the halves of
+its pairs with them may be what binds, and the grown cluster is solved the
+same way. Where that has no solution either,
 :func:`mjcbf.qp.farkas.certificate` tells whether the cluster's rows admit no
-input of the members' polygons at all (``joint_infeasible``: no controller
-could keep every barrier condition of that step) or the solver failed.
+input of the members' polygons at all (``joint_infeasible``: no inputs of
+these agents keep every barrier condition of that step, the other agents'
+halves as they are) or the solver failed, and with
+``params.conflict_fallback = "cluster"`` (the default) one relaxed QP over
+the cluster's rows (:func:`relaxed`) replaces the members' own fallbacks.
 """
 
 from __future__ import annotations
@@ -144,77 +151,139 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
             st.joint_infeasible += 1
     if not comps:
         return done
-    p_all, v_all, acc_all, B_all = veh.point_dynamics(X_all)
+    pts = veh.point_dynamics(X_all)
+    tries = {}
     for comp in comps:
-        members = {int(idx[n]): q for q, n in enumerate(comp)}
-        inside = set(members)
-        blocks: list[tuple[int, np.ndarray, np.ndarray]] = []
-        for q, n in enumerate(comp):
-            for blk in (hard, speed, inputs):
-                G, h = _rows_outside(blk, n, inside if blk is hard else set())
-                blocks.append((q, G, h))
-        joint_G, joint_h = [], []
-        seen = set()
-        for n in comp:
-            t0, t1 = hard.range(n)
-            for j, w in zip(hard.obj[t0:t1].tolist(), hard.w[t0:t1].tolist()):
-                a, b = int(idx[n]), int(j)
-                if w != 2.0 or b not in inside or (min(a, b), max(a, b)) in seen:
-                    continue
-                seen.add((min(a, b), max(a, b)))
-                ra, rb = rows[n], rows[comp[members[b]]]
-                Ga, Gb, hab = pair_row(ctrl, a, b, P, V, p_all[[ra, rb]], v_all[[ra, rb]],
-                                       acc_all[[ra, rb]], B_all[[ra, rb]])
-                g = np.zeros(nu * len(comp))
-                g[members[a] * nu:(members[a] + 1) * nu] = Ga
-                g[members[b] * nu:(members[b] + 1) * nu] += Gb
-                joint_G.append(g)
-                joint_h.append(hab)
-        nv = nu * len(comp)
-        G = np.zeros((sum(len(h) for _, _, h in blocks) + len(joint_h), nv))
-        h = np.empty(G.shape[0])
-        t = 0
-        for q, Gq, hq in blocks:
-            G[t:t + len(hq), q * nu:(q + 1) * nu] = Gq
-            h[t:t + len(hq)] = hq
-            t += len(hq)
-        if joint_h:
-            G[t:] = np.array(joint_G)
-            h[t:] = joint_h
-        w = np.repeat(np.asarray(ctrl.k_u[idx[comp]], dtype=float), nu)
-        u0 = U[comp].reshape(-1)
-        prob = qp.Problem(np.diag(2.0 * w), -2.0 * w * u0, G, h, *qp.variable_bounds(nv, 0), nv)
-        sol = ctrl.pool.solve(prob)
-        n_fail = len(fails.intersection(comp))
-        ok = sol.ok and bool(np.all(G @ sol.x[:nv] - h
-                                    <= ctrl.ROW_TOL * (1.0 + np.abs(h).max(initial=0.0))))
-        if not ok:
-            st.joint_failed += n_fail
-            if verts is not None and farkas.certificate(
-                    G, h, [verts[rows[n]] for n in comp]) is not None:
-                st.joint_infeasible += n_fail
-            if ctrl.world.params[int(idx[comp[0]])].conflict_fallback == "cluster":
-                x = relaxed(ctrl, comp, idx, hard, speed, inputs, inside, joint_G, joint_h, u0)
-                if x is not None:
-                    for n in fails.intersection(comp):
-                        if answer[n] == 4:   # (a relaxed QP answers it after all)
-                            st.fallback_brake -= 1
-                            st.fallback_relaxed += 1
-                    st.joint_relaxed += n_fail
-                    U[comp] = x.reshape(len(comp), nu)
-                    answer[comp] = RELAXED
+        tries[tuple(comp)] = _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts)
+        if tries[tuple(comp)][0] is not None:
+            _accept(ctrl, comp, tries[tuple(comp)][0], U, answer, done, fails)
+    # A cluster whose joint QP failed grows by every controlled agent joined to
+    # it through pair rows (but those a joint QP set above): its pairs with
+    # them were split, and their halves may be what binds.
+    grown = _merged([component(c, hard, idx, done) for c in comps
+                     if tries[tuple(c)][0] is None])
+    for comp in grown:
+        key = tuple(comp)
+        if key not in tries:
+            tries[key] = _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts)
+        x, G, h, joint_G, joint_h, inside, u0 = tries[key]
+        if x is not None:
+            _accept(ctrl, comp, x, U, answer, done, fails)
             continue
-        for n in comp:
-            if n in fails:   # (the fallback's answer is withdrawn)
-                if answer[n] == 3:
-                    st.fallback_relaxed -= 1
-                elif answer[n] == 4:
-                    st.fallback_brake -= 1
-        U[comp] = sol.x[:nv].reshape(len(comp), nu)
-        answer[comp] = ANSWER
-        done[comp] = True
-        st.joint_resolved += n_fail
+        n_fail = len(fails.intersection(comp))
+        st.joint_failed += n_fail
+        if verts is not None and farkas.certificate(
+                G, h, [verts[rows[n]] for n in comp]) is not None:
+            st.joint_infeasible += n_fail
+        if ctrl.world.params[int(idx[comp[0]])].conflict_fallback == "cluster":
+            x = relaxed(ctrl, comp, idx, hard, speed, inputs, inside, joint_G, joint_h, u0)
+            if x is not None:
+                for n in fails.intersection(comp):
+                    if answer[n] == 4:   # (a relaxed QP answers it after all)
+                        st.fallback_brake -= 1
+                        st.fallback_relaxed += 1
+                st.joint_relaxed += n_fail
+                U[comp] = x.reshape(len(comp), nu)
+                answer[comp] = RELAXED
     return done
+
+
+def _accept(ctrl, comp: list[int], x: np.ndarray, U: np.ndarray, answer: np.ndarray,
+            done: np.ndarray, fails: set[int]) -> None:
+    """Members ``comp`` take the joint QP's answer ``x`` (nu m,); the failed
+    ones' fallback answers are withdrawn."""
+    st = ctrl.stats
+    for n in comp:
+        if n in fails and answer[n] != ANSWER:
+            if answer[n] == 3:
+                st.fallback_relaxed -= 1
+            elif answer[n] == 4:
+                st.fallback_brake -= 1
+            st.joint_resolved += 1
+    U[comp] = x.reshape(len(comp), U.shape[1])
+    answer[comp] = ANSWER
+    done[comp] = True
+
+
+def component(comp: list[int], hard: RowBlock, idx: np.ndarray,
+              exclude: np.ndarray) -> list[int]:
+    """The cluster ``comp`` (local indices) and every controlled agent of the
+    group joined to it through pair rows (share 2), transitively, but the
+    agents ``exclude`` (k,) marks (sorted local indices)."""
+    local = {int(g): n for n, g in enumerate(idx.tolist())}
+    out, todo = set(comp), list(comp)
+    while todo:
+        n = todo.pop()
+        t0, t1 = hard.range(n)
+        for j in hard.obj[t0:t1][hard.w[t0:t1] == 2.0].tolist():
+            m = local.get(int(j))
+            if m is not None and m not in out and not exclude[m]:
+                out.add(m)
+                todo.append(m)
+    return sorted(out)
+
+
+def _merged(comps: list[list[int]]) -> list[list[int]]:
+    """``comps`` with every two that share an agent merged (sorted, by first agent)."""
+    out: list[set[int]] = []
+    for c in comps:
+        c = set(c)
+        for other in [o for o in out if o & c]:
+            c |= other
+            out.remove(other)
+        out.append(c)
+    return sorted((sorted(c) for c in out), key=min)
+
+
+def _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts):
+    """The joint QP of the cluster ``comp`` (module doc): ``(x, G, h, joint_G,
+    joint_h, inside, u0)``, its answer (nu m,) or ``None`` where PIQP finds
+    none that meets every row, its rows ``G x <= h``, the un-split pair rows
+    among them, the members' scene indices and their inputs before."""
+    p_all, v_all, acc_all, B_all = pts
+    nu = U.shape[1]
+    members = {int(idx[n]): q for q, n in enumerate(comp)}
+    inside = set(members)
+    blocks: list[tuple[int, np.ndarray, np.ndarray]] = []
+    for q, n in enumerate(comp):
+        for blk in (hard, speed, inputs):
+            G, h = _rows_outside(blk, n, inside if blk is hard else set())
+            blocks.append((q, G, h))
+    joint_G, joint_h = [], []
+    seen = set()
+    for n in comp:
+        t0, t1 = hard.range(n)
+        for j, w in zip(hard.obj[t0:t1].tolist(), hard.w[t0:t1].tolist()):
+            a, b = int(idx[n]), int(j)
+            if w != 2.0 or b not in inside or (min(a, b), max(a, b)) in seen:
+                continue
+            seen.add((min(a, b), max(a, b)))
+            ra, rb = rows[n], rows[comp[members[b]]]
+            Ga, Gb, hab = pair_row(ctrl, a, b, P, V, p_all[[ra, rb]], v_all[[ra, rb]],
+                                   acc_all[[ra, rb]], B_all[[ra, rb]])
+            g = np.zeros(nu * len(comp))
+            g[members[a] * nu:(members[a] + 1) * nu] = Ga
+            g[members[b] * nu:(members[b] + 1) * nu] += Gb
+            joint_G.append(g)
+            joint_h.append(hab)
+    nv = nu * len(comp)
+    G = np.zeros((sum(len(h) for _, _, h in blocks) + len(joint_h), nv))
+    h = np.empty(G.shape[0])
+    t = 0
+    for q, Gq, hq in blocks:
+        G[t:t + len(hq), q * nu:(q + 1) * nu] = Gq
+        h[t:t + len(hq)] = hq
+        t += len(hq)
+    if joint_h:
+        G[t:] = np.array(joint_G)
+        h[t:] = joint_h
+    w = np.repeat(np.asarray(ctrl.k_u[idx[comp]], dtype=float), nu)
+    u0 = U[comp].reshape(-1)
+    prob = qp.Problem(np.diag(2.0 * w), -2.0 * w * u0, G, h, *qp.variable_bounds(nv, 0), nv)
+    sol = ctrl.pool.solve(prob)
+    ok = sol.ok and bool(np.all(G @ sol.x[:nv] - h
+                                <= ctrl.ROW_TOL * (1.0 + np.abs(h).max(initial=0.0))))
+    return (sol.x[:nv].copy() if ok else None), G, h, joint_G, joint_h, inside, u0
 
 
 def relaxed(ctrl, comp: list[int], idx: np.ndarray, hard: RowBlock, speed: RowBlock,
