@@ -206,12 +206,14 @@ class QpSettings(_Section):
             un-split (:mod:`mjcbf.controllers.cbfvo.joint`); the fallback acts
             only where that has none either (sampled rows only).
         conflict_fallback: Where that joint QP has no solution either:
-            ``"cluster"`` (the default) answers the whole cluster by one
-            relaxed QP over the joint QP's rows, so the violation no input
-            can avoid is spread over the members where it costs least
-            (:func:`mjcbf.controllers.cbfvo.joint.relaxed`); ``"agent"`` (the
-            previous behaviour) keeps each failed agent's own relaxed QP
-            (:mod:`mjcbf.controllers.cbfvo.fallback`).
+            ``"cluster"`` (the default) grows the cluster by every controlled
+            agent joined to it through pair rows and solves it again
+            (:func:`mjcbf.controllers.cbfvo.joint.component`), and where that
+            fails too answers it by one relaxed QP over its rows, so the
+            violation no input can avoid is spread over the members where it
+            costs least (:func:`mjcbf.controllers.cbfvo.joint.relaxed`);
+            ``"agent"`` (the previous behaviour) does neither and keeps each
+            failed agent's own relaxed QP (:mod:`mjcbf.controllers.cbfvo.fallback`).
         hard_slack_weight: Weight of the slack that the fallback QP gives the
             hard rows when the exact QP fails (dimensionless).
         sensing_radius: Objects farther than this (centre distance, in [m])

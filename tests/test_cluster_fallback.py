@@ -80,10 +80,11 @@ def test_a_clusters_relaxed_qp_is_optimal_and_beats_the_agents_own(monkeypatch):
 
 
 def test_cluster_is_the_default_and_agent_never_takes_it(monkeypatch):
-    """"cluster" is the default; "agent" (the previous behaviour) never calls
-    the cluster's relaxed QP, even where a joint QP fails."""
+    """"cluster" is the default; "agent" (the previous behaviour) neither grows
+    a failed cluster nor calls its relaxed QP, even where a joint QP fails."""
     assert load_scene("scenes/doorway_narrow.toml").params.conflict_fallback == "cluster"
     monkeypatch.setattr(joint, "relaxed", lambda *a: pytest.fail("relaxed called"))
+    monkeypatch.setattr(joint, "component", lambda *a: pytest.fail("component called"))
     for eps in (1e-12, -1e-12):
         m = run(_nudged(eps, "agent")).metrics
         assert m["joint_relaxed"] == 0

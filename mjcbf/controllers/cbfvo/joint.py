@@ -28,17 +28,18 @@ pair keeps its barrier condition: pairs inside the cluster through their
 sum, pairs with outsiders through each side's own half (the outsider's own QP
 keeps its half), obstacles and passive agents through the full row. Where it
 has a solution (PIQP, audited against every row) the members take it and the
-fallback's answers are withdrawn. Where not, the cluster grows by every
-controlled agent joined to it through pair rows, transitively (:func:`component`;
-not the agents another cluster's joint QP set this step), since the halves of
-its pairs with them may be what binds, and the grown cluster is solved the
-same way. Where that has no solution either,
-:func:`mjcbf.qp.farkas.certificate` tells whether the cluster's rows admit no
-input of the members' polygons at all (``joint_infeasible``: no inputs of
-these agents keep every barrier condition of that step, the other agents'
-halves as they are) or the solver failed, and with
-``params.conflict_fallback = "cluster"`` (the default) one relaxed QP over
-the cluster's rows (:func:`relaxed`) replaces the members' own fallbacks.
+fallback's answers are withdrawn. Where not, with ``params.conflict_fallback
+= "cluster"`` (the default), the cluster grows by every controlled agent
+joined to it through pair rows, transitively (:func:`component`; not the
+agents another cluster's joint QP set this step), since the halves of its
+pairs with them may be what binds, and the grown cluster is solved the same
+way. Where that has no solution either, :func:`mjcbf.qp.farkas.certificate`
+tells whether the cluster's rows admit no input of the members' polygons at
+all (``joint_infeasible``: no inputs of these agents keep every barrier
+condition of that step, the other agents' halves as they are) or the solver
+failed, and one relaxed QP over the cluster's rows (:func:`relaxed`) replaces
+the members' own fallbacks. ``"agent"`` (the previous behaviour) does
+neither: the failed agents keep their own fallbacks.
 """
 
 from __future__ import annotations
@@ -157,11 +158,12 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
         tries[tuple(comp)] = _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts)
         if tries[tuple(comp)][0] is not None:
             _accept(ctrl, comp, tries[tuple(comp)][0], U, answer, done, fails)
-    # A cluster whose joint QP failed grows by every controlled agent joined to
-    # it through pair rows (but those a joint QP set above): its pairs with
-    # them were split, and their halves may be what binds.
-    grown = _merged([component(c, hard, idx, done) for c in comps
-                     if tries[tuple(c)][0] is None])
+    # With conflict_fallback = "cluster", a cluster whose joint QP failed grows
+    # by every controlled agent joined to it through pair rows (but those a
+    # joint QP set above): its pairs with them were split, and their halves
+    # may be what binds.
+    grown = _merged([component(c, hard, idx, done) if _cluster(ctrl, idx, c) else c
+                     for c in comps if tries[tuple(c)][0] is None])
     for comp in grown:
         key = tuple(comp)
         if key not in tries:
@@ -175,7 +177,7 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
         if verts is not None and farkas.certificate(
                 G, h, [verts[rows[n]] for n in comp]) is not None:
             st.joint_infeasible += n_fail
-        if ctrl.world.params[int(idx[comp[0]])].conflict_fallback == "cluster":
+        if _cluster(ctrl, idx, comp):
             x = relaxed(ctrl, comp, idx, hard, speed, inputs, inside, joint_G, joint_h, u0)
             if x is not None:
                 for n in fails.intersection(comp):
@@ -186,6 +188,12 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
                 U[comp] = x.reshape(len(comp), nu)
                 answer[comp] = RELAXED
     return done
+
+
+def _cluster(ctrl, idx: np.ndarray, comp: list[int]) -> bool:
+    """Does the cluster ``comp`` take ``params.conflict_fallback = "cluster"``
+    (growth, then its own relaxed QP), by its first member's parameters?"""
+    return ctrl.world.params[int(idx[comp[0]])].conflict_fallback == "cluster"
 
 
 def _accept(ctrl, comp: list[int], x: np.ndarray, U: np.ndarray, answer: np.ndarray,
