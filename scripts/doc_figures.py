@@ -740,14 +740,22 @@ FIGURES: list[Figure] = [
                    part=1)))
       for label, row in (("shared (the default)", "mixed_cars_discs"),
                          ("whole", "mixed_cars_discs-whole"))),
-    Figure(S, "Success is {}/10 in random20 and {}/10 in every other row, and the "
-              "paper-setting circles take {} s and {} s on average.", "results/hard.md",
-           (Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock", random20=True)),
-                 "random20 successes"),
-            Calc(lambda r: same(hard_successes(r, "cbfvo+deadlock", random20=False)),
-                 "successes of every other row (one common value)"),
+    Figure(S, "Success is {}/10 in every row but circle16_r3-paper, {}/10 (two runs deadlock; "
+              "*Yielding* in `docs/deadlock.md`), and the paper-setting circles take {} s and {} s "
+              "on average.", "results/hard.md",
+           (Calc(lambda r: same([x["success"].split("/")[0]
+                                 for x in r.rows(has=("row", "method", "success"))
+                                 if x["method"] == "cbfvo+deadlock"
+                                 and x["row"] != "circle16_r3-paper"]),
+                 "successes of every row but circle16_r3-paper (one common value)"),
+            Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock"}, part=0),
             *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock"}, part=0)
               for c in ("circle16_r3-paper", "circle32_r6-paper")))),
+    Figure("docs/deadlock.md", "but `circle16_r3-paper`\ngoes from {} to {} (two runs deadlock",
+           "results/hard.md",
+           (Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock+noyield"},
+                 src="results/hard_noyield.md"),
+            Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock"}))),
     # docs/safety.md: after a conflict, the cluster's relaxed QP
     Figure(S, "deadlock scheme, `results/hard_fallback.md`): {} relaxed fallbacks and min `h_c` "
               "{} m with each agent's own QP, {} and {} m with the cluster's; success {}/10 with "
