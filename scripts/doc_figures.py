@@ -692,7 +692,7 @@ FIGURES: list[Figure] = [
                                                  ("sphere (3-D)", "sphere", (8, 16, 32)))
       for n in ns],
     *[joint_scene_row(k) for k in ("doorway", "pillars", "crossing4", "doorway_narrow")],
-    Figure(S, "the 140 cooperative runs have {} QP failures either way; in the 60 with passive "
+    Figure(S, "the 140 cooperative runs have {} QP failure(s) either way; in the 60 with passive "
               "agents (which never brake, and whose starts may break `h_c(0) >= 0`) the relaxed "
               "fallback answers {} steps with the joint QP and {} without.", "results/soak.md",
            (Calc(lambda r: same([r.cell("QP failures (runs)",
