@@ -776,7 +776,7 @@ FIGURES: list[Figure] = [
                                                      "nudge [m]": "1e-12"},
                     piece=("/", 1), src=src),
                Cell("min h_c [m]", {"scene": "doorway_narrow", "nudge [m]": "1e-12"},
-                    fmt=".3f", src=src),
+                    src=src),
                Cell("contacts", {"scene": "doorway_narrow", "nudge [m]": "1e-12"}, src=src)))),
     Figure("README.md", "(`mjcbf/qp/farkas.py`; {} of {} such agents in `results/scenes.md`)",
            "results/scenes.md",
