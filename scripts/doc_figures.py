@@ -485,7 +485,7 @@ def _whole_step_ms(r) -> float:
 
 FIGURES: list[Figure] = [
     # README.md
-    Figure("README.md", "In short: in the {}\ncooperative soak runs no exact QP failed", SK,
+    Figure("README.md", "In short: in the {}\ncooperative soak runs the only failed exact QP", SK,
            (_coop("count"),)),
     Figure("README.md", "swap (10 seeds) the only QP failures, {}, are certified conflicts", TO,
            (Cell("QP failures (total)", {"setting": "code (dt 0.05 s, α_vo 100)", "N": "12"}),)),
@@ -848,7 +848,7 @@ FIGURES: list[Figure] = [
               "between a passive agent and a static disc", SK,
            (_pas("contacts (runs)", 0), soak_explained("two passive agents"),
             soak_explained("static disc"))),
-    Figure(S, "in {} runs no exact QP\nfailed", SK, (_coop("count"),)),
+    Figure(S, "in {} runs one exact QP\nfailed", SK, (_coop("count"),)),
     Figure(S, "(`results/robustness.md`; {} runs,\n{} s in one sweep", RB,
            (Match(r"wall time \d+ s, (\d+) runs"), Match(r"wall time (\d+) s, \d+ runs"))),
     _rob_row("position noise [m]", "0.05, 0.1, 0.2", LV[0]),
