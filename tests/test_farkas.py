@@ -134,7 +134,7 @@ def test_doorway_narrow_conflicts_are_certified_and_confirmed_infeasible():
 
     joint.farkas.certificate = recording
     try:
-        for seed in range(20):
+        for seed in (5, 8, *range(20)):   # (where two machines saw them first)
             scene = load_scene(root / "scenes" / "doorway_narrow.toml", seed=seed,
                                overrides=["deadlock.enabled=true", "duration=24"])
             rng = np.random.default_rng(seed)

@@ -226,7 +226,7 @@ def test_a_lone_agents_failure_is_certified_like_a_joint_one():
     moves with the machine's rounding: seed 3 on one Intel Xeon, 5 and 8 on
     one AMD EPYC; a run takes about 1 s.)"""
     row = {r.name: r for r in suite.rows()}["mixed_cars_discs-whole"]
-    for seed in range(10):
+    for seed in (3, 5, *range(10)):   # (where two machines saw them first)
         out = suite.run_one(row, "cbfvo", seed, None)
         if out["qp_failures"]:
             break
