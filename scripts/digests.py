@@ -112,15 +112,9 @@ def machine() -> dict[str, str]:
     import platform
     from importlib import metadata
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    out = {"cpu": cpu, "python": platform.python_version()}
+    from _provenance import cpu_model  # (scripts/_provenance.py)
+
+    out = {"cpu": cpu_model(), "python": platform.python_version()}
     for dist in ("numpy", "scipy", "numba", "mujoco", "piqp"):
         try:
             out[dist] = metadata.version(dist)

@@ -4,27 +4,26 @@ solution is answered by one relaxed QP over the joint QP's rows
 
 from __future__ import annotations
 
-import math
-from dataclasses import replace
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from mjcbf.controllers.cbfvo import joint
 from mjcbf.errors import MjcbfError
-from mjcbf.scenefile import load_scene, with_agents
+from mjcbf.scenefile import load_scene
 from mjcbf.sim import run
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import shake  # noqa: E402  (scripts/shake.py)
 
 
 def _nudged(eps: float, fallback: str):
-    """doorway_narrow with agent i's start moved by eps (sin(1 + 2i), sin(2 + 2i))
-    m (scripts/shake.py's pattern), 30 s."""
+    """doorway_narrow, 30 s, with the starts nudged by ``eps`` m as scripts/shake.py does."""
     scene = load_scene("scenes/doorway_narrow.toml",
                        overrides=["duration=30", f'params.conflict_fallback="{fallback}"'])
-    return with_agents(scene, [
-        replace(a, position=(a.position[0] + eps * math.sin(1.0 + 2 * i),
-                             a.position[1] + eps * math.sin(2.0 + 2 * i)))
-        for i, a in enumerate(scene.agents)])
+    return shake.nudged(scene, eps)
 
 
 def _objective(x, u0, k_u, G, h, w):
@@ -98,8 +97,6 @@ def test_a_bad_value_is_one_clear_error():
 def test_shake_script_rejects_bad_input_in_one_line(tmp_path):
     """scripts/shake.py: a bad option is one line naming it, exit 2, nothing written."""
     import subprocess
-    import sys
-    from pathlib import Path
 
     script = Path(__file__).resolve().parents[1] / "scripts" / "shake.py"
     out = tmp_path / "shake.md"
@@ -140,7 +137,8 @@ def test_a_failed_cluster_grows_to_its_component_and_is_solved_again(monkeypatch
         if found:
             break
     assert found is not None
-    smaller, comp, (x, G, h, joint_G, joint_h, inside, u0) = found
+    smaller, comp, jq = found
+    x, G, h, joint_h = jq.x, jq.G, jq.h, jq.joint_h
     assert len(comp) > max(len(c) for c in smaller)
     assert np.all(G @ x - h <= 1e-6 * (1.0 + np.abs(h).max()))
     assert len(joint_h) >= len(comp) - 1     # (joined through pair rows)

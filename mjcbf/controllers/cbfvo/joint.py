@@ -44,6 +44,8 @@ neither: the failed agents keep their own fallbacks.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ... import qp
@@ -85,14 +87,27 @@ def clusters(failed: list[int], hard: RowBlock, idx: np.ndarray) -> list[list[in
     return [sorted(c) for c in sorted(comps.values(), key=min) if len(c) > 1]
 
 
-def _rows_outside(block: RowBlock, n: int, inside: set[int]) -> tuple[np.ndarray, np.ndarray]:
-    """Agent ``n``'s rows of ``block`` against objects not in ``inside``."""
+def _rows_outside(block: RowBlock, n: int, inside: set[int]
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Agent ``n``'s rows of ``block`` against objects not in ``inside``:
+    ``(G, h, w)``, ``w`` the rows' shares."""
     t0, t1 = block.range(n)
-    G, h = block.G[t0:t1], block.h[t0:t1]
+    G, h, w = block.G[t0:t1], block.h[t0:t1], block.w[t0:t1]
     if not inside or block.obj.shape[0] == 0:
-        return G, h
+        return G, h, w
     keep = np.array([int(j) not in inside for j in block.obj[t0:t1].tolist()], dtype=bool)
-    return G[keep], h[keep]
+    return G[keep], h[keep], w[keep]
+
+
+class JointQP(NamedTuple):
+    """A cluster's joint QP (:func:`_joint_qp`) and what its relaxed QP needs."""
+
+    x: np.ndarray | None    # its answer (nu m,), or None: no solution meets every row
+    G: np.ndarray           # its rows G x <= h (r, nu m), (r,)
+    h: np.ndarray
+    slack_w: np.ndarray     # (r,) each row's slack weight in the relaxed QP (inf: stays hard)
+    joint_h: list[float]    # the right sides of the un-split pair rows (the last rows)
+    u0: np.ndarray          # the members' inputs before (nu m,)
 
 
 def pair_row(ctrl, a: int, b: int, P: np.ndarray, V: np.ndarray, p: np.ndarray,
@@ -156,29 +171,29 @@ def resolve(ctrl, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
     tries = {}
     for comp in comps:
         tries[tuple(comp)] = _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts)
-        if tries[tuple(comp)][0] is not None:
-            _accept(ctrl, comp, tries[tuple(comp)][0], U, answer, done, fails)
+        if tries[tuple(comp)].x is not None:
+            _accept(ctrl, comp, tries[tuple(comp)].x, U, answer, done, fails)
     # With conflict_fallback = "cluster", a cluster whose joint QP failed grows
     # by every controlled agent joined to it through pair rows (but those a
     # joint QP set above): its pairs with them were split, and their halves
     # may be what binds.
     grown = _merged([component(c, hard, idx, done) if _cluster(ctrl, idx, c) else c
-                     for c in comps if tries[tuple(c)][0] is None])
+                     for c in comps if tries[tuple(c)].x is None])
     for comp in grown:
         key = tuple(comp)
         if key not in tries:
             tries[key] = _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts)
-        x, G, h, joint_G, joint_h, inside, u0 = tries[key]
-        if x is not None:
-            _accept(ctrl, comp, x, U, answer, done, fails)
+        jq = tries[key]
+        if jq.x is not None:
+            _accept(ctrl, comp, jq.x, U, answer, done, fails)
             continue
         n_fail = len(fails.intersection(comp))
         st.joint_failed += n_fail
         if verts is not None and farkas.certificate(
-                G, h, [verts[rows[n]] for n in comp]) is not None:
+                jq.G, jq.h, [verts[rows[n]] for n in comp]) is not None:
             st.joint_infeasible += n_fail
         if _cluster(ctrl, idx, comp):
-            x = relaxed(ctrl, comp, idx, hard, speed, inputs, inside, joint_G, joint_h, u0)
+            x = relaxed(jq, float(ctrl.k_u[idx[comp]].max()), ctrl.pool)
             if x is not None:
                 for n in fails.intersection(comp):
                     if answer[n] == 4:   # (a relaxed QP answers it after all)
@@ -244,19 +259,27 @@ def _merged(comps: list[list[int]]) -> list[list[int]]:
 
 
 def _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts):
-    """The joint QP of the cluster ``comp`` (module doc): ``(x, G, h, joint_G,
-    joint_h, inside, u0)``, its answer (nu m,) or ``None`` where PIQP finds
-    none that meets every row, its rows ``G x <= h``, the un-split pair rows
-    among them, the members' scene indices and their inputs before."""
+    """The joint QP of the cluster ``comp`` (module doc), solved: a
+    :class:`JointQP`. The slack weights of its relaxed QP are those of the
+    agent's own (:func:`.fallback.relaxed_of_agent`): ``hard_slack_weight``
+    on rows against controlled agents and on speed rows, ``FIRM`` times that
+    on rows against objects that do not brake (obstacles, passive agents);
+    the input-set rows stay hard."""
+    from .fallback import FIRM
+
     p_all, v_all, acc_all, B_all = pts
     nu = U.shape[1]
     members = {int(idx[n]): q for q, n in enumerate(comp)}
     inside = set(members)
     blocks: list[tuple[int, np.ndarray, np.ndarray]] = []
+    weights: list[np.ndarray] = []
     for q, n in enumerate(comp):
+        W = float(ctrl.slack_w[idx[n]])
         for blk in (hard, speed, inputs):
-            G, h = _rows_outside(blk, n, inside if blk is hard else set())
+            G, h, share = _rows_outside(blk, n, inside if blk is hard else set())
             blocks.append((q, G, h))
+            weights.append(np.where(share == 2.0, W, FIRM * W) if blk is hard
+                           else np.full(len(h), W if blk is speed else np.inf))
     joint_G, joint_h = [], []
     seen = set()
     for n in comp:
@@ -285,69 +308,36 @@ def _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts):
     if joint_h:
         G[t:] = np.array(joint_G)
         h[t:] = joint_h
+    weights.append(np.full(len(joint_h), float(ctrl.slack_w[idx[comp]].min())))
     w = np.repeat(np.asarray(ctrl.k_u[idx[comp]], dtype=float), nu)
     u0 = U[comp].reshape(-1)
     prob = qp.Problem(np.diag(2.0 * w), -2.0 * w * u0, G, h, *qp.variable_bounds(nv, 0), nv)
     sol = ctrl.pool.solve(prob)
     ok = sol.ok and bool(np.all(G @ sol.x[:nv] - h
                                 <= ctrl.ROW_TOL * (1.0 + np.abs(h).max(initial=0.0))))
-    return (sol.x[:nv].copy() if ok else None), G, h, joint_G, joint_h, inside, u0
+    return JointQP(sol.x[:nv].copy() if ok else None, G, h, np.concatenate(weights), joint_h,
+                   u0)
 
 
-def relaxed(ctrl, comp: list[int], idx: np.ndarray, hard: RowBlock, speed: RowBlock,
-            inputs: RowBlock, inside: set[int], joint_G: list[np.ndarray],
-            joint_h: list[float], u0: np.ndarray) -> np.ndarray | None:
-    """The relaxed QP of a cluster ``comp`` whose joint QP has no solution
-    (``params.conflict_fallback = "cluster"``): the joint QP's rows with every
-    row but the members' input sets slack-relaxed, the slack weighted
-    ``hard_slack_weight`` on rows against controlled members and outsiders
-    and on speed rows, ``FIRM`` times that on rows against objects that do
-    not brake (obstacles, passive agents), as the agent's own relaxed QP
-    (:mod:`.fallback`) weighs them. It is always feasible (every member at
-    rest meets its input set); its answer spreads the violation no input can
-    avoid over the members and rows where it costs least, where each
-    member's own relaxed QP takes the others' inputs as given.
-
-    Args:
-        comp: The members (local indices, sorted). idx: Scene index of each
-            local agent (k,). hard, speed, inputs: The group's row blocks.
-        inside: Scene indices of the members. joint_G, joint_h: The un-split
-            rows of the pairs inside the cluster (``nu m`` columns each).
-        u0: The members' inputs before (nu m,), whose change is penalised.
+def relaxed(jq: JointQP, k_u: float, pool) -> np.ndarray | None:
+    """The relaxed QP of a cluster whose joint QP ``jq`` has no solution
+    (``params.conflict_fallback = "cluster"``): the joint QP's rows, every
+    one with a finite :attr:`JointQP.slack_w` slack-relaxed with that
+    weight, the members' input sets hard, and ``k_u`` (the members' largest
+    tracking weight) on the change of their inputs from ``jq.u0``. It is
+    always feasible (every member at rest meets its input set); its answer
+    spreads the violation no input can avoid over the members and rows where
+    it costs least, where each member's own relaxed QP takes the others'
+    inputs as given.
 
     Returns:
         The members' inputs (nu m,), or ``None`` if PIQP fails on it too.
     """
-    from .fallback import FIRM
-
-    nu = u0.shape[0] // len(comp)
-    nv = nu * len(comp)
-    soft_G, soft_h, soft_w, in_G, in_h = [], [], [], [], []
-
-    def place(q: int, g: np.ndarray) -> np.ndarray:
-        G = np.zeros((g.shape[0], nv))
-        G[:, q * nu:(q + 1) * nu] = g
-        return G
-
-    for q, n in enumerate(comp):
-        W = float(ctrl.slack_w[idx[n]])
-        t0, t1 = hard.range(n)
-        keep = np.array([int(j) not in inside for j in hard.obj[t0:t1].tolist()], dtype=bool)
-        soft_G.append(place(q, hard.G[t0:t1][keep]))
-        soft_h.append(hard.h[t0:t1][keep])
-        soft_w.append(np.where(hard.w[t0:t1][keep] == 2.0, W, FIRM * W))
-        g, h, _ = speed.rows_of(n)
-        soft_G.append(place(q, g)), soft_h.append(h), soft_w.append(np.full(len(h), W))
-        g, h, _ = inputs.rows_of(n)
-        in_G.append(place(q, g)), in_h.append(h)
-    if joint_h:
-        soft_G.append(np.array(joint_G)), soft_h.append(np.asarray(joint_h, dtype=float))
-        soft_w.append(np.full(len(joint_h), float(ctrl.slack_w[idx[comp]].min())))
-    soft = (np.concatenate(soft_G), np.concatenate(soft_h), np.concatenate(soft_w))
-    prob = qp.build(u0, float(ctrl.k_u[idx[comp]].max()), [soft],
-                    [(np.concatenate(in_G), np.concatenate(in_h))])
-    sol = ctrl.pool.solve(prob)
-    return sol.x[:nv].copy() if sol.ok else None
+    soft = np.isfinite(jq.slack_w)
+    prob = qp.build(jq.u0, k_u, [(jq.G[soft], jq.h[soft], jq.slack_w[soft])],
+                    [(jq.G[~soft], jq.h[~soft])])
+    sol = pool.solve(prob)
+    return sol.x[:jq.u0.shape[0]].copy() if sol.ok else None
 
 
 def _own_rows(n: int, *blocks: RowBlock) -> tuple[np.ndarray, np.ndarray]:
