@@ -58,6 +58,7 @@ OPTIONS = {
     "noyield": ("deadlock.yield_distance=0",),
     "nojoint": ("params.joint_conflicts=false",),
     "ymove": ("deadlock.yield_moving=true",),
+    "noroom": ("deadlock.yield_room=false",),
     "progress": ("deadlock.trigger=progress",),
     "peragent": ('params.conflict_fallback="agent"',),
 }
@@ -66,7 +67,7 @@ METHODS = ("cbfvo", "cbfvo+deadlock", "cbfvo+deadlock+noyield", "cbfvo+nojoint",
            "cbfvo+deadlock+nojoint", "cbfvo+deadlock+ymove", "cbfvo+deadlock+progress",
            "rvo", "orca")
 """The methods a run takes by default (``--methods``)."""
-VALID = METHODS + ("cbfvo+peragent", "cbfvo+deadlock+peragent")
+VALID = METHODS + ("cbfvo+peragent", "cbfvo+deadlock+peragent", "cbfvo+deadlock+noroom")
 """Every method name ``--methods`` accepts."""
 JITTER = 0.05
 """Start jitter std of explicit-agent rows, in [m] (scripts/scenes_table.py's default)."""

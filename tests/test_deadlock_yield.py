@@ -115,3 +115,43 @@ def test_two_blocked_agents_give_way_by_index_only_with_yield_moving(moving):
     assert f.yields == 1
     np.testing.assert_array_equal(U[0], U_ref[0])
     assert U[1, 1] > 0.0 and abs(U[1, 1]) > abs(U[1, 0])   # off the path, to its side (+y)
+
+
+@pytest.mark.parametrize("room", [True, False])
+def test_a_parked_agent_yields_only_where_there_is_room(room):
+    """Agent 1 is parked on blocked agent 0's path; agent 2 is parked off
+    the path, on the side agent 1 would step to. With
+    ``yield_room`` (the default) agent 1 stays, since its temporary goal
+    overlaps agent 2; without it, agent 1 steps aside anyway. Moving agent
+    2 away gives agent 1 its room back."""
+    from mjcbf.sim.deadlock_yield import Yielding
+    from mjcbf.tables.deadlock import DeadlockConfig
+    from mjcbf.world import World
+
+    pos = [[0.0, 0.0], [2.0, 0.05], [2.9, 1.8]]
+    goals = [[4.0, 0.0], [2.0, 0.05], [2.9, 1.8]]
+    doc = {"name": "trio", "agents": [{"position": [4.0 * k, 5.0], "goal": [4.0 * k, 5.0]}
+                                      for k in range(3)]}
+    world = World(load_scene(doc))   # (the vehicle only: the states are X below)
+    veh = world.groups[0].vehicle
+    assert DeadlockConfig().yield_room
+    cfg = DeadlockConfig(enabled=True, yield_room=room)
+    R = np.full(3, 0.55)
+
+    def yields_after_stall(third):
+        f = Yielding(_Bare(veh, 3), R, np.full(3, 0.1), cfg)
+        X = np.zeros((3, 4))
+        X[:, :2] = [pos[0], pos[1], third]
+        G = np.array(goals, dtype=float)
+        G[2] = third
+        U_ref = veh.reference(X, G, 0.05)
+        for _ in range(int(cfg.stall_time / 0.05) + 2):
+            f(X, G, 0.05, U_ref)
+        return f.for_agent.tolist()
+
+    # Agent 1's temporary goal is (2, 1.3): agent 2's disc at (2.9, 1.8)
+    # overlaps it (1.03 m between centres, 1.1 m of inflated radii); agent 2
+    # itself is 1.8 m from agent 0's path, off it.
+    assert yields_after_stall([2.9, 1.8]) == ([-1, -1, -1] if room else [-1, 0, -1])
+    # With agent 2 at (2, 2.5) the temporary goal is free.
+    assert yields_after_stall([2.0, 2.5]) == [-1, 0, -1]

@@ -25,7 +25,7 @@ EVERY_TABLE = {
                  "growth": 1.5, "max_hold": 6.0, "scheme": "right_hand", "trigger": "progress",
                  "stall_progress": 0.2, "waypoint_distance": 1.5, "waypoint_angle": 1.0,
                  "waypoint_timeout": 3.0, "yield_distance": 2.5, "yield_margin": 0.1,
-                 "yield_moving": True},
+                 "yield_moving": True, "yield_room": False},
     "perturbation": {"position_noise": 0.01, "velocity_noise": 0.02, "delay_steps": 1,
                      "disturbance_force": 0.1, "mass_scale": 1.2, "seed": 5},
     "sampling": {"samples": 20, "k_tp": 3.0, "k_vd": 0.5, "c1": 2.0, "c2": 0.5,

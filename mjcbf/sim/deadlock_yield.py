@@ -21,6 +21,14 @@ progress toward its goal over the last ``stall_time``) when ``i`` is within
 with ``e_ij`` the distance of ``j``'s goal from ``i``'s path segment, ``n_ij``
 the unit normal from the path to ``g_j`` (the side ``j`` is on; its left
 for a ``j`` exactly on the path) and ``R`` the controller's inflated radii.
+A parked agent yields only where there is room (``yield_room``, on by
+default): no other agent's inflated disc, where it stands now, overlaps
+``j``'s at ``g_j'``. Where the neighbours are packed as tightly as the goals
+(``scenes/hard/circle16_r3.toml``: goals 1.17 m apart, inflated diameter
+1.1 m) a step aside only pushes the next parked agent off its goal, which
+then yields or is pushed in turn; without the check the packed circle in the
+paper setting churned like that for 240 s in 2 of 10 seeds.
+
 ``j`` keeps yielding to ``i`` until ``i`` has passed it (``j`` no longer ahead
 of ``i`` on its path), reached its goal, moved farther than twice
 ``yield_distance`` away, or ``waypoint_timeout`` has passed; then it returns
@@ -130,8 +138,9 @@ class Yielding:
                 (np.linalg.norm(p - p[i], axis=1) <= cfg.yield_distance)
             near[i] = False
             for j in np.nonzero(near)[0]:
-                lam, e, _ = _on_path(p[i:i + 1], g[i:i + 1], g[j:j + 1])
-                if 0.0 < lam[0] and e[0] < self.R[i] + self.R[j] + cfg.yield_margin:
+                lam, e, n = _on_path(p[i:i + 1], g[i:i + 1], g[j:j + 1])
+                if 0.0 < lam[0] and e[0] < self.R[i] + self.R[j] + cfg.yield_margin \
+                        and (not cfg.yield_room or self._room(p, g, i, j, e[0], n[0])):
                     self._start(j, i, False)
         if cfg.yield_moving:
             self._mutual(p, g, blocked & controlled)
@@ -157,6 +166,19 @@ class Yielding:
         self.moving[j] = moving
         self.time_left[j] = self.config.waypoint_timeout
         self.yields += 1
+
+    def _room(self, p: np.ndarray, g: np.ndarray, i: int, j: int, e: float,
+              n: np.ndarray) -> bool:
+        """Is the temporary goal of parked agent ``j`` yielding to ``i`` free?
+        ``e`` [m] is the distance of ``j``'s goal from ``i``'s path and ``n``
+        (2,) its unit normal (:func:`_on_path`); free: no agent but ``i``
+        and ``j``, where it stands, with its inflated disc overlapping
+        ``j``'s there."""
+        c = self.R[i] + self.R[j] + self.config.yield_margin
+        temp = g[j] + max(c - e, 0.0) * n
+        gap = np.linalg.norm(p - temp, axis=1) - self.R - self.R[j]
+        gap[[i, j]] = np.inf
+        return bool(np.all(gap >= 0.0))
 
     def _anchor(self, p: np.ndarray, g: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Where each yielding agent ``j`` steps aside from (m, 2): its goal

@@ -73,6 +73,10 @@ class DeadlockConfig(Table):
             [m] (default 3); 0 turns yielding off. Planar scenes only.
         yield_margin: How far beyond the inflated radii a yielding agent
             clears the blocked agent's path, in [m].
+        yield_room: A parked agent steps aside only where its temporary
+            goal is free: no other agent's inflated disc, where it stands,
+            overlapping its own there (default true; false: always, the
+            rule before 2026-12).
         yield_moving: Two blocked agents that block each other (each within
             ``yield_distance`` and near the other's path) settle it by
             index: the higher one steps off the lower one's path until it
@@ -97,6 +101,7 @@ class DeadlockConfig(Table):
     waypoint_timeout: float = 4.0
     yield_distance: float = 3.0
     yield_margin: float = 0.2
+    yield_room: bool = True
     yield_moving: bool = False
 
     @classmethod
@@ -130,6 +135,7 @@ class DeadlockConfig(Table):
                                     maximum=1.0e3),
             yield_margin=f.number("yield_margin", d.yield_margin, minimum=0.0, maximum=1.0e3),
             yield_moving=f.boolean("yield_moving", d.yield_moving),
+            yield_room=f.boolean("yield_room", d.yield_room),
         )
         f.finish()
         return cfg
