@@ -4,7 +4,7 @@
 #   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
-# Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint shake hardrvo filter chatter sphere
+# Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter chatter sphere
 # table3d formations3d quad exact robustness bench bench10k episode scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
@@ -21,7 +21,7 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
-[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger joint shake hardrvo filter
+[ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter
                                chatter sphere table3d formations3d quad exact robustness bench bench10k episode scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
@@ -92,6 +92,12 @@ for s in "${STEPS[@]}"; do
         python scripts/hard_suite.py --seeds 40 --rows random20 \
             --methods cbfvo+deadlock,cbfvo+deadlock+progress --workers 2 \
             --out results/random20_trigger.md ;;
+    room)       # results/random20_room.md (~5 min): [deadlock] yield_room (the default)
+                # against the previous rule over random20's seeds 0-39
+        step "$s"
+        python scripts/hard_suite.py --seeds 40 --rows random20 \
+            --methods cbfvo+deadlock,cbfvo+deadlock+noroom --workers 2 \
+            --out results/random20_room.md ;;
     joint)      # results/safety_joint.md, scenes_fallback.md, soak_fallback.md (~10 min):
                 # the joint conflict resolution (the default) against the fallback alone
         step "$s"
@@ -188,7 +194,7 @@ for s in "${STEPS[@]}"; do
         rm -rf "$tmp" ;;
     *)
         echo "regenerate_results.sh: unknown step '$s' (steps: table fig3 cars scenes soak" \
-             "guarantee readings deadlock hard ymove trigger joint hardrvo filter chatter sphere" \
+             "guarantee readings deadlock hard ymove trigger room joint hardrvo filter chatter sphere" \
              "table3d formations3d quad exact" \
              "robustness" \
              "bench bench10k episode scale" \
