@@ -609,6 +609,10 @@ FIGURES: list[Figure] = [
                  for v in ("bicycle", "ackermann")
                  for src in ("results/table_cars_stopping.md", "results/table_cars.md")
                  for n in (2, 4, 8))),
+    Figure(S, "With `\"stopping\"` the bicycle N = 8 row has S.R. {} and\n{} contact events per run,",
+           "results/table_cars_stopping.md",
+           (Cell("S.R.", {"vehicle": "bicycle", "N": "8"}),
+            Cell("contact events / run", {"vehicle": "bicycle", "N": "8"}, part=0, fmt="r2"))),
     *[Figure(S, f"| {v} | {n} | {{}} / {{}} | {{}} | {{}} / {{}} | {{}} | {{}} |",
              "results/table_cars_sampled.md",
              (Cell("S.R.", {"vehicle": v, "N": str(n)}),
@@ -875,8 +879,8 @@ FIGURES: list[Figure] = [
     # docs/vehicles.md
     *[Figure(V, f"| {v} | {n} | {{}} | {{}} | {{}} | {{}} | {{}} |", "results/table_cars.md",
              cars_row(v, n)) for v in ("bicycle", "ackermann") for n in (2, 4, 8)],
-    Figure(V, "cars' exact QP failed {} times over the 10 runs, every failure answered by the "
-              "relaxed QP and {} by braking,", "results/table_cars.md",
+    Figure(V, "cars' exact QP failed {} times over the 10 runs; {} were answered by\nbraking,",
+           "results/table_cars.md",
            (Cell("QP failures (total)", {"vehicle": "ackermann", "N": "8"}),
             Calc(lambda r: (lambda c: "none" if c == "0" else c)(
                 TOKEN.findall(r.cell("fallbacks, relaxed / brake",
