@@ -92,12 +92,16 @@ for s in "${STEPS[@]}"; do
         python scripts/hard_suite.py --seeds 40 --rows random20 \
             --methods cbfvo+deadlock,cbfvo+deadlock+progress --workers 2 \
             --out results/random20_trigger.md ;;
-    room)       # results/random20_room.md (~5 min): [deadlock] yield_room (the default)
-                # against the previous rule over random20's seeds 0-39
+    room)       # results/random20_room.md, circle16_room.md (~12 min): [deadlock] yield_room
+                # (the default) against the previous rule over random20's seeds 0-39, and
+                # the previous rule on the packed circle in the paper setting (hard.md has
+                # the default there)
         step "$s"
         python scripts/hard_suite.py --seeds 40 --rows random20 \
             --methods cbfvo+deadlock,cbfvo+deadlock+noroom --workers 2 \
-            --out results/random20_room.md ;;
+            --out results/random20_room.md
+        python scripts/hard_suite.py --seeds 10 --rows circle16_r3-paper \
+            --methods cbfvo+deadlock+noroom --workers 2 --out results/circle16_room.md ;;
     joint)      # results/safety_joint.md, scenes_fallback.md, soak_fallback.md (~10 min):
                 # the joint conflict resolution (the default) against the fallback alone
         step "$s"
