@@ -744,22 +744,30 @@ FIGURES: list[Figure] = [
                    part=1)))
       for label, row in (("shared (the default)", "mixed_cars_discs"),
                          ("whole", "mixed_cars_discs-whole"))),
-    Figure(S, "Success is {}/10 in every row but circle16_r3-paper, {}/10 (two runs deadlock; "
-              "*Yielding* in `docs/deadlock.md`), and the paper-setting circles take {} s and {} s "
-              "on average.", "results/hard.md",
+    Figure(S, "Success is {}/10 in every row, and the\npaper-setting circles take {} s and {} s "
+              "on average", "results/hard.md",
            (Calc(lambda r: same([x["success"].split("/")[0]
                                  for x in r.rows(has=("row", "method", "success"))
-                                 if x["method"] == "cbfvo+deadlock"
-                                 and x["row"] != "circle16_r3-paper"]),
-                 "successes of every row but circle16_r3-paper (one common value)"),
-            Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock"}, part=0),
+                                 if x["method"] == "cbfvo+deadlock"]),
+                 "successes of every cbfvo+deadlock row (one common value)"),
             *(Cell("episode time [s] mean (max)", {"row": c, "method": "cbfvo+deadlock"}, part=0)
               for c in ("circle16_r3-paper", "circle32_r6-paper")))),
-    Figure("docs/deadlock.md", "but `circle16_r3-paper`\ngoes from {} to {} (two runs deadlock",
+    Figure("docs/deadlock.md", "and `circle16_r3-paper`\nkeeps {} with yielding (the breaker alone: {});",
            "results/hard.md",
-           (Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock+noyield"},
-                 src="results/hard_noyield.md"),
-            Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock"}))),
+           (Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock"}),
+            Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock+noyield"},
+                 src="results/hard_noyield.md"))),
+    Figure("docs/deadlock.md", "(`yield_room = false`, `results/circle16_room.md`) {} runs\n"
+           "arrive, with the check (`results/hard.md`) {}; over random20's\n"
+           "seeds 0-39 (`results/random20_room.md`, both in one run) the check reaches\n"
+           "every goal in {} runs and the previous rule in {}.", "results/circle16_room.md",
+           (Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock+noroom"}),
+            Cell("success", {"row": "circle16_r3-paper", "method": "cbfvo+deadlock"},
+                 src="results/hard.md"),
+            Cell("success", {"row": "random20", "method": "cbfvo+deadlock"},
+                 src="results/random20_room.md"),
+            Cell("success", {"row": "random20", "method": "cbfvo+deadlock+noroom"},
+                 src="results/random20_room.md"))),
     # docs/safety.md: after a conflict, the cluster's relaxed QP
     Figure(S, "deadlock scheme, `results/hard_fallback.md`): {} relaxed fallbacks and min `h_c` "
               "{} m with each agent's own QP, {} and {} m with the cluster's; success {}/10 with "

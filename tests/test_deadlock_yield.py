@@ -118,18 +118,19 @@ def test_two_blocked_agents_give_way_by_index_only_with_yield_moving(moving):
 
 
 @pytest.mark.parametrize("room", [True, False])
-def test_a_parked_agent_yields_only_where_there_is_room(room):
-    """Agent 1 is parked on blocked agent 0's path; agent 2 is parked off
-    the path, on the side agent 1 would step to. With
-    ``yield_room`` (the default) agent 1 stays, since its temporary goal
-    overlaps agent 2; without it, agent 1 steps aside anyway. Moving agent
-    2 away gives agent 1 its room back."""
+def test_a_parked_agent_that_only_crowds_a_path_yields_only_where_there_is_room(room):
+    """Agent 1 is parked 1.2 m beside blocked agent 0's path: its inflated
+    disc does not touch the path (1.1 m of radii) but is within the 0.2 m
+    margin, so it would step 0.1 m further off, to (2, 1.3). Agent 2 is
+    parked there on that side. With ``yield_room`` (the default) agent 1
+    stays while agent 2's disc overlaps that spot, and yields once agent 2
+    has moved away; without it, it yields either way. A parked agent that
+    truly blocks the path (agent 1 at 0.05 m from it) yields whatever stands
+    beside it."""
     from mjcbf.sim.deadlock_yield import Yielding
     from mjcbf.tables.deadlock import DeadlockConfig
     from mjcbf.world import World
 
-    pos = [[0.0, 0.0], [2.0, 0.05], [2.9, 1.8]]
-    goals = [[4.0, 0.0], [2.0, 0.05], [2.9, 1.8]]
     doc = {"name": "trio", "agents": [{"position": [4.0 * k, 5.0], "goal": [4.0 * k, 5.0]}
                                       for k in range(3)]}
     world = World(load_scene(doc))   # (the vehicle only: the states are X below)
@@ -138,20 +139,21 @@ def test_a_parked_agent_yields_only_where_there_is_room(room):
     cfg = DeadlockConfig(enabled=True, yield_room=room)
     R = np.full(3, 0.55)
 
-    def yields_after_stall(third):
+    def yields_after_stall(parked, third):
         f = Yielding(_Bare(veh, 3), R, np.full(3, 0.1), cfg)
         X = np.zeros((3, 4))
-        X[:, :2] = [pos[0], pos[1], third]
-        G = np.array(goals, dtype=float)
-        G[2] = third
+        X[:, :2] = [[0.0, 0.0], parked, third]
+        G = np.array([[4.0, 0.0], parked, third])
         U_ref = veh.reference(X, G, 0.05)
         for _ in range(int(cfg.stall_time / 0.05) + 2):
             f(X, G, 0.05, U_ref)
         return f.for_agent.tolist()
 
-    # Agent 1's temporary goal is (2, 1.3): agent 2's disc at (2.9, 1.8)
-    # overlaps it (1.03 m between centres, 1.1 m of inflated radii); agent 2
-    # itself is 1.8 m from agent 0's path, off it.
-    assert yields_after_stall([2.9, 1.8]) == ([-1, -1, -1] if room else [-1, 0, -1])
-    # With agent 2 at (2, 2.5) the temporary goal is free.
-    assert yields_after_stall([2.0, 2.5]) == [-1, 0, -1]
+    # Agent 2 at (2, 2.3): 1.0 m from (2, 1.3), inside the 1.1 m of radii;
+    # itself 2.3 m from agent 0's path, off it.
+    assert yields_after_stall([2.0, 1.2], [2.0, 2.3]) == \
+        ([-1, -1, -1] if room else [-1, 0, -1])
+    # At (2, 2.5) the spot is free.
+    assert yields_after_stall([2.0, 1.2], [2.0, 2.5]) == [-1, 0, -1]
+    # On the path: agent 1 must step 1.25 m to (2, 1.3), into agent 2; it does.
+    assert yields_after_stall([2.0, 0.05], [2.0, 2.3]) == [-1, 0, -1]

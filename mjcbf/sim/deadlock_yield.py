@@ -21,13 +21,17 @@ progress toward its goal over the last ``stall_time``) when ``i`` is within
 with ``e_ij`` the distance of ``j``'s goal from ``i``'s path segment, ``n_ij``
 the unit normal from the path to ``g_j`` (the side ``j`` is on; its left
 for a ``j`` exactly on the path) and ``R`` the controller's inflated radii.
-A parked agent yields only where there is room (``yield_room``, on by
-default): no other agent's inflated disc, where it stands now, overlaps
-``j``'s at ``g_j'``. Where the neighbours are packed as tightly as the goals
+A parked agent that only crowds ``i``'s path (``R_i + R_j <= e_ij``: its
+inflated disc is clear of the path, but within ``yield_margin``) yields
+only where there is room (``yield_room``, on by default): no other agent's
+inflated disc, where it stands now, overlaps ``j``'s at ``g_j'``. One that
+blocks the path (``e_ij < R_i + R_j``) yields regardless, pushing its
+neighbours if it must (a crowd of unequal discs, ``random20``, needs that).
+Where the neighbours are packed as tightly as the goals
 (``scenes/hard/circle16_r3.toml``: goals 1.17 m apart, inflated diameter
-1.1 m) a step aside only pushes the next parked agent off its goal, which
-then yields or is pushed in turn; without the check the packed circle in the
-paper setting churned like that for 240 s in 2 of 10 seeds.
+1.1 m) an arriving agent's path ends within the margin of its neighbours'
+goals, and without the check a parked neighbour's small step aside pushed
+the next one off its goal, which then yielded or was pushed in turn.
 
 ``j`` keeps yielding to ``i`` until ``i`` has passed it (``j`` no longer ahead
 of ``i`` on its path), reached its goal, moved farther than twice
@@ -139,8 +143,9 @@ class Yielding:
             near[i] = False
             for j in np.nonzero(near)[0]:
                 lam, e, n = _on_path(p[i:i + 1], g[i:i + 1], g[j:j + 1])
-                if 0.0 < lam[0] and e[0] < self.R[i] + self.R[j] + cfg.yield_margin \
-                        and (not cfg.yield_room or self._room(p, g, i, j, e[0], n[0])):
+                reach = self.R[i] + self.R[j]   # (e below it: j's disc blocks the path)
+                if 0.0 < lam[0] and e[0] < reach + cfg.yield_margin and \
+                        (not cfg.yield_room or e[0] < reach or self._room(p, g, i, j, e[0], n[0])):
                     self._start(j, i, False)
         if cfg.yield_moving:
             self._mutual(p, g, blocked & controlled)

@@ -73,10 +73,13 @@ class DeadlockConfig(Table):
             [m] (default 3); 0 turns yielding off. Planar scenes only.
         yield_margin: How far beyond the inflated radii a yielding agent
             clears the blocked agent's path, in [m].
-        yield_room: A parked agent steps aside only where its temporary
-            goal is free: no other agent's inflated disc, where it stands,
-            overlapping its own there (default true; false: always, the
-            rule before 2026-12).
+        yield_room: A parked agent that only crowds the blocked agent's
+            path (its inflated disc clear of the path, but within
+            ``yield_margin``) steps aside only where its temporary goal is
+            free: no other agent's inflated disc, where it stands,
+            overlapping its own there; one that blocks the path yields
+            regardless (default true; false: every such agent yields, the
+            previous rule).
         yield_moving: Two blocked agents that block each other (each within
             ``yield_distance`` and near the other's path) settle it by
             index: the higher one steps off the lower one's path until it
