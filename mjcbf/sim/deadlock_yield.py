@@ -145,7 +145,8 @@ class Yielding:
                 lam, e, n = _on_path(p[i:i + 1], g[i:i + 1], g[j:j + 1])
                 reach = self.R[i] + self.R[j]   # (e below it: j's disc blocks the path)
                 if 0.0 < lam[0] and e[0] < reach + cfg.yield_margin and \
-                        (not cfg.yield_room or e[0] < reach or self._room(p, g, i, j, e[0], n[0])):
+                        (not cfg.yield_room or e[0] < reach
+                         or self._free(p, i, j, self._aside([i], [j], g[j:j + 1], e, n)[0])):
                     self._start(j, i, False)
         if cfg.yield_moving:
             self._mutual(p, g, blocked & controlled)
@@ -158,8 +159,7 @@ class Yielding:
         a = self._anchor(p, g, j)
         _, e, n = _on_path(p[i], g[i], a)
         temp = np.array(goals, dtype=float)
-        shift = np.maximum(self.R[i] + self.R[j] + cfg.yield_margin - e, 0.0)
-        temp[j, :2] = a + shift[:, None] * n
+        temp[j, :2] = self._aside(i, j, a, e, n)
         self.time_left[j] -= dt
         self.yield_steps += len(j)
         U = U.copy()
@@ -172,16 +172,19 @@ class Yielding:
         self.time_left[j] = self.config.waypoint_timeout
         self.yields += 1
 
-    def _room(self, p: np.ndarray, g: np.ndarray, i: int, j: int, e: float,
-              n: np.ndarray) -> bool:
-        """Is the temporary goal of parked agent ``j`` yielding to ``i`` free?
-        ``e`` [m] is the distance of ``j``'s goal from ``i``'s path and ``n``
-        (2,) its unit normal (:func:`_on_path`); free: no agent but ``i``
-        and ``j``, where it stands, with its inflated disc overlapping
-        ``j``'s there."""
-        c = self.R[i] + self.R[j] + self.config.yield_margin
-        temp = g[j] + max(c - e, 0.0) * n
-        gap = np.linalg.norm(p - temp, axis=1) - self.R - self.R[j]
+    def _aside(self, i, j, anchor: np.ndarray, e: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """The temporary goals ``g_j'`` (m, 2) of agents ``j`` yielding to
+        agents ``i`` (m,): ``anchor`` (m, 2) moved along ``n`` (m, 2) until
+        it is ``R_i + R_j + yield_margin`` from ``i``'s path (``e`` (m,):
+        the anchor's distance from it now, in [m]; :func:`_on_path`)."""
+        shift = np.maximum(self.R[i] + self.R[j] + self.config.yield_margin - e, 0.0)
+        return anchor + shift[:, None] * n
+
+    def _free(self, p: np.ndarray, i: int, j: int, q: np.ndarray) -> bool:
+        """Is the point ``q`` (2,) free for agent ``j`` yielding to ``i``: no
+        agent but ``i`` and ``j``, where it stands (``p`` (k, 2)), with its
+        inflated disc overlapping ``j``'s at ``q``?"""
+        gap = np.linalg.norm(p - q, axis=1) - self.R - self.R[j]
         gap[[i, j]] = np.inf
         return bool(np.all(gap >= 0.0))
 
