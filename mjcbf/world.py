@@ -21,12 +21,14 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from .errors import ParameterError, SceneError
+from .errors import ParameterError
 from .mjcf_append import append_only
+from .resolve import agent_params, resolve_params, scene_dim  # noqa: F401 (also mjcbf.world's)
+from .scene_xml import scene_xml
 from .shapes import SHAPES
 from .vehicles import Vehicle, get_vehicle, params_array
 from .params import Params
-from .spec import AgentSpec, ObstacleSpec, Scene
+from .spec import ObstacleSpec, Scene
 from .state import Snapshot, index_span
 
 OBSTACLE_RGBA = (0.45, 0.45, 0.45, 1.0)
@@ -140,65 +142,6 @@ def add_obstacle(root: mjcf.RootElement, k: int, o: ObstacleSpec, z: float) -> N
         rgba=OBSTACLE_RGBA, contype=1, conaffinity=1, condim=1, margin=0, gap=0)
 
 
-def scene_dim(scene: Scene) -> int:
-    """Dimension of a scene's positions: its vehicles' :attr:`Vehicle.dim`.
-
-    Raises:
-        SceneError: Vehicles of different dimensions in one scene, an agent
-            whose start, goal or velocity or an obstacle whose position has
-            another number of entries, an obstacle shape that does not
-            support the dimension (:attr:`mjcbf.shapes.Shape.dims`) or a
-            shape's own check (:meth:`mjcbf.shapes.Shape.check`).
-    """
-    dims = {get_vehicle(a.dynamics).dim for a in scene.agents}
-    if len(dims) > 1:
-        raise SceneError("dynamics", f"one scene moves in one dimension; its vehicles have "
-                                     f"{sorted(dims)}", scene.source)
-    dim = dims.pop() if dims else 2
-    for i, a in enumerate(scene.agents):
-        for key in ("position", "goal", "velocity"):
-            if len(getattr(a, key)) != dim:
-                raise SceneError(f"agents[{i}].{key}", f"needs {dim} entries for "
-                                 f"dynamics {a.dynamics!r}, got {len(getattr(a, key))}",
-                                 scene.source)
-    for k, o in enumerate(scene.obstacles):
-        shape = SHAPES.get(o.shape)
-        if dim not in shape.dims:
-            raise SceneError(f"obstacles[{k}].shape", f"{o.shape!r} obstacles are planar; a "
-                                                      f"{dim}-D scene cannot have them",
-                             scene.source)
-        if len(o.position) != dim:
-            raise SceneError(f"obstacles[{k}].position", f"needs {dim} entries in a {dim}-D "
-                                                         f"scene, got {len(o.position)}",
-                             scene.source)
-        problem = shape().check(o, dim)
-        if problem is None and dim == 2 and tuple(o.quat) != (1.0, 0.0, 0.0, 0.0):
-            problem = ("quat", "turns obstacles in space only; a planar one takes yaw")
-        if problem is not None:
-            raise SceneError(f"obstacles[{k}].{problem[0]}", problem[1], scene.source)
-    return dim
-
-
-def agent_params(scene: Scene, spec: AgentSpec) -> Params:
-    """Parameters of one agent: its vehicle's defaults plus the scene's overrides."""
-    if spec.dynamics == scene.dynamics:
-        return scene.params
-    return Params.from_mapping(get_vehicle(spec.dynamics).default_params(),
-                               scene.param_overrides)
-
-
-def resolve_params(scene: Scene) -> list[Params]:
-    """Parameters of every agent (N), as :func:`agent_params`, resolved once
-    per vehicle kind (agents of one kind share one :class:`Params`)."""
-    by_kind: dict[str, Params] = {}
-    out = []
-    for spec in scene.agents:
-        if spec.dynamics not in by_kind:
-            by_kind[spec.dynamics] = agent_params(scene, spec)
-        out.append(by_kind[spec.dynamics])
-    return out
-
-
 def _finite_or_str(value: Any) -> Any:
     """``value``, or ``str(value)`` for a non-finite float (JSON has no inf)."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -224,7 +167,8 @@ class World:
 
     Attributes:
         scene: The scene.
-        mjcf_root: The PyMJCF model it was compiled from.
+        mjcf_root: The PyMJCF model it was compiled from (composed when first
+            read: the compiled text of an equal scene is reused, :mod:`mjcbf.scene_xml`).
         model, data: MuJoCo model and data.
         groups: One :class:`Group` per vehicle kind present.
         dim: Dimension ``d`` of positions and velocities: 2, or 3 for a scene
@@ -248,9 +192,9 @@ class World:
         self._agent_bodies: list[np.ndarray] | None = None
         self._mass_scaled = False
         self.dim = scene_dim(scene)
-        self.mjcf_root = build_mjcf(scene, offscreen=offscreen, params=self.params)
-        self.model = mujoco.MjModel.from_xml_string(self.mjcf_root.to_xml_string(),
-                                                    self.mjcf_root.get_assets())
+        self._offscreen = offscreen
+        xml, assets = scene_xml(scene, offscreen, self.params, lambda: self.mjcf_root)
+        self.model = mujoco.MjModel.from_xml_string(xml, assets)
         self.data = mujoco.MjData(self.model)
         agents = scene.agents
         self.n = len(agents)
@@ -273,6 +217,11 @@ class World:
             [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"obstacle{k}")
              for k in range(len(scene.obstacles))], dtype=np.int64)
         self.reset()
+
+    @functools.cached_property
+    def mjcf_root(self) -> mjcf.RootElement:
+        """The scene's PyMJCF model (:func:`build_mjcf`), composed when first read."""
+        return build_mjcf(self.scene, offscreen=self._offscreen, params=self.params)
 
     def reset(self) -> None:
         """Initial state: starts, headings and velocities from the scene; time 0."""

@@ -62,3 +62,34 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "exact_symmetry" in item.keywords:
             item.add_marker(skip)
+
+
+def pytest_sessionstart(session):
+    """With numba's cache cold, compile mjcbf's kernels in two processes at
+    once before any test (tests/_warm_kernels.py): else every pytest-xdist
+    worker compiles all of them at its first controller, the same two
+    minutes of work on each core. (The main process only: before xdist
+    starts its workers. MJCBF_TEST_NO_WARM=1 skips it.)"""
+    if os.environ.get("PYTEST_XDIST_WORKER") or os.environ.get("MJCBF_TEST_NO_WARM"):
+        return
+    from mjcbf.qp import kernels_cached
+
+    if kernels_cached():
+        return
+    import subprocess
+    import sys
+    import time
+
+    script = Path(__file__).with_name("_warm_kernels.py")
+    print("\nmjcbf tests: numba's cache is cold; compiling the kernels in two processes "
+          "(about a minute)", file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen([sys.executable, str(script), part], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True) for part in ("shared", "planar")]
+    for part, p in zip(("shared", "planar"), procs):
+        _, err = p.communicate()
+        if p.returncode:   # (not fatal: the tests then compile what is missing themselves)
+            last = (err.strip().splitlines() or ["?"])[-1]
+            print(f"mjcbf tests: warming the {part} kernels failed ({last})", file=sys.stderr)
+    print(f"mjcbf tests: kernels compiled in {time.perf_counter() - t0:.0f} s", file=sys.stderr,
+          flush=True)

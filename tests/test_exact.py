@@ -185,15 +185,17 @@ def test_batch_matches_single():
         return G, h, w, off
 
     Gs, hs, ws, so = block([(p[2], p[3], p[4]) for p in probs], True)
-    # Hard rows split into two blocks (braking rows, then the polygon).
+    # Hard rows split into three blocks as the controller's (braking rows,
+    # then the polygon in two: its speed and input rows).
     Ga, ha, _, ao = block([(p[5][:-4], p[6][:-4]) for p in probs], False)
-    Gb, hb, _, bo = block([(p[5][-4:], p[6][-4:]) for p in probs], False)
+    Gb, hb, _, bo = block([(p[5][-4:-2], p[6][-4:-2]) for p in probs], False)
+    Gc, hc, _, co = block([(p[5][-2:], p[6][-2:]) for p in probs], False)
     U_ref = np.array([p[0] for p in probs])
     k_u = np.array([p[1] for p in probs])
     todo = np.ones(k, dtype=bool)
     todo[3] = False
-    st, U, lam, kkt = exact.solve_batch(U_ref, k_u, (Gs,), (hs,), (ws,), (so,), (Ga, Gb),
-                                        (ha, hb), (ao, bo), todo)
+    st, U, lam, kkt = exact.solve_batch(U_ref, k_u, (Gs,), (hs,), (ws,), (so,), (Ga, Gb, Gc),
+                                        (ha, hb, hc), (ao, bo, co), todo)
     assert st[3] == -1
     for n, p in enumerate(probs):
         if n == 3:
@@ -202,7 +204,9 @@ def test_batch_matches_single():
         assert st[n] == s1
         if s1 == 0:
             assert np.allclose(U[n], u1, rtol=0, atol=1e-12)
-            lb = np.concatenate([lam[ao[n]:ao[n + 1]], lam[len(ha) + bo[n]:len(ha) + bo[n + 1]]])
+            m = len(ha) + len(hb)
+            lb = np.concatenate([lam[ao[n]:ao[n + 1]], lam[len(ha) + bo[n]:len(ha) + bo[n + 1]],
+                                 lam[m + co[n]:m + co[n + 1]]])
             assert np.allclose(lb, l1)
 
 

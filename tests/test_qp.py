@@ -136,13 +136,14 @@ def test_a_reused_solver_skips_only_the_bounds_it_holds():
     assert len(skip._solvers) == 1
 
 
+@pytest.mark.slow
 def test_controller_steps_compile_nothing():
     """The warm-up at construction covers every argument type a run uses, so
     no control step (timed) pays for compilation. Run in a fresh process:
     earlier tests' runs would already have added any signature a step adds."""
     if os.environ.get("MJCBF_FRESH_PROCESS") != "1":
         out = subprocess.run(
-            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "0", "-m", "",
              f"{__file__}::test_controller_steps_compile_nothing"],
             env={**os.environ, "MJCBF_FRESH_PROCESS": "1"}, capture_output=True, text=True)
         assert out.returncode == 0, out.stdout[-3000:]

@@ -176,6 +176,7 @@ def test_local_pool_workers_and_executor_address_errors():
             pass
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_matches_local_pool(tmp_path):
     distributed = pytest.importorskip("distributed",
                                       reason="dask distributed (extra 'cluster') not installed")

@@ -52,8 +52,9 @@ def _run(args: argparse.Namespace) -> int:
     check_run_dir(out)
     if not args.quiet:
         from ..qp import kernels_cached
+        from ..world import scene_dim
 
-        if scene.method in ("cbfvo", "hvo", "cbf") and not kernels_cached():
+        if scene.method in ("cbfvo", "hvo", "cbf") and not kernels_cached((scene_dim(scene),)):
             print("mjcbf: compiling the controller's numba kernels (first run only; "
                   "cached for later runs)", file=sys.stderr, flush=True)
     if job is None:

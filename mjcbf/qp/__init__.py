@@ -14,35 +14,44 @@ from .rows import RowBlock
 from .solver import Solution, SolverPool
 
 
-def warm_up() -> float:
-    """Compile (or load from numba's cache) every kernel of the package, so no
-    control step pays for it; returns the time it took, in [s]."""
+def warm_up(inputs: tuple[int, ...] = (2, 3)) -> float:
+    """Compile (or load from numba's cache) the package's kernels for
+    vehicles with ``inputs`` inputs each (2: the planar solvers and the
+    compiled group step; 3: the spatial solvers), so no control step pays
+    for it; returns the time it took, in [s]. A cold cache takes a minute or
+    more: a controller of planar vehicles alone does not compile the 3-D
+    solvers, nor the reverse."""
     from ..shapes import closest
     from . import (exact, exact3, pair_kernel, problem, rows, shortcuts, static_kernel,
                    step_kernel)
 
     t0 = time.perf_counter()
-    exact.warm_up()
-    exact3.warm_up()
+    if 2 in inputs:
+        exact.warm_up()
+    if 3 in inputs:
+        exact3.warm_up()
     pair_kernel.warm_up()
     static_kernel.warm_up()
     closest.warm_up()
     rows.warm_up()
-    shortcuts.warm_up()
+    shortcuts.warm_up(inputs)
     problem.warm_up()
-    step_kernel.warm_up()
+    if 2 in inputs:
+        step_kernel.warm_up()
     return time.perf_counter() - t0
 
 
-def kernels_cached() -> bool:
+def kernels_cached(inputs: tuple[int, ...] = (2, 3)) -> bool:
     """Whether numba's cache holds every kernel of the controller already (else
     the first controller compiles them, which takes seconds)."""
     import os
     from pathlib import Path
 
     here = Path(__file__).resolve().parent
-    stems = [(here, m) for m in ("pair_kernel", "rows", "shortcuts", "problem", "exact",
-                                 "exact3", "kkt3", "static_kernel", "candidates", "step_kernel")]
+    names = ["pair_kernel", "rows", "shortcuts", "problem", "static_kernel", "candidates"]
+    names += ["exact", "step_kernel"] if 2 in inputs else []
+    names += ["exact3", "kkt3"] if 3 in inputs else []
+    stems = [(here, m) for m in names]
     stems.append((here.parent / "vehicles", "double_integrator"))
     stems.append((here.parent / "shapes", "closest"))
     root = os.environ.get("NUMBA_CACHE_DIR")

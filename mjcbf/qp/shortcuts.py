@@ -202,10 +202,12 @@ def soft_minimiser(U_ref, k_u, G, h, w, owner, max_iter):
     raise ValueError(f"soft_minimiser: nu = 2 or 3, got {nu}")
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) the kernels."""
-    X2 = np.zeros((1, 2))
-    soft_minimiser_2d(X2, np.ones(1), np.ones((1, 2)), np.ones(1), np.ones(1),
-                      np.zeros(1, dtype=np.int64), 4)
-    soft_minimiser_3d(np.zeros((1, 3)), np.ones(1), np.ones((1, 3)), np.ones(1), np.ones(1),
-                      np.zeros(1, dtype=np.int64), 4)
+def warm_up(inputs: tuple[int, ...] = (2, 3)) -> None:
+    """Compile (or load from numba's cache) the kernels for ``inputs``
+    inputs per agent (2, 3 or both)."""
+    if 2 in inputs:
+        soft_minimiser_2d(np.zeros((1, 2)), np.ones(1), np.ones((1, 2)), np.ones(1), np.ones(1),
+                          np.zeros(1, dtype=np.int64), 4)
+    if 3 in inputs:
+        soft_minimiser_3d(np.zeros((1, 3)), np.ones(1), np.ones((1, 3)), np.ones(1), np.ones(1),
+                          np.zeros(1, dtype=np.int64), 4)

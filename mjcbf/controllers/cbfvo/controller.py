@@ -76,7 +76,7 @@ class CbfVoController(Controller):
         self.config = config
         self.dt = world.scene.timestep
         self.pool = qp.SolverPool()
-        self.stats.setup_seconds += qp.warm_up()
+        self.stats.setup_seconds += qp.warm_up(tuple({g.vehicle.nu for g in world.groups}))
         n = world.n
         p = world.params
         infl = 1.0 + world.param_array("inflation")

@@ -1,0 +1,52 @@
+"""Fill numba's on-disk cache of mjcbf's kernels, one half per process.
+
+``python tests/_warm_kernels.py shared`` and ``... planar``, run at the same
+time (tests/conftest.py does, when the cache is cold), split a cold compile
+of about two minutes between two cores; the test processes then load every
+kernel from the cache. Without it each pytest-xdist worker compiled all of
+them itself, the same work twice in parallel, at the start of the run.
+
+``shared`` compiles what planar and spatial controllers both use, then the
+3-D solvers and the cars' kernels; ``planar`` the 2-D solvers, the compiled
+group step and the whole step of a circle12 controller. The planar group step
+calls kernels of the shared half (the pair rows first): compiled there
+first, they are loaded here from the cache (or compiled twice, at worst).
+"""
+
+from __future__ import annotations
+
+import sys
+
+
+def shared() -> None:
+    from mjcbf.qp import (bicycle_kernel, exact3, mixed_kernel, pair_kernel, problem, rows,
+                          shortcuts, static_kernel)
+    from mjcbf.shapes import closest
+
+    pair_kernel.warm_up()
+    static_kernel.warm_up()
+    closest.warm_up()
+    rows.warm_up()
+    problem.warm_up()
+    shortcuts.warm_up()
+    exact3.warm_up()
+    bicycle_kernel.warm_up()
+    mixed_kernel.warm_up()
+
+
+def planar() -> None:
+    from pathlib import Path
+
+    from mjcbf.controllers import make_controller
+    from mjcbf.qp import exact
+    from mjcbf.scenefile import load_scene
+    from mjcbf.world import World
+
+    exact.warm_up()
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "circle12.toml")
+    world = World(scene)
+    make_controller(scene.method, world)   # (qp.warm_up((2,)), then the whole step's)
+
+
+if __name__ == "__main__":
+    {"shared": shared, "planar": planar}[sys.argv[1]]()
