@@ -1,8 +1,9 @@
 """Fill numba's on-disk cache of mjcbf's kernels, one half per process.
 
-``python tests/_warm_kernels.py shared`` and ``... planar``, run at the same
-time (tests/conftest.py does, when the cache is cold), split a cold compile
-of about two minutes between two cores; the test processes then load every
+``python tests/_warm_kernels.py shared [DIR]`` and ``... planar [DIR]``, run
+at the same time (tests/conftest.py does, when the cache is cold), split a
+cold compile of about two minutes between two cores; each touches
+``DIR/<half>.done`` when it ends, and the test processes then load every
 kernel from the cache. Without it each pytest-xdist worker compiled all of
 them itself, the same work twice in parallel, at the start of the run.
 
@@ -32,6 +33,20 @@ def shared() -> None:
     exact3.warm_up()
     bicycle_kernel.warm_up()
     mixed_kernel.warm_up()
+    tests_own()
+
+
+def tests_own() -> None:
+    """Signatures only tests call (tests/test_cells.py, test_step_overhead.py):
+    compiled here, in this phase, instead of inside those tests."""
+    import numpy as np
+
+    from mjcbf import cells
+    from mjcbf.qp import packed
+
+    cells.pairs_within(np.random.default_rng(0).uniform(-5.0, 5.0, (50, 2)), 1.0)
+    f, i = np.ones(3), np.ones(3, dtype=np.int64)
+    packed.pack((f,) * 11, (i,) * 6)
 
 
 def planar() -> None:
@@ -49,4 +64,10 @@ def planar() -> None:
 
 
 if __name__ == "__main__":
-    {"shared": shared, "planar": planar}[sys.argv[1]]()
+    try:
+        {"shared": shared, "planar": planar}[sys.argv[1]]()
+    finally:   # (the tests wait for it, failed or not)
+        if len(sys.argv) > 2:
+            from pathlib import Path
+
+            Path(sys.argv[2], f"{sys.argv[1]}.done").touch()

@@ -64,13 +64,20 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(skip)
 
 
+
+# With numba's cache cold, mjcbf's kernels are compiled in two processes at
+# once (tests/_warm_kernels.py), started before pytest-xdist starts its
+# workers; each worker collects its tests meanwhile and waits for them before
+# its first test. Else every worker compiles all of them at its first
+# controller: the same two minutes of work on each core. MJCBF_TEST_NO_WARM=1
+# skips it.
+_WARM_PARTS = ("shared", "planar")
+_warming: list = []
+
+
 def pytest_sessionstart(session):
-    """With numba's cache cold, compile mjcbf's kernels in two processes at
-    once before any test (tests/_warm_kernels.py): else every pytest-xdist
-    worker compiles all of them at its first controller, the same two
-    minutes of work on each core. (The main process only: before xdist
-    starts its workers. MJCBF_TEST_NO_WARM=1 skips it.)"""
-    if os.environ.get("PYTEST_XDIST_WORKER") or os.environ.get("MJCBF_TEST_NO_WARM"):
+    if os.environ.get("PYTEST_XDIST_WORKER") or os.environ.get("MJCBF_TEST_NO_WARM") \
+            or os.environ.get("MJCBF_TEST_WARMING"):
         return
     from mjcbf.qp import kernels_cached
 
@@ -78,18 +85,50 @@ def pytest_sessionstart(session):
         return
     import subprocess
     import sys
+    import tempfile
     import time
 
-    script = Path(__file__).with_name("_warm_kernels.py")
+    done = tempfile.mkdtemp(prefix="mjcbf-warm-")
+    os.environ["MJCBF_TEST_WARMING"] = done   # (the workers inherit it)
     print("\nmjcbf tests: numba's cache is cold; compiling the kernels in two processes "
           "(about a minute)", file=sys.stderr, flush=True)
-    t0 = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, str(script), part], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True) for part in ("shared", "planar")]
-    for part, p in zip(("shared", "planar"), procs):
+    script = Path(__file__).with_name("_warm_kernels.py")
+    _warming.append(time.time())
+    _warming.extend(subprocess.Popen([sys.executable, str(script), part, done],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                    for part in _WARM_PARTS)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _warm_kernels_done():
+    """Wait for the compile of pytest_sessionstart, if one runs."""
+    done = os.environ.get("MJCBF_TEST_WARMING")
+    if done:
+        import time
+
+        t_end = time.time() + 900.0
+        while not all(Path(done, f"{p}.done").exists() for p in _WARM_PARTS) \
+                and time.time() < t_end:
+            time.sleep(0.2)
+    yield
+
+
+def pytest_sessionfinish(session):
+    if not _warming:
+        return
+    import sys
+
+    t0, procs = _warming[0], _warming[1:]
+    for part, p in zip(_WARM_PARTS, procs):
         _, err = p.communicate()
-        if p.returncode:   # (not fatal: the tests then compile what is missing themselves)
+        if p.returncode:   # (not fatal: the tests then compiled what was missing themselves)
             last = (err.strip().splitlines() or ["?"])[-1]
-            print(f"mjcbf tests: warming the {part} kernels failed ({last})", file=sys.stderr)
-    print(f"mjcbf tests: kernels compiled in {time.perf_counter() - t0:.0f} s", file=sys.stderr,
-          flush=True)
+            print(f"\nmjcbf tests: warming the {part} kernels failed ({last})", file=sys.stderr)
+    done = Path(os.environ["MJCBF_TEST_WARMING"])
+    ends = [f.stat().st_mtime for f in done.glob("*.done")]
+    if ends:
+        print(f"\nmjcbf tests: the kernels took {max(ends) - t0:.0f} s to compile",
+              file=sys.stderr)
+    for f in done.glob("*.done"):
+        f.unlink()
+    done.rmdir()

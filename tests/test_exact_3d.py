@@ -199,19 +199,25 @@ def test_batch_matches_single_solves():
     n_in = len(Ap)
     Gs, hs, ws, so = block([p[2:5] for p in probs], True)
     Ga, ha, _, ao = block([(p[5][:-n_in], p[6][:-n_in]) for p in probs], False)
-    Gb, hb, _, bo = block([(p[5][-n_in:], p[6][-n_in:]) for p in probs], False)
+    # The polyhedron in two blocks: three hard blocks, as the controller's
+    # (braking, speed, input set).
+    half = n_in // 2
+    Gb, hb, _, bo = block([(p[5][-n_in:-half], p[6][-n_in:-half]) for p in probs], False)
+    Gc, hc, _, co = block([(p[5][-half:], p[6][-half:]) for p in probs], False)
     todo = np.ones(len(probs), dtype=bool)
     todo[3] = False
     st, U, lam, kkt = exact3.solve_batch3(np.array([p[0] for p in probs]),
                                           np.array([p[1] for p in probs]), (Gs,), (hs,), (ws,),
-                                          (so,), (Ga, Gb), (ha, hb), (ao, bo), todo)
+                                          (so,), (Ga, Gb, Gc), (ha, hb, hc), (ao, bo, co), todo)
     assert st[3] == -1 and set(st[todo]) <= {0, 1}
     for n, p in enumerate(probs):
         if n == 3:
             continue
         s1, u1, l1, _ = exact3.solve_exact3(*p)
         assert st[n] == s1
-        lb = np.concatenate([lam[ao[n]:ao[n + 1]], lam[len(ha) + bo[n]:len(ha) + bo[n + 1]]])
+        m = len(ha) + len(hb)
+        lb = np.concatenate([lam[ao[n]:ao[n + 1]], lam[len(ha) + bo[n]:len(ha) + bo[n + 1]],
+                             lam[m + co[n]:m + co[n + 1]]])
         assert np.array_equal(U[n], u1) and np.array_equal(lb, l1)
 
 
