@@ -645,6 +645,18 @@ FIGURES: list[Figure] = [
            "results/random20_trigger.md",
            (Cell("success", {"row": "random20", "method": "cbfvo+deadlock"}),
             Cell("success", {"row": "random20", "method": "cbfvo+deadlock+progress"}))),
+    Figure("README.md", "`controller_setup_s` of `metrics.json` was {} s for circle12 and {} s for\n"
+           "sphere16 (a", "results/compile_time.md",
+           (Cell("setup, cold [s]", {"scene": "circle12"}),
+            Cell("setup, cold [s]", {"scene": "sphere16"}))),
+    Figure("README.md", "controller is built ({} s), never", "results/compile_time.md",
+           (Cell("setup, warm [s]", {"scene": "circle12"}),)),
+    Figure("docs/scale.md", "was {} s for circle12 and {} s for sphere16 (`results/compile_time.md`",
+           "results/compile_time.md",
+           (Cell("setup, cold [s]", {"scene": "circle12"}),
+            Cell("setup, cold [s]", {"scene": "sphere16"}))),
+    Figure("docs/scale.md", "loads them when it is built ({} s, `controller_setup_s`",
+           "results/compile_time.md", (Cell("setup, warm [s]", {"scene": "circle12"}),)),
     Figure("docs/scale.md", "| exact solver: {} s wall ({} s simulated, {} contacts); PIQP: {} s wall "
            "({} s, {} contacts) |", "results/episode_wall.md",
            tuple(Cell(col, {"scene": "crossing1000", "solver": solver})

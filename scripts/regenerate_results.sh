@@ -5,7 +5,7 @@
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
 # Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter chatter sphere
-# table3d formations3d quad exact robustness bench bench10k episode scale render frame digests.
+# table3d formations3d quad exact robustness bench bench10k episode compile scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
 # logs go to $LOGS). At the end, scripts/doc_figures.py --check lists every
@@ -22,7 +22,7 @@ LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
 [ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter
-                               chatter sphere table3d formations3d quad exact robustness bench bench10k episode scale render frame digests)
+                               chatter sphere table3d formations3d quad exact robustness bench bench10k episode compile scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
     { echo "# $2"; echo; echo "Command: \`$3\` (commit $(git rev-parse --short HEAD))"; echo
@@ -176,6 +176,9 @@ for s in "${STEPS[@]}"; do
     episode)   # results/episode_wall.md (~10 min: crossing1000, PIQP and exact)
         step "$s"
         python scripts/episode_wall.py ;;
+    compile)   # results/compile_time.md (~3 min: two cold and two warm runs)
+        step "$s"
+        python scripts/compile_time.py ;;
     scale)  # measurements for results/scale_runs.md (~20 min; edit the file by hand)
         step "$s"
         for args in "scenes/circle100.toml --out runs/circle100" \
@@ -201,7 +204,7 @@ for s in "${STEPS[@]}"; do
              "guarantee readings deadlock hard ymove trigger room joint hardrvo filter chatter sphere" \
              "table3d formations3d quad exact" \
              "robustness" \
-             "bench bench10k episode scale" \
+             "bench bench10k episode compile scale" \
              "render frame" \
              "digests)" >&2
         exit 2 ;;
