@@ -17,13 +17,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import platform
 import shlex
 import sys
 import time
 from pathlib import Path
 
-from _provenance import code_version  # scripts/_provenance.py
+from _provenance import code_version, cpu_model  # scripts/_provenance.py
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,7 +52,7 @@ def main(argv=None) -> int:
                                                                                      sys.argv[1:]))
     lines = ["# Whole episodes: wall time", "",
              f"Command: `{cmd}`  ",
-             f"Code: {code}. CPU: {platform.processor() or platform.machine()}; one run per "
+             f"Code: {code}. CPU: {cpu_model()}; one run per "
              "row, one after another in one process, on a shared 2-core machine.", "",
              "Wall: `metrics.json`'s `wall_time_s` (the simulation loop: controller, `mj_step`, "
              "contact monitor, recording); with setup: the whole `mjcbf.run` call, world "
