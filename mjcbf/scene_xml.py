@@ -44,7 +44,11 @@ def scene_xml(scene: Scene, offscreen: tuple[int, int], params: Sequence[Params]
     ``compose()`` (a PyMJCF root: :func:`mjcbf.world.build_mjcf` of the same
     arguments), kept for the next world of the same key."""
     k = key(scene, offscreen, params)
-    hit = _CACHE.get(k)
+    try:
+        hit = _CACHE.get(k)
+    except TypeError:   # (an unhashable value in a plug-in's parameters: not kept)
+        root = compose()
+        return root.to_xml_string(), root.get_assets()
     if hit is not None:
         _CACHE.move_to_end(k)
         return hit[0], dict(hit[1])

@@ -1,5 +1,6 @@
 """The scene's MJCF is the same whether agents are attached with PyMJCF's
-recursive revision counter or with mjcbf.mjcf_append.append_only."""
+recursive revision counter or with mjcbf.mjcf_append.append_only; worlds of
+an equal scene reuse its composed text (mjcbf.scene_xml)."""
 
 import contextlib
 
@@ -39,3 +40,32 @@ def test_append_only_restores_the_scope_and_invalidates_caches():
         with append_only(root):
             raise RuntimeError("boom")
     assert "increment_revision" not in vars(scope)
+
+
+def test_an_equal_scene_reuses_the_composed_xml_and_compiles_the_same_model():
+    """mjcbf.scene_xml: a second World of an equal scene takes the cached text
+    (PyMJCF is not run again) and compiles the same model; another scene does
+    not hit the cache; mjcf_root is composed on first read, the same text."""
+    from mjcbf import scene_xml
+
+    scene_xml.clear()
+    a = load_scene("scenes/circle4.toml")
+    w1 = world_mod.World(a)
+    calls = []
+    original = world_mod.build_mjcf
+
+    def counting(*args, **kw):
+        calls.append(1)
+        return original(*args, **kw)
+
+    world_mod.build_mjcf = counting
+    try:
+        w2 = world_mod.World(load_scene("scenes/circle4.toml"))
+        assert calls == []
+        assert w1.model.nbody == w2.model.nbody and w1.model.ngeom == w2.model.ngeom
+        assert (w1.model.geom_size == w2.model.geom_size).all()
+        world_mod.World(load_scene("scenes/circle8.toml"))
+        assert calls == [1]
+        assert w2.mjcf_root.to_xml_string() == original(a).to_xml_string()
+    finally:
+        world_mod.build_mjcf = original
