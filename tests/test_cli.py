@@ -97,6 +97,7 @@ def test_console_script_prints_no_traceback(tmp_path):
     assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_unusable_gl_backend_does_not_break_runs_without_video(tmp_path):
     import os
 

@@ -27,6 +27,7 @@ def _ring(yield_distance: float) -> dict:
             "deadlock": {"enabled": True, "yield_distance": yield_distance}}
 
 
+@pytest.mark.slow
 def test_a_walled_in_goal_is_reached_only_when_parked_agents_yield():
     stuck = run(load_scene(_ring(0.0)))
     assert not stuck.metrics["success"]

@@ -106,6 +106,7 @@ def _pair_h(P, V, R, cap):
     return out
 
 
+@pytest.mark.slow
 def test_solved_joint_qps_keep_every_pairs_barrier_condition_under_the_hold():
     """Random packed crowds closing at speed, every pair with h_c >= 0: where
     every agent's QP or its joint QP is solved (no fallback), every pair's

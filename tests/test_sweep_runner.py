@@ -44,6 +44,7 @@ def _fake_metrics(spec, run_dir):
     return {"key": spec.key}
 
 
+@pytest.mark.slow
 def test_local_pool_deterministic_and_cached_rerun_simulates_nothing(tmp_path):
     specs = _specs()
     first = run_sweep(specs, tmp_path / "a", workers=2, progress=False)
