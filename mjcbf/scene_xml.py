@@ -43,20 +43,20 @@ def scene_xml(scene: Scene, offscreen: tuple[int, int], params: Sequence[Params]
     """The MJCF text and assets of ``scene``: from the cache, or from
     ``compose()`` (a PyMJCF root: :func:`mjcbf.world.build_mjcf` of the same
     arguments), kept for the next world of the same key."""
-    k = key(scene, offscreen, params)
+    k: tuple | None = key(scene, offscreen, params)
     try:
         hit = _CACHE.get(k)
     except TypeError:   # (an unhashable value in a plug-in's parameters: not kept)
-        root = compose()
-        return root.to_xml_string(), root.get_assets()
+        k, hit = None, None
     if hit is not None:
         _CACHE.move_to_end(k)
         return hit[0], dict(hit[1])
     root = compose()
     xml, assets = root.to_xml_string(), root.get_assets()
-    _CACHE[k] = (xml, dict(assets))
-    while len(_CACHE) > MAX_ENTRIES or (len(_CACHE) > 1 and _chars() > MAX_CHARS):
-        _CACHE.popitem(last=False)
+    if k is not None:
+        _CACHE[k] = (xml, dict(assets))
+        while len(_CACHE) > MAX_ENTRIES or (len(_CACHE) > 1 and _chars() > MAX_CHARS):
+            _CACHE.popitem(last=False)
     return xml, assets
 
 

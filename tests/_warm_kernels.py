@@ -20,17 +20,10 @@ import sys
 
 
 def shared() -> None:
-    from mjcbf.qp import (bicycle_kernel, exact3, mixed_kernel, pair_kernel, problem, rows,
-                          shortcuts, static_kernel)
-    from mjcbf.shapes import closest
+    from mjcbf import qp
+    from mjcbf.qp import bicycle_kernel, mixed_kernel
 
-    pair_kernel.warm_up()
-    static_kernel.warm_up()
-    closest.warm_up()
-    rows.warm_up()
-    problem.warm_up()
-    shortcuts.warm_up()
-    exact3.warm_up()
+    qp.warm_up((3,))   # (every controller's kernels first, then the 3-D solvers)
     bicycle_kernel.warm_up()
     mixed_kernel.warm_up()
     tests_own()

@@ -64,7 +64,6 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(skip)
 
 
-
 # With numba's cache cold, mjcbf's kernels are compiled in two processes at
 # once (tests/_warm_kernels.py), started before pytest-xdist starts its
 # workers; each worker collects its tests meanwhile and waits for them before
@@ -72,7 +71,7 @@ def pytest_collection_modifyitems(config, items):
 # controller: the same two minutes of work on each core. MJCBF_TEST_NO_WARM=1
 # skips it.
 _WARM_PARTS = ("shared", "planar")
-_warming: list = []
+_warming: dict = {}   # "t0": start time [s since the epoch], "procs": the two processes
 
 
 def pytest_sessionstart(session):
@@ -93,10 +92,10 @@ def pytest_sessionstart(session):
     print("\nmjcbf tests: numba's cache is cold; compiling the kernels in two processes "
           "(about a minute)", file=sys.stderr, flush=True)
     script = Path(__file__).with_name("_warm_kernels.py")
-    _warming.append(time.time())
-    _warming.extend(subprocess.Popen([sys.executable, str(script), part, done],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-                    for part in _WARM_PARTS)
+    _warming["t0"] = time.time()
+    _warming["procs"] = [subprocess.Popen([sys.executable, str(script), part, done],
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                          text=True) for part in _WARM_PARTS]
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -118,8 +117,7 @@ def pytest_sessionfinish(session):
         return
     import sys
 
-    t0, procs = _warming[0], _warming[1:]
-    for part, p in zip(_WARM_PARTS, procs):
+    for part, p in zip(_WARM_PARTS, _warming["procs"]):
         _, err = p.communicate()
         if p.returncode:   # (not fatal: the tests then compiled what was missing themselves)
             last = (err.strip().splitlines() or ["?"])[-1]
@@ -127,7 +125,7 @@ def pytest_sessionfinish(session):
     done = Path(os.environ["MJCBF_TEST_WARMING"])
     ends = [f.stat().st_mtime for f in done.glob("*.done")]
     if ends:
-        print(f"\nmjcbf tests: the kernels took {max(ends) - t0:.0f} s to compile",
+        print(f"\nmjcbf tests: the kernels took {max(ends) - _warming['t0']:.0f} s to compile",
               file=sys.stderr)
     for f in done.glob("*.done"):
         f.unlink()

@@ -42,7 +42,7 @@ def test_append_only_restores_the_scope_and_invalidates_caches():
     assert "increment_revision" not in vars(scope)
 
 
-def test_an_equal_scene_reuses_the_composed_xml_and_compiles_the_same_model():
+def test_an_equal_scene_reuses_the_composed_xml_and_compiles_the_same_model(monkeypatch):
     """mjcbf.scene_xml: a second World of an equal scene takes the cached text
     (PyMJCF is not run again) and compiles the same model; another scene does
     not hit the cache; mjcf_root is composed on first read, the same text."""
@@ -58,14 +58,11 @@ def test_an_equal_scene_reuses_the_composed_xml_and_compiles_the_same_model():
         calls.append(1)
         return original(*args, **kw)
 
-    world_mod.build_mjcf = counting
-    try:
-        w2 = world_mod.World(load_scene("scenes/circle4.toml"))
-        assert calls == []
-        assert w1.model.nbody == w2.model.nbody and w1.model.ngeom == w2.model.ngeom
-        assert (w1.model.geom_size == w2.model.geom_size).all()
-        world_mod.World(load_scene("scenes/circle8.toml"))
-        assert calls == [1]
-        assert w2.mjcf_root.to_xml_string() == original(a).to_xml_string()
-    finally:
-        world_mod.build_mjcf = original
+    monkeypatch.setattr(world_mod, "build_mjcf", counting)
+    w2 = world_mod.World(load_scene("scenes/circle4.toml"))
+    assert calls == []
+    assert w1.model.nbody == w2.model.nbody and w1.model.ngeom == w2.model.ngeom
+    assert (w1.model.geom_size == w2.model.geom_size).all()
+    world_mod.World(load_scene("scenes/circle8.toml"))
+    assert calls == [1]
+    assert w2.mjcf_root.to_xml_string() == original(a).to_xml_string()

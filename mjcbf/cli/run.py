@@ -52,9 +52,10 @@ def _run(args: argparse.Namespace) -> int:
     check_run_dir(out)
     if not args.quiet:
         from ..qp import kernels_cached
-        from ..world import scene_dim
+        from ..vehicles import get_vehicle
 
-        if scene.method in ("cbfvo", "hvo", "cbf") and not kernels_cached((scene_dim(scene),)):
+        inputs = tuple({get_vehicle(a.dynamics).nu for a in scene.agents})
+        if scene.method in ("cbfvo", "hvo", "cbf") and not kernels_cached(inputs):
             print("mjcbf: compiling the controller's numba kernels (first run only; "
                   "cached for later runs)", file=sys.stderr, flush=True)
     if job is None:

@@ -26,17 +26,18 @@ def warm_up(inputs: tuple[int, ...] = (2, 3)) -> float:
                    step_kernel)
 
     t0 = time.perf_counter()
-    if 2 in inputs:
-        exact.warm_up()
-    if 3 in inputs:
-        exact3.warm_up()
+    # (The kernels of every controller first, then each dimension's own:
+    # tests/_warm_kernels.py runs the 3-D half beside the planar one.)
     pair_kernel.warm_up()
     static_kernel.warm_up()
     closest.warm_up()
     rows.warm_up()
-    shortcuts.warm_up(inputs)
     problem.warm_up()
+    shortcuts.warm_up(inputs)
+    if 3 in inputs:
+        exact3.warm_up()
     if 2 in inputs:
+        exact.warm_up()
         step_kernel.warm_up()
     return time.perf_counter() - t0
 
