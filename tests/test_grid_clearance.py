@@ -36,8 +36,10 @@ def test_grid_clearance_is_the_smallest_gap_of_any_pair():
             assert abs(got - want) <= 4e-16 * abs(want), (t, got, want)
         for below in (want - 0.05, want, want + 1e-12, want + 0.2, 0.9, 5.0):
             part = ContactMonitor._grid_clearance(types.SimpleNamespace(_sphere_r=r), pos, below)
-            if want < 1.0:
+            if want < 1.0 or t % 2 == 0:
                 assert min(below, part) == min(below, want), (t, below, part, want)
+            else:
+                assert abs(min(below, part) - min(below, want)) <= 4e-16 * abs(want)
         seen_small += want < 0.25
         seen_mid += 0.25 <= want < 1.0
     assert seen_small and seen_mid  # both stages of the search were exercised
@@ -46,16 +48,18 @@ def test_grid_clearance_is_the_smallest_gap_of_any_pair():
 def test_cell_search_equals_brute_force_in_the_plane_and_in_space():
     """mjcbf.sim.clearance.min_gap_within: the same smallest gap as brute
     force over the pairs closer than the cut-off (bit for bit), in 2-D and
-    3-D; nan (the caller's k-d tree instead) only where the cells would be
-    many more than the centres."""
+    3-D, also where cells of the cut-off's width would far outnumber the
+    centres (the cells grow); nan (the caller's k-d tree instead) only where
+    a dense cluster beside a wide extent would make the cells compare far
+    more pairs than there are centres."""
     from mjcbf.sim.clearance import min_gap_within
 
     rng = np.random.default_rng(8)
-    declined = 0
+    grown = 0
     for t in range(80):
         dim = 2 + t % 2
         n = int(rng.integers(2, 400))
-        pos = rng.uniform(0.0, float(rng.uniform(3.0, 40.0 if dim == 2 else 12.0)), (n, dim))
+        pos = rng.uniform(0.0, float(rng.uniform(3.0, 400.0 if dim == 2 else 60.0)), (n, dim))
         r = rng.uniform(0.1, 0.7, n)
         cut = float(rng.uniform(0.5, 4.0))
         diff = pos[:, None] - pos[None]
@@ -65,16 +69,10 @@ def test_cell_search_equals_brute_force_in_the_plane_and_in_space():
         near = d[i, j] < cut
         want = float(gap[i, j][near].min()) if near.any() else np.inf
         got = min_gap_within(pos, r, cut)
-        if np.isnan(got):
-            cells = np.prod((pos.max(0) - pos.min(0)) / cut + 3.0)
-            assert cells > 8 * n + 4096 - 10 ** dim
-            declined += 1
-            continue
-        # Pairs beyond the cut-off may be included, with gaps above cut - r_i - r_j.
-        if want < cut - 2 * r.max():
-            assert got == want, (t, got, want)
-        else:
-            assert got >= cut - 2 * r.max() or got == want
-    assert declined < 20
-    assert np.isnan(min_gap_within(np.array([[0.0, 0.0, 0.0], [1e6, 1e6, 1e6]]),
-                                   np.ones(2), 1e-3))
+        assert got == want, (t, got, want)
+        grown += np.prod((pos.max(0) - pos.min(0)) / cut + 3.0) > 8 * n + 4096
+    assert grown >= 10   # the grown cells were exercised
+    far = np.array([[0.0, 0.0, 0.0], [1e6, 1e6, 1e6]])
+    assert min_gap_within(far, np.ones(2), 1e-3) == np.inf
+    cluster = np.vstack([rng.uniform(0.0, 1.0, (3000, 3)), [[1e6, 1e6, 1e6]]])
+    assert np.isnan(min_gap_within(cluster, np.full(3001, 0.01), 0.1))

@@ -3,10 +3,19 @@
 The contact monitor's ``min_clearance`` of a large swarm is the smallest
 ``|p_i - p_j| - r_i - r_j`` over the pairs whose centres are closer than a
 cut-off (:meth:`mjcbf.sim.contacts.ContactMonitor._grid_clearance`). The
-pairs come from :func:`mjcbf.cells.pairs_within` (a counting sort into
-cells, no tree to build), with their squared distances summed in axis order;
-each gap is ``sqrt`` of that ``- r_i - r_j`` with ``i < j``, as the tree's
-caller computes it, so the smallest gap is the same float.
+centres are binned by :func:`mjcbf.cells.bin_points` (a counting sort into
+cells, no tree to build) and each point is compared with its neighbour
+cells; squared distances are summed in axis order and each gap is ``sqrt``
+of that ``- r_i - r_j`` with ``i < j``, as the tree's caller computes it, so
+the smallest gap is the same float.
+
+The cells are at least the cut-off wide, and wider where cells of the
+cut-off's width would far outnumber the centres (a crowd spread over a wide
+area with a small cut-off, as a swarm's minimum clearance is once it is
+below 1 m): wider cells find the same pairs (each within a cell or its
+neighbours) and compare a few more. Only where even that would compare far
+more pairs than there are centres (a dense cluster far from the rest) does
+the search decline and the caller build a k-d tree.
 """
 
 from __future__ import annotations
@@ -16,36 +25,95 @@ import math
 import numba
 import numpy as np
 
-from ..cells import pairs_within
+from ..cells import PAD, bin_points
 from ..qp import jitcache
+
+
+@numba.njit(cache=True)
+def _cell_side(pos: np.ndarray, cell: float) -> float:
+    """The smallest side ``>= cell`` (grown by factors) whose grid over
+    ``pos``'s extent has at most :func:`mjcbf.cells.bin_points`' budget of
+    cells (``8 n + 4096``); ``nan`` where the extent is not finite."""
+    n, dim = pos.shape
+    budget = 8.0 * n + 4096.0
+    ext = np.empty(dim)
+    for e in range(dim):
+        ext[e] = pos[:, e].max() - pos[:, e].min()
+        if not ext[e] < 1e300:
+            return math.nan
+    for _ in range(200):
+        cells = 1.0
+        for e in range(dim):
+            cells *= math.floor(ext[e] / cell + 3.0)
+        if cells <= budget:
+            return cell
+        # (each round at least 5 % wider: the ring of empty cells makes the
+        # count shrink slower than the side grows)
+        cell *= max(1.05, (cells / budget) ** (1.0 / dim))
+    return math.nan
 
 
 @numba.njit(cache=True)
 def min_gap_within(pos: np.ndarray, r: np.ndarray, cutoff: float) -> float:
     """``min (|p_i - p_j| - r_i - r_j)`` over the pairs with centre distance
     ``<= cutoff (1 + mjcbf.cells.PAD)``, in [m]: every pair with
-    ``|p_i - p_j| < cutoff`` is included.
+    ``|p_i - p_j| < cutoff`` is included, and no other.
 
     Args:
         pos: Centres (n, d), d = 2 or 3, in [m]. r: Radii (n,), in [m].
         cutoff: Centre distance (> 0), in [m].
 
     Returns:
-        The smallest gap; ``inf`` without pairs; ``nan`` where the cells
-        would be many more than the centres (a sparse crowd or a tiny
-        ``cutoff``: the caller's k-d tree is the better search there).
+        The smallest gap; ``inf`` without pairs; ``nan`` where cells grown
+        beyond the cut-off would compare far more pairs than there are
+        centres (``64 n + 4096``: a dense cluster beside a wide extent; the
+        caller's k-d tree is the better search there) or the extent is not
+        finite.
     """
-    if pos.shape[0] < 2:
+    n, dim = pos.shape
+    if n < 2:
         return math.inf
-    a, b, d2, ok = pairs_within(pos, cutoff)
-    if not ok:
+    if not cutoff > 0.0:
         return math.nan
+    reach = cutoff * (1.0 + PAD)
+    cell = _cell_side(pos, reach)
+    if math.isnan(cell):
+        return math.nan
+    key, first, order, delta = bin_points(pos, cell)
+    if first.shape[0] == 0:
+        return math.nan
+    nd = delta.shape[0]
+    room = 0
+    for s_ in range(n):
+        k = key[order[s_]]
+        room += first[k + 1] - s_ - 1
+        for t in range(nd):
+            room += first[k + delta[t] + 1] - first[k + delta[t]]
+    if cell > reach and room > 64 * n + 4096:
+        # (grown cells comparing far more than the pairs within the cut-off;
+        # cells of the cut-off's width compare a bounded multiple of those)
+        return math.nan
+    r2 = reach * reach
     best = math.inf
-    for t in range(a.shape[0]):
-        p, q = (a[t], b[t]) if a[t] < b[t] else (b[t], a[t])
-        gap = math.sqrt(d2[t]) - r[p] - r[q]
-        if gap < best:
-            best = gap
+    for s_ in range(n):
+        i = order[s_]
+        k = key[i]
+        for t in range(-1, nd):
+            if t < 0:
+                s, e_ = s_ + 1, first[k + 1]      # (the rest of its own cell)
+            else:
+                s, e_ = first[k + delta[t]], first[k + delta[t] + 1]
+            for u in range(s, e_):
+                j = order[u]
+                d2 = (pos[j, 0] - pos[i, 0]) * (pos[j, 0] - pos[i, 0])
+                for e in range(1, dim):
+                    de = pos[j, e] - pos[i, e]
+                    d2 += de * de
+                if d2 <= r2:
+                    p, q = (i, j) if i < j else (j, i)
+                    gap = math.sqrt(d2) - r[p] - r[q]
+                    if gap < best:
+                        best = gap
     return best
 
 

@@ -215,29 +215,28 @@ class ContactMonitor:
         as far as it is below ``below`` (the run's minimum so far):
         ``min(below, result)`` is ``min(below, the exact minimum gap)``.
 
-        Exact whenever the minimum gap is below 1 m (all pairs closer than
-        ``2 r_max + 1`` are checked); above that, on grids of growing cut-off
-        until no pair beyond it can do better (exact too). Where a grid would
-        have too many cells, a k-d tree: then above 1 m the nearest-centre
-        pairs give it (exact for equal radii). With ``below`` < 1 m only the pairs that
-        could beat it are checked (centres closer than ``2 r_max + below``): a
-        crowd's minimum changes little from step to step, so these are few,
-        and the one that wins is the same pair with the same value. Returns
-        ``inf`` when no pair beats ``below``.
+        With ``below`` finite only the pairs that could beat it are checked
+        (centres closer than ``2 r_max + below``): a crowd's minimum changes
+        little from step to step, so these are few, and the one that wins is
+        the same pair with the same value; ``inf`` when no pair beats it.
+        With ``below`` infinite (the first call), the pairs closer than
+        ``2 r_max + 1`` m, then, if none has a gap below 1 m, grids of
+        growing cut-off until no pair beyond it can do better (exact too).
+        Where the grid declines (a dense cluster beside a wide extent), a
+        k-d tree: its pairs within the cut-off up to a 1 m limit, above that
+        the nearest-centre pairs (exact for equal radii).
         """
         r = self._sphere_r
         reach = 2.0 * float(r.max())
-        limit = min(below, 1.0)
+        finite = math.isfinite(below)
+        limit = below if finite else 1.0
         pos_c = np.ascontiguousarray(pos, dtype=float)
         tree = None
         if reach + limit > 0.0:   # (else no pair can have a gap below ``limit``)
             # (+1e-9: a pair on the boundary is kept whatever the rounding.)
             cut = reach + limit + 1e-9
-            # The pairs closer than ``cut`` on a grid (mjcbf.sim.clearance: the
-            # same gaps, without building a tree); a tree where the cells
-            # would be too many.
             best = clearance.min_gap_within(pos_c, r, cut)
-            if math.isnan(best):
+            if math.isnan(best) and limit <= 1.0:
                 tree = _tree(pos)
                 pairs = tree.query_pairs(cut, output_type="ndarray")
                 best = math.inf
@@ -246,15 +245,17 @@ class ContactMonitor:
                     best = float(np.min(d - r[pairs[:, 0]] - r[pairs[:, 1]]))
             if best < limit:
                 return float(best)
-        if below < 1.0:
-            return float("inf")   # no pair beats ``below``
-        if tree is None:
+            if finite and not math.isnan(best):
+                return float("inf")   # no pair beats ``below``
+        elif finite:
+            return float("inf")
+        if tree is None and not finite:
             # Every gap is at least 1 m: widen the grid's cut-off until the best
             # gap it finds is below any gap of a pair beyond the cut-off
             # (centres at least c apart: gap >= c - 2 r_max), which makes it
             # the smallest of all. (A k-d tree here cost 2-3x more in a
             # controller's step than alone: its code and data are cold.)
-            c = 2.0 * cut
+            c = 2.0 * (reach + limit + 1e-9)
             while True:
                 best = clearance.min_gap_within(pos_c, r, c)
                 if math.isnan(best):
