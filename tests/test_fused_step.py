@@ -12,6 +12,7 @@ from mjcbf.controllers import make_controller
 from mjcbf.controllers.cbfvo import CbfVoController
 from mjcbf.controllers.cbfvo import neighbours
 from mjcbf.controllers.cbfvo.neighbours import Neighbours
+from mjcbf.controllers.cbfvo import kernel
 from mjcbf.qp import step_kernel
 from mjcbf.scenefile import load_scene
 from mjcbf.world import World
@@ -19,7 +20,7 @@ from mjcbf.world import World
 from cbfvo_support import random_agents, set_state
 
 TIMINGS = {"step_seconds", "solve_seconds", "setup_seconds"}
-KERNEL = step_kernel.group_step
+KERNEL = kernel.step
 
 
 def _crowd(n, box, solver, sensing, seed=0, passive=False):
@@ -49,13 +50,13 @@ def _run(scene, fused, steps, vmax=None, monkeypatch=None, past_failure=None):
     QP (at most ``steps``): that step moves with the machine's rounding."""
     monkeypatch.setattr(CbfVoController, "use_fused", fused)
     monkeypatch.setattr(CbfVoController, "use_whole", False)   # (tests/test_whole_step.py)
-    monkeypatch.setattr(step_kernel, "group_step", KERNEL)
+    monkeypatch.setattr(kernel, "step", KERNEL)
     world = World(scene)
     if vmax is not None:
         set_state(world, np.random.default_rng(1), vmax)
     ctrl = make_controller(scene.method, world)
     calls = []
-    monkeypatch.setattr(step_kernel, "group_step", lambda *a: calls.append(a[2]) or KERNEL(*a))
+    monkeypatch.setattr(kernel, "step", lambda *a: calls.append(a[14]) or KERNEL(*a))
     out = []
     end = steps
     for t in range(steps):

@@ -151,9 +151,9 @@ def test_controller_steps_compile_nothing():
     from mjcbf import qp, sim
     from mjcbf import fma
     from mjcbf.controllers import make_controller
-    from mjcbf.controllers.cbfvo import static, whole
+    from mjcbf.controllers.cbfvo import kernel, static
     from mjcbf.qp import (bicycle_kernel, mixed_kernel, pair_kernel, problem, rows, shortcuts,
-                          static_kernel, step_kernel)
+                          static_kernel)
     from mjcbf.scenefile import load_scene, read_document
     from mjcbf.shapes import closest
     from mjcbf.vehicles import double_integrator
@@ -162,7 +162,7 @@ def test_controller_steps_compile_nothing():
     kernels = [pair_kernel.group_rows, rows.violation, rows.violators, rows.polygon_keep,
                shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator.pd_law,
                static_kernel.merge, closest.closest_points, static.cutoff,
-               step_kernel.group_step, whole.whole_step, fma.speed_offsets,
+               kernel.step, fma.speed_offsets,
                bicycle_kernel.bicycle_rows, mixed_kernel.mixed_rows]
     qp.warm_up()
     static.warm_up()                            # (the controller's, when boxes are near)
@@ -172,6 +172,7 @@ def test_controller_steps_compile_nothing():
     make_controller("cbfvo", World(load_scene("scenes/hard/mixed_cars_discs.toml")))
     before = [len(kf.signatures) for kf in kernels]
     assert all(before)
+    assert len(kernel.step.signatures) == 1   # (the fused and the whole step share one)
     for name in ("circle4", "doorway", "cars2", "pillars", "hard/mixed_cars_discs"):
         sim.run(dataclasses.replace(load_scene(f"scenes/{name}.toml"), duration=3.0))
     # Integers where floats are meant (as a sweep's --set params.alpha_vo=100

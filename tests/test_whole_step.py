@@ -12,7 +12,7 @@ import pytest
 
 from mjcbf import sim
 from mjcbf.controllers import make_controller
-from mjcbf.controllers.cbfvo import CbfVoController, whole
+from mjcbf.controllers.cbfvo import CbfVoController, kernel, whole
 from mjcbf.fma import speed_offsets
 from mjcbf.scenefile import load_scene
 from mjcbf.world import World
@@ -41,8 +41,8 @@ def _run(scene, use_whole, steps, monkeypatch, vmax=None, past_failure=None):
     ctrl = make_controller(scene.method, world)
     assert (ctrl._whole is not None) == use_whole
     taken = []
-    original = whole.whole_step
-    monkeypatch.setattr(whole, "whole_step", lambda *a: taken.append(1) or original(*a))
+    original = kernel.step
+    monkeypatch.setattr(kernel, "step", lambda *a: taken.append(a[0]) or original(*a))
     out = []
     veh = world.groups[0].vehicle
     end = steps
@@ -58,7 +58,7 @@ def _run(scene, use_whole, steps, monkeypatch, vmax=None, past_failure=None):
         mujoco.mj_step(world.model, world.data)
     stats = {k: v for k, v in dataclasses.asdict(ctrl.stats).items() if k not in TIMINGS}
     stats.update(closed_form=ctrl.closed_form_solves, pairs=ctrl.pairs_considered)
-    return out, stats, len(taken)
+    return out, stats, sum(taken)   # (the whole mode's calls)
 
 
 def _same(scene, steps, monkeypatch, vmax=None, past_failure=None):

@@ -16,14 +16,14 @@ from .solver import Solution, SolverPool
 
 def warm_up(inputs: tuple[int, ...] = (2, 3)) -> float:
     """Compile (or load from numba's cache) the package's kernels for
-    vehicles with ``inputs`` inputs each (2: the planar solvers and the
-    compiled group step; 3: the spatial solvers), so no control step pays
-    for it; returns the time it took, in [s]. A cold cache takes a minute or
-    more: a controller of planar vehicles alone does not compile the 3-D
-    solvers, nor the reverse."""
+    vehicles with ``inputs`` inputs each (2: the planar solvers; 3: the
+    spatial solvers), so no control step pays for it; returns the time it
+    took, in [s]. A cold cache takes a minute or more: a controller of planar
+    vehicles alone does not compile the 3-D solvers, nor the reverse. The
+    compiled group step is the controller's
+    (:func:`mjcbf.controllers.cbfvo.kernel.warm_up`), not compiled here."""
     from ..shapes import closest
-    from . import (exact, exact3, pair_kernel, problem, rows, shortcuts, static_kernel,
-                   step_kernel)
+    from . import exact, exact3, pair_kernel, problem, rows, shortcuts, static_kernel
 
     t0 = time.perf_counter()
     # (The kernels of every controller first, then each dimension's own:
@@ -38,7 +38,6 @@ def warm_up(inputs: tuple[int, ...] = (2, 3)) -> float:
         exact3.warm_up()
     if 2 in inputs:
         exact.warm_up()
-        step_kernel.warm_up()
     return time.perf_counter() - t0
 
 
@@ -50,9 +49,11 @@ def kernels_cached(inputs: tuple[int, ...] = (2, 3)) -> bool:
 
     here = Path(__file__).resolve().parent
     names = ["pair_kernel", "rows", "shortcuts", "problem", "static_kernel", "candidates"]
-    names += ["exact", "step_kernel"] if 2 in inputs else []
+    names += ["exact"] if 2 in inputs else []
     names += ["exact3", "kkt3"] if 3 in inputs else []
     stems = [(here, m) for m in names]
+    if 2 in inputs:   # (the planar controller's compiled group step: a file check, no import)
+        stems.append((here.parent / "controllers" / "cbfvo", "kernel"))
     stems.append((here.parent / "vehicles", "double_integrator"))
     stems.append((here.parent / "shapes", "closest"))
     root = os.environ.get("NUMBA_CACHE_DIR")

@@ -18,6 +18,15 @@ of the double integrator) is computed once, by :func:`polygon_consts`, and
 the results are returned as few arrays (:mod:`mjcbf.qp.packed`): boxing a returned
 array costs ~0.35 us.
 
+:func:`group_step` is inlined (``inline="always"``) into the one compiled
+kernel of the controller's fused and whole steps,
+:func:`mjcbf.controllers.cbfvo.kernel.step`, and is not compiled on its own:
+numba compiles a kernel with every kernel it calls linked in and optimised
+again, so a separately compiled group step was optimised twice in a cold
+compile (once alone, once inside the whole step). Calls of ``group_step``
+with 30 or more arguments are not inlinable (Python passes them as
+``*args``): the per-agent and per-object arguments come as two tuples.
+
 Scope: two inputs (``nu = 2``) in the plane, soft VO rows (not hVO).
 """
 
@@ -32,7 +41,7 @@ from . import jitcache
 from .candidates import DENSE, EDGES, EVERY, candidate_pairs
 from .exact import solve_batch
 from .pair_kernel import group_rows
-from .packed import audit, pack, problems
+from .packed import pack, problems
 from .rows import _compact, _per_agent, keep_rows, offsets, polygon_best, violated, violators
 from .shortcuts import soft_minimiser_2d
 from .static_kernel import merge
@@ -62,13 +71,9 @@ def _take3(x, rows):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, kappa_s,
-               distmax, obstacles, P_all, V_all, p, v, U_ref, h_spd_all, pin, a, B,
-               verts_all, have_verts, G_in_all, h_in_all, G_spd_all, cached, best_spd,
-               uniform, R, R_guard, share, use_guard, cap, u_max, alpha_c, alpha_vo, horizon,
-               sensing, k_vo, k_u, use_brake, with_guard, use_vo, sampled, stopping, vo_all,
-               exact_on, dt, tol):
+               distmax, obstacles, P_all, V_all, p, v, U_ref, h_spd_all, pin, consts, tail):
     """Rows, shortcuts, exact solves and audit of one group's step.
 
     Args:
@@ -84,12 +89,24 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
             ``distmax`` (k,) [m] and ``obstacles`` (the agents' radii (k,)
             [m], then :func:`mjcbf.shapes.closest.pack`'s five arrays).
         P_all, V_all: Every object's position [m] and velocity [m/s] (M, 2).
-        p, v, a, B: The whole group's point dynamics: (k_all, 2) [m], [m/s],
-            [m/s^2] and (k_all, 2, 2).
+        p, v: The whole group's points: (k_all, 2) [m], [m/s].
         U_ref: Reference inputs of the controlled agents (k, 2).
         h_spd_all: The whole group's speed-row offsets (k_all, r2) [m/s].
-        pin, R, R_guard, share, use_guard, cap: Per object (M,) (pin: or
-            empty), as :func:`mjcbf.qp.pair_kernel.group_rows` takes them.
+        pin: Per object (M,) or empty, as
+            :func:`mjcbf.qp.pair_kernel.group_rows` takes it.
+        consts: ``(a, B, verts_all, have_verts, G_in_all, h_in_all,
+            G_spd_all, cached, best_spd, uniform)``
+            (:meth:`mjcbf.controllers.cbfvo.fused.Args.consts`).
+        tail: ``(R, R_guard, share, use_guard, cap, u_max, alpha_c,
+            alpha_vo, horizon, sensing, k_vo, k_u, use_brake, with_guard,
+            use_vo, sampled, stopping, vo_all, exact_on, dt, tol)``
+            (:attr:`mjcbf.controllers.cbfvo.fused.Plan.tail`).
+
+    The tuples' fields:
+        a, B: The whole group's point dynamics: (k_all, 2) [m/s^2] and
+            (k_all, 2, 2).
+        R, R_guard, share, use_guard, cap: Per object (M,), as
+            :func:`mjcbf.qp.pair_kernel.group_rows` takes them.
         verts_all: Input polygon vertices (k_all, nv, 2) (if ``have_verts``,
             else (k_all, 0, 2)).
         G_in_all, h_in_all, G_spd_all: The group's input-set rows (k_all, r1,
@@ -126,6 +143,10 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
         left to PIQP, packed (:func:`mjcbf.qp.packed.problems`,
         :func:`~mjcbf.qp.packed.packed_problem`).
     """
+    a, B, verts_all, have_verts, G_in_all, h_in_all, G_spd_all, cached, best_spd, uniform \
+        = consts
+    R, R_guard, share, use_guard, cap, u_max, alpha_c, alpha_vo, horizon, sensing, k_vo, k_u, \
+        use_brake, with_guard, use_vo, sampled, stopping, vo_all, exact_on, dt, tol = tail
     k = rows.shape[0]
     # Every agent controlled: rows is 0..k-1, and these are only read.
     full = k == p.shape[0]
@@ -246,10 +267,12 @@ to this package."""
 jitcache.refresh("step_kernel", (group_step, polygon_consts), _DEPENDS, __file__)
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) :func:`group_step` with the
+def example_args():
+    """Three small argument tuples of :func:`group_step` (candidate pairs
+    every / dense / edges, closest points none / given / found), with the
     argument types the controller passes (every array C-contiguous and
-    writable, float64 or int64)."""
+    writable, float64 or int64): for the warm-up of the kernel that inlines
+    it (:func:`mjcbf.controllers.cbfvo.kernel.warm_up`)."""
     f, i = np.float64, np.int64
     rows = np.arange(2, dtype=i)
     P = np.array([[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]])
@@ -267,13 +290,14 @@ def warm_up() -> None:
     obstacles = (k2.copy(), np.ones(1, dtype=i), np.ones((1, 2)), np.eye(2)[None].copy(),
                  np.ones((1, 2)), np.ones(1))
     uniform, best = polygon_consts(verts, True, G)
+    out = []
     for mode, exact_on, static in ((EVERY, True, 0), (DENSE, False, 1), (EDGES, True, 2)):
-        res = group_step(rows, rows.copy(), mode, 5.0, n_, j_, static, S, np.ones((1, 2)),
-                         np.ones(1), k2.copy(), obstacles, P, V, P[:2].copy(), V[:2].copy(),
-                         np.array([[1.0, 0.0], [-1.0, 0.0]]), h.copy(), np.zeros(0),
-                         np.zeros((2, 2)), B, verts, True, verts.copy(), h.copy(), G, static == 1,
-                         best, uniform, k3, k3.copy(), k3 * 2.0, np.ones(3, dtype=np.bool_),
-                         k3.copy(), k2, k2 * 10.0, k2.copy(), k2 * np.inf, k2 * np.inf, k2.copy(),
-                         k2.copy(), True, False, True, True, False, False, exact_on, 0.05, 1e-6)
-        for exempt in (np.zeros(0, dtype=np.bool_), np.zeros(2, dtype=np.bool_)):
-            audit(res[1], res[2], 2, res[9], res[0], 1e-6, exempt)
+        consts = (np.zeros((2, 2)), B, verts, True, verts.copy(), h.copy(), G, static == 1,
+                  best, uniform)
+        tail = (k3, k3.copy(), k3 * 2.0, np.ones(3, dtype=np.bool_), k3.copy(), k2, k2 * 10.0,
+                k2.copy(), k2 * np.inf, k2 * np.inf, k2.copy(), k2.copy(), True, False, True,
+                True, False, False, exact_on, 0.05, 1e-6)
+        out.append((rows, rows.copy(), mode, 5.0, n_, j_, static, S, np.ones((1, 2)),
+                    np.ones(1), k2.copy(), obstacles, P, V, P[:2].copy(), V[:2].copy(),
+                    np.array([[1.0, 0.0], [-1.0, 0.0]]), h.copy(), np.zeros(0), consts, tail))
+    return out

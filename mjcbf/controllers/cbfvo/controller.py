@@ -36,7 +36,7 @@ from .config import CBFVO, CbfVoConfig
 from .barrier import (BicycleRows, MixedRows, barrier_of_groups, extra_radius, shared_pairs,
                       split_by_group)
 from .fallback import certified_infeasible, relaxed_of_agent
-from . import fused, joint, pinning, whole
+from . import fused, joint, kernel, pinning, whole
 from .neighbours import Neighbours
 from .static import StaticRows
 from .step import GroupInputs, GroupStep, plain
@@ -140,6 +140,7 @@ class CbfVoController(Controller):
         self.pairs_considered = 0
         self._last_steps: list = []    # GroupStep, or a callable making one (see last)
         self._plans = fused.plans(self)
+        self.stats.setup_seconds += kernel.warm_up() if self.use_fused and any(self._plans) else 0.0
         # P, V are World.snapshot's copies of each group's point_dynamics (unless observation
         # filters change them, or a subclass observes otherwise: the safety filter's states).
         self.snapshot_points = type(self).observe is Controller.observe
@@ -163,8 +164,6 @@ class CbfVoController(Controller):
             if not isinstance(entry, GroupStep):
                 steps[t] = entry()
         return steps
-
-    # ------------------------------------------------------------------------------
 
     def compute(self, data) -> list[np.ndarray]:
         if whole.applies(self):

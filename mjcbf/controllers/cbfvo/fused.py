@@ -1,6 +1,7 @@
 """The CBF-VO step of a vehicle group in one compiled call, where the group allows it.
 
-:func:`mjcbf.qp.step_kernel.group_step` does a group's candidate pairs (all
+:func:`mjcbf.qp.step_kernel.group_step` (compiled inside
+:func:`.kernel.step`, the fused mode) does a group's candidate pairs (all
 pairs, when the query radius is infinite), rows, ``u_ref`` checks,
 slack-eliminated shortcut, exact solver (``params.qp_solver = "exact"``) and
 hard-row audit in one call, with the compiled functions the unfused path
@@ -34,16 +35,13 @@ from ...qp import packed, step_kernel
 from ...qp.packed import unpack
 from ...qp.rows import LazyRowBlock
 from . import neighbours as nb_mod
-from . import joint
+from . import joint, kernel
 from . import static as static_mod
 from .step import GroupInputs, GroupStep
 
 _EMPTY = np.empty(0)
 _EMPTY_I = np.empty(0, dtype=np.int64)
 _EMPTY2 = np.empty((0, 2))
-_NO_OBSTACLES = (_EMPTY, _EMPTY_I, _EMPTY2, np.empty((0, 2, 2)), _EMPTY2, _EMPTY)
-"""Stands in for the query's radii and packed obstacles where it is not run."""
-_NO_POINTS = (_EMPTY_I, _EMPTY2, _EMPTY)
 _EMPTY22 = np.empty((0, 0))
 _NO_EXEMPT = np.zeros(0, dtype=bool)
 
@@ -253,7 +251,7 @@ def _accel(ctrl, gi, a, B, verts, rows) -> float | None:
 def _static_args(static) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest points ``(n, rel, kappa)`` for the kernel (empty without)."""
     if static is None:
-        return _NO_POINTS
+        return kernel.NO_CLOSEST
     c_ = np.ascontiguousarray
     return (c_(static.n, dtype=np.int64), c_(static.p, dtype=float),
             c_(static.kappa, dtype=float))
@@ -304,11 +302,10 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         smode, obstacles = 2, plan.query[1]
         distmax = static_mod.cutoff(idx, pr.v_i, *plan.query[0])
     else:
-        smode, distmax, obstacles = (0 if static is None else 1), _EMPTY, _NO_OBSTACLES
-    res = step_kernel.group_step(
-        rows, idx, mode, radius, src, dst, smode,
-        *_static_args(static), distmax, obstacles,
-        allP, allV, p, v, U_ref, arg(h_spd), pin, *consts, *plan.tail)
+        smode, distmax, obstacles = (0 if static is None else 1), _EMPTY, kernel.NO_OBSTACLES
+    res = kernel.step(False, *kernel.NO_STATE, rows, idx, mode, radius, src, dst, smode,
+                      *_static_args(static), distmax, obstacles, allP, allV, p, v, U_ref,
+                      arg(h_spd), pin, consts, plan.tail)[0]
     return finish(ctrl, gi, veh, X_all, pr.U_ref, plan, res)
 
 

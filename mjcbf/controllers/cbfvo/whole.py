@@ -3,8 +3,8 @@
 Where the scene allows it (:func:`plan`), :func:`step` replaces the
 controller's per-step Python (reading ``MjData``, the PD reference, the
 speed rows' offsets, the fused group step of :mod:`.fused`, writing
-``ctrl``) by one call of :func:`whole_step`. That kernel runs the vehicle's
-own compiled pieces (:func:`mjcbf.vehicles.double_integrator.pd_law`,
+``ctrl``) by one call of :func:`.kernel.step` in its whole mode. That
+kernel runs the vehicle's own compiled pieces (:func:`mjcbf.vehicles.double_integrator.pd_law`,
 :func:`mjcbf.fma.speed_offsets`) and the fused step's
 (:func:`mjcbf.qp.step_kernel.group_step`) on the same values, so the
 inputs, answers, statistics and ``last`` entries are those of the fused
@@ -28,27 +28,17 @@ by the controller, after them.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
-from ...fma import speed_offsets
-from ...qp import jitcache, step_kernel
-from ...qp.step_kernel import EVERY, _take2, group_step
-from ...vehicles.double_integrator import DoubleIntegrator, pd_law
+from ...vehicles.double_integrator import DoubleIntegrator
 from ..base import Controller
-from . import fused
-from .static import cutoff
+from . import fused, kernel
 
 _EMPTY = np.empty(0)
-_NO_CUT = (np.zeros(0, dtype=np.bool_), *(np.empty(0) for _ in range(6)), 0.0)
-_NO_OBSTACLES = (np.empty(0), np.empty(0, dtype=np.int64), np.empty((0, 2)),
-                 np.empty((0, 2, 2)), np.empty((0, 2)), np.empty(0))
-"""Stand-ins of :func:`whole_step`'s ``cut`` and ``obstacles`` without boxes
-or capsules (the types of :meth:`.static.StaticRows.compiled_query`'s)."""
+_EMPTY2 = np.empty((0, 2))
 _METHODS = frozenset({"read_state", "point_dynamics", "reference", "input_rows",
                       "input_vertices", "write_ctrl"})
 """The vehicle methods the kernel does itself: one set on the instance (a
@@ -59,81 +49,22 @@ class WholePlan(NamedTuple):
     """The constants of a world's whole step."""
 
     io: tuple           # DoubleIntegrator.compiled_io(), as a plain tuple
-    static: tuple       # (smode, cut, obstacles) of whole_step
-    consts: tuple       # group_step's arguments a .. uniform (fused.Args.consts)
+    static: tuple       # (smode, cut, obstacles) of kernel.step
+    consts: tuple       # group_step's consts (fused.Args.consts)
     obs_pos: np.ndarray  # disc obstacles' centres (n_obs, 2) [m]
     no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
     scratch: np.ndarray  # (nu,): the kernel's ctrl outside Controller.act
     vehicle: DoubleIntegrator
 
 
-@numba.njit(cache=True)
-def whole_step(read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, smode, cut,
-               obstacles, rows, idx, pin, consts, tail):
-    """One step of every agent of a double-integrator group.
-
-    Args:
-        read: Fill ``X`` (k_all, 4) from ``qpos``, ``qvel`` (else ``X`` is
-            the state already read).
-        qpos, qvel, ctrl: ``MjData``'s arrays (``ctrl`` is written when no
-            agent is left to Python: ``result[5] >= 0``).
-        io: :class:`~mjcbf.vehicles.double_integrator.CompiledIO`'s fields.
-        goals: The group's goals (k_all, 2) [m]. prev, has_prev: The PD
-            law's memory (k_all, 2) [m], if it has one.
-        obs_pos: Disc obstacles' centres (n_obs, 2) [m].
-        smode, cut, obstacles: Boxes and capsules: ``smode`` 2 finds their
-            closest points in ``group_step`` from the cut-off
-            :func:`.static.cutoff` ``(idx, v, *cut)`` and ``obstacles``
-            (:meth:`.static.StaticRows.compiled_query`); 0 none (then
-            ``cut``, ``obstacles`` are empty stand-ins of the same types).
-        rows, idx, pin, consts, tail: As :func:`.fused.group_step` passes
-            them to :func:`~mjcbf.qp.step_kernel.group_step`.
-
-    Returns:
-        ``(result, ref, PV)``: ``group_step``'s result; the reference inputs
-        and the new PD memory (2, k_all, 2); every object's position and
-        velocity (2, M, 2) (agents, then disc obstacles).
-    """
-    qadr, vadr, cadr, p_gain, d_gain, v_pref, u_max, h0, normals = io
-    k_all = X.shape[0]
-    if read:
-        for n in range(k_all):
-            X[n, 0] = qpos[qadr[n, 0]]
-            X[n, 1] = qpos[qadr[n, 1]]
-            X[n, 2] = qvel[vadr[n, 0]]
-            X[n, 3] = qvel[vadr[n, 1]]
-    PV = np.zeros((2, k_all + obs_pos.shape[0], 2))
-    P_all = PV[0]
-    V_all = PV[1]
-    p = np.empty((k_all, 2))
-    v = np.empty((k_all, 2))
-    for n in range(k_all):
-        for c in range(2):
-            p[n, c] = X[n, c]
-            v[n, c] = X[n, 2 + c]
-            P_all[n, c] = p[n, c]
-            V_all[n, c] = v[n, c]
-    for o in range(obs_pos.shape[0]):
-        P_all[k_all + o, 0] = obs_pos[o, 0]
-        P_all[k_all + o, 1] = obs_pos[o, 1]
-    if not has_prev:   # (the first error: no derivative kick, as DoubleIntegrator.reference)
-        prev = np.empty((k_all, 2))
-        for n in range(k_all):
-            prev[n, 0] = goals[n, 0] - X[n, 0]
-            prev[n, 1] = goals[n, 1] - X[n, 1]
-    ref = pd_law(X, goals, prev, p_gain, d_gain, v_pref, u_max, tail[-2])
-    U_ref = _take2(ref[0], rows)
-    h_spd = speed_offsets(h0, v, normals)
-    distmax = cutoff(idx, _take2(v, rows), *cut) if smode == 2 else np.empty(0)
-    res = group_step(rows, idx, EVERY, math.inf, np.empty(0, np.int64), np.empty(0, np.int64),
-                     smode, np.empty(0, np.int64), np.empty((0, 2)), np.empty(0), distmax,
-                     obstacles, P_all, V_all, p, v, U_ref, h_spd, pin, *consts, *tail)
-    if res[5] >= 0:
-        U = res[0]
-        for n in range(rows.shape[0]):
-            ctrl[cadr[rows[n], 0]] = U[n, 0]
-            ctrl[cadr[rows[n], 1]] = U[n, 1]
-    return res, ref, PV
+def _call(wp: WholePlan, p, read, qpos, qvel, X, ctrl, goals, prev, has_prev):
+    """:func:`.kernel.step` in its whole mode (the fused mode's arguments
+    empty stand-ins)."""
+    smode, cut, obstacles = wp.static
+    return kernel.step(True, read, qpos, qvel, X, wp.io, ctrl, goals, prev, has_prev,
+                       wp.obs_pos, cut, p.rows, p.idx, *kernel.EVERY_PAIR, smode,
+                       *kernel.NO_CLOSEST, _EMPTY, obstacles, _EMPTY2, _EMPTY2, _EMPTY2,
+                       _EMPTY2, _EMPTY2, _EMPTY2, _EMPTY, wp.consts, p.tail)
 
 
 def plan(ctrl) -> WholePlan | None:
@@ -155,21 +86,21 @@ def plan(ctrl) -> WholePlan | None:
     consts = ctrl._args.consts(0, p, a, B, veh.input_vertices(X), G_in, h_in, G_spd)
     if not consts[7]:   # (not the vehicle's frozen constants: not cached)
         return None
-    static = (2, *p.query) if p.query is not None else (0, _NO_CUT, _NO_OBSTACLES)
+    static = (2, *p.query) if p.query is not None \
+        else (0, kernel.NO_CUT, kernel.NO_OBSTACLES)
     return WholePlan(tuple(veh.compiled_io()), static, consts,
                      np.ascontiguousarray(ctrl.obs_pos, dtype=float).reshape(-1, 2),
                      np.zeros((len(g.index), 2)), np.zeros(world.model.nu), veh)
 
 
 def warm_up(ctrl, wp: WholePlan) -> float:
-    """Compile (or load) :func:`whole_step` for ``ctrl``'s argument types by
+    """Compile (or load) :func:`.kernel.step` for ``ctrl``'s argument types by
     one call on copies (nothing of the run changes); returns the seconds."""
     t0 = time.perf_counter()
     p = ctrl._plans[0]
     data = ctrl.world.data
-    whole_step(True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)), wp.io,
-               data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False, wp.obs_pos, *wp.static,
-               p.rows, p.idx, _EMPTY, wp.consts, p.tail)
+    _call(wp, p, True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)),
+          data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False)
     return time.perf_counter() - t0
 
 
@@ -195,10 +126,9 @@ def step(ctrl, data) -> list[np.ndarray]:
     prev = veh.pd_memory
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
     # (ctrl is written by the kernel only inside act: compute alone has no side effect)
-    res, ref, PV = whole_step(read, data.qpos, data.qvel, X, wp.io,
-                              data.ctrl if ctrl.acting else wp.scratch,
-                              ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev,
-                              wp.obs_pos, *wp.static, p.rows, p.idx, _EMPTY, wp.consts, p.tail)
+    res, ref, PV = _call(wp, p, read, data.qpos, data.qvel, X,
+                         data.ctrl if ctrl.acting else wp.scratch, ctrl.goal[p.span],
+                         prev if has_prev else wp.no_prev, has_prev)
     veh.pd_memory = ref[1]
     ctrl._PV = (PV[0], PV[1])
     ctrl._last_steps = []
@@ -211,10 +141,3 @@ def step(ctrl, data) -> list[np.ndarray]:
     if hmin < 0:
         st.negative_h_c_steps += 1
     return [U]
-
-
-_DEPENDS = ("whole", "static", "../../fma", "../../vehicles/double_integrator") \
-    + tuple(f"../../qp/{d}" for d in step_kernel._DEPENDS)
-"""Sources whose kernels :func:`whole_step` compiles in (group_step's with theirs)."""
-
-jitcache.refresh("whole", (whole_step,), _DEPENDS, __file__)
