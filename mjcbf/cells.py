@@ -104,16 +104,10 @@ def pairs_within(pos: np.ndarray, radius: float):
     if first.shape[0] == 0:
         return a_, a_.copy(), np.empty(0), False
     r2 = (radius * (1.0 + PAD)) ** 2
-    nd = delta.shape[0]
     # One pass without a branch on the distance: room for every comparison
     # (each point's later neighbours in the cells it is compared with), and
     # each comparison writes its pair and advances by whether it is a pair.
-    room = 1
-    for s_ in range(n):
-        k = key[order[s_]]
-        room += first[k + 1] - s_ - 1
-        for t in range(nd):
-            room += first[k + delta[t] + 1] - first[k + delta[t]]
+    room = 1 + comparisons(key, first, order, delta)
     a_ = np.empty(room, dtype=np.int64)
     b_ = np.empty(room, dtype=np.int64)
     d2_ = np.empty(room)
@@ -121,20 +115,48 @@ def pairs_within(pos: np.ndarray, radius: float):
     for s_ in range(n):
         i = order[s_]
         k = key[i]
-        for t in range(-1, nd):
-            if t < 0:
-                s, e_ = s_ + 1, first[k + 1]      # (the rest of its own cell)
-            else:
-                s, e_ = first[k + delta[t]], first[k + delta[t] + 1]
+        for t in range(-1, delta.shape[0]):
+            s, e_ = span(first, delta, k, s_, t)
             for u in range(s, e_):
                 j = order[u]
-                d2 = (pos[j, 0] - pos[i, 0]) * (pos[j, 0] - pos[i, 0])
-                for e in range(1, dim):
-                    de = pos[j, e] - pos[i, e]
-                    d2 += de * de
+                d2 = sq_dist(pos, i, j)
                 a_[q] = i
                 b_[q] = j
                 d2_[q] = d2
                 q += np.int64(d2 <= r2)
     return a_[:q].copy(), b_[:q].copy(), d2_[:q].copy(), True
 
+
+@numba.njit(cache=True)
+def comparisons(key: np.ndarray, first: np.ndarray, order: np.ndarray,
+                delta: np.ndarray) -> int:
+    """How many pairs a scan of :func:`bin_points`' cells compares: each
+    point with the rest of its own cell and with the later neighbour cells
+    (:func:`span`)."""
+    room = 0
+    for s_ in range(order.shape[0]):
+        k = key[order[s_]]
+        room += first[k + 1] - s_ - 1
+        for t in range(delta.shape[0]):
+            room += first[k + delta[t] + 1] - first[k + delta[t]]
+    return room
+
+
+@numba.njit(cache=True)
+def span(first: np.ndarray, delta: np.ndarray, k: int, s_: int, t: int):
+    """The run ``order[s:e]`` the point at ``order[s_]`` (in cell ``k``) is
+    compared with at step ``t`` of ``-1 .. len(delta) - 1``: the rest of its
+    own cell, then each later neighbour cell."""
+    if t < 0:
+        return s_ + 1, first[k + 1]
+    return first[k + delta[t]], first[k + delta[t] + 1]
+
+
+@numba.njit(cache=True)
+def sq_dist(pos: np.ndarray, i: int, j: int) -> float:
+    """``|pos[j] - pos[i]|^2``, the squared differences summed in axis order."""
+    d2 = (pos[j, 0] - pos[i, 0]) * (pos[j, 0] - pos[i, 0])
+    for e in range(1, pos.shape[1]):
+        de = pos[j, e] - pos[i, e]
+        d2 += de * de
+    return d2

@@ -25,7 +25,7 @@ import math
 import numba
 import numpy as np
 
-from ..cells import PAD, bin_points
+from ..cells import PAD, bin_points, comparisons, span, sq_dist
 from ..qp import jitcache
 
 
@@ -82,14 +82,7 @@ def min_gap_within(pos: np.ndarray, r: np.ndarray, cutoff: float) -> float:
     key, first, order, delta = bin_points(pos, cell)
     if first.shape[0] == 0:
         return math.nan
-    nd = delta.shape[0]
-    room = 0
-    for s_ in range(n):
-        k = key[order[s_]]
-        room += first[k + 1] - s_ - 1
-        for t in range(nd):
-            room += first[k + delta[t] + 1] - first[k + delta[t]]
-    if cell > reach and room > 64 * n + 4096:
+    if cell > reach and comparisons(key, first, order, delta) > 64 * n + 4096:
         # (grown cells comparing far more than the pairs within the cut-off;
         # cells of the cut-off's width compare a bounded multiple of those)
         return math.nan
@@ -98,17 +91,11 @@ def min_gap_within(pos: np.ndarray, r: np.ndarray, cutoff: float) -> float:
     for s_ in range(n):
         i = order[s_]
         k = key[i]
-        for t in range(-1, nd):
-            if t < 0:
-                s, e_ = s_ + 1, first[k + 1]      # (the rest of its own cell)
-            else:
-                s, e_ = first[k + delta[t]], first[k + delta[t] + 1]
+        for t in range(-1, delta.shape[0]):
+            s, e_ = span(first, delta, k, s_, t)
             for u in range(s, e_):
                 j = order[u]
-                d2 = (pos[j, 0] - pos[i, 0]) * (pos[j, 0] - pos[i, 0])
-                for e in range(1, dim):
-                    de = pos[j, e] - pos[i, e]
-                    d2 += de * de
+                d2 = sq_dist(pos, i, j)
                 if d2 <= r2:
                     p, q = (i, j) if i < j else (j, i)
                     gap = math.sqrt(d2) - r[p] - r[q]
