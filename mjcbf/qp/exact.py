@@ -391,7 +391,6 @@ def warm_up() -> None:
     certificate(np.zeros(2), np.zeros(2), 1.0, G, h, h, G, h)
     off = np.array([0, 1], dtype=np.int64)
     todo = np.ones(1, dtype=np.bool_)
-    solve_batch(np.zeros((1, 2)), np.ones(1), (G,), (h,), (h,), (off,), (G,), (h,), (off,), todo)
     # The controller's blocks: braking, speed, input set.
     solve_batch(np.zeros((1, 2)), np.ones(1), (G,), (h,), (h,), (off,), (G, G, G), (h, h, h),
                 (off, off, off), todo)

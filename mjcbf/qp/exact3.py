@@ -296,7 +296,6 @@ def warm_up() -> None:
     certificate3(np.zeros(3), np.zeros(3), 1.0, G, h, h, G, h)
     off = np.array([0, 1], dtype=np.int64)
     todo = np.ones(1, dtype=np.bool_)
-    solve_batch3(np.zeros((1, 3)), np.ones(1), (G,), (h,), (h,), (off,), (G,), (h,), (off,), todo)
     # The controller's blocks: braking, speed, input set.
     solve_batch3(np.zeros((1, 3)), np.ones(1), (G,), (h,), (h,), (off,), (G, G, G), (h, h, h),
                  (off, off, off), todo)
