@@ -167,7 +167,9 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
 
 
 def run_orca(scene, steps: int):
-    import pyrvo
+    from mjcbf.controllers.orca import import_pyrvo
+
+    pyrvo = import_pyrvo()   # (OpenMP's waiting threads made passive: see its docstring)
 
     p = scene.params
     dt = scene.timestep

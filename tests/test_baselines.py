@@ -2,6 +2,7 @@
 controllers in short runs (vo, rvo, ovvo, hvo, cbf, orca)."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -189,3 +190,17 @@ def test_methods_run_with_passive_agents_in_the_group(method):
     })
     m = run(scene).metrics
     assert m["steps"] > 0 and m["collisions"] == 0
+
+
+def test_pyrvo_import_makes_openmp_waiting_passive_unless_set(monkeypatch):
+    """RVO2's OpenMP threads spin after each doStep by default, taking the
+    core from what runs next (mjcbf.controllers.orca.import_pyrvo): the
+    policy is set to passive before pyrvo loads, and a user's own kept."""
+    from mjcbf.controllers.orca import import_pyrvo
+
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    import_pyrvo()
+    assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
+    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
+    import_pyrvo()
+    assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"

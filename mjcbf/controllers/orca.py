@@ -28,6 +28,7 @@ capsules as a 16-gon circumscribing their bounding disc.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +60,17 @@ class OrcaConfig:
     obstacle_sides: int = 16
 
 
-def _import_pyrvo():
+def import_pyrvo():
+    """Import ``pyrvo``, with a clear error when it is missing.
+
+    RVO2 runs ``doStep`` in OpenMP threads, which by default spin for a while
+    after each step: on a machine with few cores they take the core from
+    whatever runs next in the process (a CBF-VO run timed after an ORCA run
+    was measured 1.7x slower; ``scripts/bench.py``). So unless the user set
+    it, ``OMP_WAIT_POLICY`` is ``PASSIVE`` before the OpenMP runtime loads
+    with pyrvo (it has no effect once an OpenMP runtime is loaded).
+    """
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:
         import pyrvo
     except ImportError:
@@ -88,7 +99,7 @@ class OrcaController(Controller):
 
     def __init__(self, world: World, config: OrcaConfig = OrcaConfig()):
         super().__init__(world)
-        pyrvo = _import_pyrvo()
+        pyrvo = import_pyrvo()
         self.config = config
         self.dt = world.scene.timestep
         sim = pyrvo.RVOSimulator()
