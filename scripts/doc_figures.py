@@ -839,6 +839,12 @@ FIGURES: list[Figure] = [
            "results/bench.md",
            tuple(Cell("/ circle12", {"scene": sc, "solver": so})
                  for so in ("PIQP", "exact") for sc in ("doorway", "corridor", "pillars"))),
+    Figure("docs/scale.md", "issue target <= 1.5x with either solver: PIQP {} / {} / {}, exact {} / {} / {} "
+                            "(doorway / corridor / pillars;", "results/bench.md",
+           tuple(Calc(lambda r, sc=sc, so=so: "met" if float(r.cell(
+                      "/ circle12", {"scene": sc, "solver": so})) <= 1.5 else "missed",
+                      f"met if {sc}'s {so} ratio to circle12 <= 1.5")
+                 for so in ("PIQP", "exact") for sc in ("doorway", "corridor", "pillars"))),
     # docs/safety.md
     Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
     Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,
@@ -943,8 +949,12 @@ FIGURES: list[Figure] = [
     Figure(SC, "sets 900 s (all arrive at {} s; `results/scale_runs.md`)", "results/scale_runs.md",
            (scale("crossing1000", "cbfvo", "episode / simulated time [s]", None),)),
     Figure(SC, "| the same with `params.qp_solver = \"exact\"`, N = 12 / 100 / 1000 (bench) | {}x / {}x "
-               "/ {}x |", "results/bench.md",
-           tuple(Cell("exact / ORCA", {"N": str(n)}, part=0) for n in (12, 100, 1000))),
+               "/ {}x | issue target 3x / 2x / 2x: {} / {} / {} |", "results/bench.md",
+           tuple(Cell("exact / ORCA", {"N": str(n)}, part=0) for n in (12, 100, 1000))
+           + tuple(Calc(lambda r, n=n, t=t: "met" if float(TOKEN.findall(r.cell(
+                        "exact / ORCA", {"N": str(n)}))[0]) <= t else "missed",
+                        f"met if exact / ORCA at N = {n} <= {t}")
+                   for n, t in ((12, 3.0), (100, 2.0), (1000, 2.0)))),
     Figure(SC, "answer about {} % of circle12's agent-steps and {}-{} % of the crossings'",
            "results/bench.md",
            (bench(12, "closed form"),
