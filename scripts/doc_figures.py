@@ -829,6 +829,9 @@ FIGURES: list[Figure] = [
             Cell("peak RSS [MB]", {"N": "10000"}))),
     Figure("docs/scale.md", "building the world (`World(scene)`, `results/bench_10k.md`) | {} s |",
            "results/bench_10k.md", (Cell("World build [s]", {"N": "10000"}),)),
+    Figure("docs/scale.md", "issue 17: exact <= 5 us: {};", "results/bench_10k.md",
+           (Calc(lambda r: "met" if float(r.cell("ctrl mean, exact", {"N": "10000"})) <= 5.0
+                 else "missed", "met if the exact controller at N = 10 000 <= 5 us/agent-step"),)),
     Figure("docs/scale.md", "a whole step <= 50 ms: {} (~{} ms: the sum of the three;",
            "results/bench_10k.md",
            (Calc(lambda r: "met" if _whole_step_ms(r) <= 50.0 else "missed",
