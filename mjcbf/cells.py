@@ -6,15 +6,52 @@ pairs (:meth:`mjcbf.controllers.cbfvo.neighbours.Neighbours.tree_edges`, via
 (:func:`mjcbf.sim.clearance.min_gap_within`). Binning is a counting sort of
 the cell keys, O(n + cells): no tree to build each step. A point is compared
 with the rest of its own cell and with the ``(3^d - 1) / 2`` neighbour cells
-whose key is larger, so each pair of neighbouring cells is seen once. Where
-the cells would far outnumber the points (a sparse crowd), :func:`bin_points`
-declines and the callers use a k-d tree.
+whose key is larger, so each pair of neighbouring cells is seen once
+(:func:`comparisons`, :func:`span`, :func:`sq_dist`: the scan both searches
+share). Where the cells would far outnumber the points (a sparse crowd),
+:func:`bin_points` declines: the controller then uses a k-d tree, the
+clearance search wider cells (:func:`grown_cell`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
+
+
+@numba.njit(cache=True)
+def max_cells(n: int) -> float:
+    """The most cells :func:`bin_points` makes for ``n`` points (it declines
+    beyond them)."""
+    return 8.0 * n + 4096.0
+
+
+@numba.njit(cache=True)
+def grown_cell(pos: np.ndarray, cell: float) -> float:
+    """The smallest side ``>= cell`` (grown by factors) whose grid over
+    ``pos``'s (n, d) extent has at most :func:`max_cells` cells, in [m];
+    ``nan`` where the extent is not finite. Cells wider than a search's
+    cut-off find the same pairs within it (each within a cell or its
+    neighbours) and compare a few more."""
+    n, dim = pos.shape
+    budget = max_cells(n)
+    ext = np.empty(dim)
+    for e in range(dim):
+        ext[e] = pos[:, e].max() - pos[:, e].min()
+        if not ext[e] < 1e300:
+            return math.nan
+    for _ in range(200):
+        cells = 1.0
+        for e in range(dim):   # (as bin_points counts them, a ring of empty cells included)
+            cells *= math.floor(ext[e] / cell + 3.0)
+        if cells <= budget:
+            return cell
+        # (each round at least 5 % wider: the ring of empty cells makes the
+        # count shrink slower than the side grows)
+        cell *= max(1.05, (cells / budget) ** (1.0 / dim))
+    return math.nan
 
 
 @numba.njit(cache=True)
@@ -46,7 +83,7 @@ def bin_points(pos: np.ndarray, cell: float):
             return nothing, nothing, nothing, nothing
         stride[e] = int(cells)
         cells *= int(w)
-    if not cells <= 8.0 * n + 4096.0:
+    if not cells <= max_cells(n):
         return nothing, nothing, nothing, nothing
     # key = sum_e c_e stride_e, c_e = floor((x_e - lo_e) / cell) + 1 in [1, span_e - 2].
     key = np.empty(n, dtype=np.int64)
@@ -98,7 +135,7 @@ def pairs_within(pos: np.ndarray, radius: float):
         (the squared differences summed in axis order); ``ok`` is False (and
         the arrays empty) where :func:`bin_points` declines.
     """
-    n, dim = pos.shape
+    n = pos.shape[0]
     key, first, order, delta = bin_points(pos, radius * (1.0 + PAD))
     a_ = np.empty(0, dtype=np.int64)
     if first.shape[0] == 0:

@@ -25,32 +25,8 @@ import math
 import numba
 import numpy as np
 
-from ..cells import PAD, bin_points, comparisons, span, sq_dist
+from ..cells import PAD, bin_points, comparisons, grown_cell, span, sq_dist
 from ..qp import jitcache
-
-
-@numba.njit(cache=True)
-def _cell_side(pos: np.ndarray, cell: float) -> float:
-    """The smallest side ``>= cell`` (grown by factors) whose grid over
-    ``pos``'s extent has at most :func:`mjcbf.cells.bin_points`' budget of
-    cells (``8 n + 4096``); ``nan`` where the extent is not finite."""
-    n, dim = pos.shape
-    budget = 8.0 * n + 4096.0
-    ext = np.empty(dim)
-    for e in range(dim):
-        ext[e] = pos[:, e].max() - pos[:, e].min()
-        if not ext[e] < 1e300:
-            return math.nan
-    for _ in range(200):
-        cells = 1.0
-        for e in range(dim):
-            cells *= math.floor(ext[e] / cell + 3.0)
-        if cells <= budget:
-            return cell
-        # (each round at least 5 % wider: the ring of empty cells makes the
-        # count shrink slower than the side grows)
-        cell *= max(1.05, (cells / budget) ** (1.0 / dim))
-    return math.nan
 
 
 @numba.njit(cache=True)
@@ -70,13 +46,13 @@ def min_gap_within(pos: np.ndarray, r: np.ndarray, cutoff: float) -> float:
         caller's k-d tree is the better search there) or the extent is not
         finite.
     """
-    n, dim = pos.shape
+    n = pos.shape[0]
     if n < 2:
         return math.inf
     if not cutoff > 0.0:
         return math.nan
     reach = cutoff * (1.0 + PAD)
-    cell = _cell_side(pos, reach)
+    cell = grown_cell(pos, reach)
     if math.isnan(cell):
         return math.nan
     key, first, order, delta = bin_points(pos, cell)
