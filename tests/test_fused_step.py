@@ -56,7 +56,7 @@ def _run(scene, fused, steps, vmax=None, monkeypatch=None, past_failure=None):
         set_state(world, np.random.default_rng(1), vmax)
     ctrl = make_controller(scene.method, world)
     calls = []
-    monkeypatch.setattr(kernel, "step", lambda *a: calls.append(a[14]) or KERNEL(*a))
+    monkeypatch.setattr(kernel, "step", lambda *a: calls.append(a[10]) or KERNEL(*a))
     out = []
     end = steps
     for t in range(steps):

@@ -188,7 +188,8 @@ class Controller(abc.ABC):
                 (:meth:`mjcbf.world.World.snapshot`, same ``data.time``), so
                 that the controller does not read it again; ``None`` reads it.
         """
-        if self._last is not None and data.time == self._last_time:
+        now = data.time
+        if self._last is not None and now == self._last_time:
             self._write(data, self._last)
             return
         t0 = time.perf_counter()
@@ -203,7 +204,7 @@ class Controller(abc.ABC):
         self.stats.step_seconds.append(time.perf_counter() - t0)
         self.stats.steps += 1
         self.stats.agent_steps += self.n_controlled
-        self._last_time = data.time
+        self._last_time = now
         self._last = commands
 
     def _write(self, data: mujoco.MjData, commands: list[np.ndarray]) -> None:

@@ -164,6 +164,19 @@ class Args:
         self._copies: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._consts: dict[int, tuple[tuple, tuple]] = {}
         self._best: dict[int, tuple[tuple, tuple]] = {}
+        self._step: dict[int, tuple[tuple, kernel.Consts]] = {}
+
+    def step_consts(self, gi: int, plan: Plan, obstacles: tuple, consts: tuple) -> kernel.Consts:
+        """The kernel's :class:`~.kernel.Consts` of group ``gi``'s fused
+        step: made again only when ``obstacles`` or ``consts`` is another
+        tuple than the last step's (:meth:`consts` returns the same one while
+        the vehicle's arrays are frozen)."""
+        hit = self._step.get(gi)
+        if hit is not None and hit[0][0] is obstacles and hit[0][1] is consts:
+            return hit[1]
+        S = kernel.fused_consts(plan.rows, plan.idx, obstacles, consts, plan.tail)
+        self._step[gi] = ((obstacles, consts), S)
+        return S
 
     def polygon(self, gi: int, rows: np.ndarray, G_spd: np.ndarray,
                 verts: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -303,9 +316,9 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
         distmax = static_mod.cutoff(idx, pr.v_i, *plan.query[0])
     else:
         smode, distmax, obstacles = (0 if static is None else 1), _EMPTY, kernel.NO_OBSTACLES
-    res = kernel.step(False, *kernel.NO_STATE, rows, idx, mode, radius, src, dst, smode,
-                      *_static_args(static), distmax, obstacles, allP, allV, p, v, U_ref,
-                      arg(h_spd), pin, consts, plan.tail)[0]
+    res = kernel.step(False, *kernel.NO_STATE, arg.step_consts(gi, plan, obstacles, consts),
+                      mode, radius, src, dst, smode, *_static_args(static), distmax, allP,
+                      allV, p, v, U_ref, arg(h_spd), pin)[0]
     return finish(ctrl, gi, veh, X_all, pr.U_ref, plan, res)
 
 

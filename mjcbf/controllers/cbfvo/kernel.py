@@ -8,6 +8,14 @@ and speed rows, the static cut-off and write ``ctrl`` as well
 (``whole = True``), from the same code as before the two shared a kernel:
 the same floating-point operations in the same order.
 
+Why a :class:`Consts` argument: what does not change between a plan's steps
+(the vehicle's I/O addresses, the cut-off's and the obstacles' arrays, the
+group's rows and constants, about 70 values) is one structure, made once per
+plan. numba types and unboxes every leaf of a tuple argument on every call:
+about 4 us a step for those 70 values against about 1 us for one
+structure (timed as calls of an empty kernel of each signature; the whole
+circle12 step is about 60 us).
+
 Why one kernel: numba compiles a kernel with every kernel it calls linked in
 and optimised again. A whole step calling a separately compiled group step
 optimised all of the group step a second time in a cold compile (about a
@@ -24,6 +32,8 @@ import time
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from ...fma import speed_offsets
 from ...qp import jitcache, step_kernel
@@ -50,45 +60,93 @@ NO_CUT = (np.zeros(0, dtype=np.bool_), *(np.empty(0) for _ in range(6)), 0.0)
 NO_OBSTACLES = (_E, _E_I, _E2, np.empty((0, 2, 2)), _E2, _E)
 """Stand-ins of the cut-off's arguments and the packed obstacles without boxes
 or capsules (the types of :meth:`.static.StaticRows.compiled_query`'s)."""
-NO_STATE = (False, _E, _E, np.empty((0, 4)), NO_IO, _E, _E2, _E2, False, _E2, NO_CUT)
-"""The whole mode's arguments ``read .. cut`` in the fused mode."""
+NO_STATE = (False, _E, _E, np.empty((0, 4)), _E, _E2, _E2, False)
+"""The whole mode's arguments ``read .. has_prev`` in the fused mode."""
 EVERY_PAIR = (EVERY, math.inf, _E_I, _E_I)
 """The candidate-pair arguments of the whole mode (every pair)."""
 NO_CLOSEST = (_E_I, _E2, _E)
 """Closest points ``(n_s, rel_s, kappa_s)`` where none are given."""
+_NO_PV = np.empty((2, 0, 2))
+FIELDS = ("io", "obs_pos", "PV", "cut", "rows", "idx", "obstacles", "consts", "tail")
+
+
+@structref.register
+class ConstsType(types.StructRef):
+    """numba's type of :class:`Consts` (its fields' types)."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(t)) for name, t in fields)
+
+
+class Consts(structref.StructRefProxy):
+    """:func:`step`'s arguments that are constant over a plan's steps
+    (:data:`FIELDS`; make one with :func:`make_consts`).
+
+    Fields:
+        io: :class:`~mjcbf.vehicles.double_integrator.CompiledIO`'s fields
+            (the whole mode; else :data:`NO_IO`).
+        obs_pos: Disc obstacles' centres (n_obs, 2) [m] (the whole mode).
+        PV: The whole mode's output (2, M, 2): every object's position [m]
+            and velocity [m/s] (agents, then disc obstacles), written by each
+            step (the fused mode's is (2, 0, 2)).
+        cut: The cut-off's arguments (the whole mode with ``smode`` 2; else
+            :data:`NO_CUT`).
+        rows, idx, obstacles, consts, tail: As
+            :func:`mjcbf.qp.step_kernel.group_step` takes them.
+
+    The arrays are held, not copied: an array changed in place (a
+    controller's parameter array) is seen by the next step, as when they were
+    passed one by one.
+    """
+
+
+structref.define_proxy(Consts, ConstsType, list(FIELDS))
 
 
 @numba.njit(cache=True)
-def step(whole, read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, cut,
-         rows, idx, pair_mode, radius, src, dst, smode, n_s, rel_s, kappa_s, distmax,
-         obstacles, P_all, V_all, p, v, U_ref, h_spd, pin, consts, tail):
+def make_consts(io, obs_pos, PV, cut, rows, idx, obstacles, consts, tail):
+    """A :class:`Consts` of these fields (compiled and cached: the proxy's
+    own constructor compiles anew in every process)."""
+    return Consts(io, obs_pos, PV, cut, rows, idx, obstacles, consts, tail)
+
+
+def fused_consts(rows, idx, obstacles, consts, tail) -> Consts:
+    """The :class:`Consts` of a fused-mode call (the whole mode's fields
+    their stand-ins)."""
+    return make_consts(NO_IO, _E2, _NO_PV, NO_CUT, rows, idx, obstacles, consts, tail)
+
+
+@numba.njit(cache=True)
+def step(whole, read, qpos, qvel, X, ctrl, goals, prev, has_prev, S, pair_mode, radius,
+         src, dst, smode, n_s, rel_s, kappa_s, distmax, P_all, V_all, p, v, U_ref, h_spd,
+         pin):
     """One step of a planar vehicle group.
 
     Args:
-        whole: The whole step's mode (else the fused step's: ``read .. cut``
-            are :data:`NO_STATE`, and ``P_all .. h_spd``, ``distmax`` are
-            given).
+        whole: The whole step's mode (else the fused step's: ``read ..
+            has_prev`` are :data:`NO_STATE`, ``S`` is :func:`fused_consts`'s,
+            and ``P_all .. h_spd``, ``distmax`` are given).
         read: Fill ``X`` (k_all, 4) from ``qpos``, ``qvel`` (else ``X`` is
             the state already read).
         qpos, qvel, ctrl: ``MjData``'s arrays (``ctrl`` is written when no
             agent is left to Python: ``result[5] >= 0``).
-        io: :class:`~mjcbf.vehicles.double_integrator.CompiledIO`'s fields.
         goals: The group's goals (k_all, 2) [m]. prev, has_prev: The PD
             law's memory (k_all, 2) [m], if it has one.
-        obs_pos: Disc obstacles' centres (n_obs, 2) [m].
-        cut: With ``smode`` 2 in the whole mode, the cut-off's arguments
-            :func:`.static.cutoff` ``(idx, v, *cut)`` (else :data:`NO_CUT`).
-        rows .. tail: As :func:`mjcbf.qp.step_kernel.group_step` takes them;
-            in the whole mode ``pair_mode .. dst`` are :data:`EVERY_PAIR`,
-            ``n_s .. kappa_s`` empty, and ``distmax``, ``P_all .. h_spd``
-            empty stand-ins: computed here.
+        S: The plan's :class:`Consts`; with ``smode`` 2 in the whole mode,
+            ``S.cut`` are the cut-off's arguments :func:`.static.cutoff`
+            ``(idx, v, *cut)``.
+        pair_mode .. pin: As :func:`mjcbf.qp.step_kernel.group_step` takes
+            them; in the whole mode ``pair_mode .. dst`` are
+            :data:`EVERY_PAIR`, ``n_s .. kappa_s`` empty, and ``distmax``,
+            ``P_all .. h_spd`` empty stand-ins: computed here.
 
     Returns:
-        ``(result, ref, PV)``: ``group_step``'s result; in the whole mode the
-        reference inputs and the new PD memory (2, k_all, 2) and every
-        object's position and velocity (2, M, 2) (agents, then disc
-        obstacles); in the fused mode both (2, 0, 2).
+        ``(result, ref)``: ``group_step``'s result; in the whole mode the
+        reference inputs and the new PD memory (2, k_all, 2) (and ``S.PV``
+        written), in the fused mode (2, 0, 2).
     """
+    io, obs_pos, PV, cut, rows, idx, obstacles, consts, tail = (
+        S.io, S.obs_pos, S.PV, S.cut, S.rows, S.idx, S.obstacles, S.consts, S.tail)
     if whole:
         qadr, vadr, cadr, p_gain, d_gain, v_pref, u_max, h0, normals = io
         k_all = X.shape[0]
@@ -98,7 +156,6 @@ def step(whole, read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, c
                 X[n, 1] = qpos[qadr[n, 1]]
                 X[n, 2] = qvel[vadr[n, 0]]
                 X[n, 3] = qvel[vadr[n, 1]]
-        PV = np.zeros((2, k_all + obs_pos.shape[0], 2))
         P_all = PV[0]
         V_all = PV[1]
         p = np.empty((k_all, 2))
@@ -125,7 +182,6 @@ def step(whole, read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, c
                              cut[5], cut[6], cut[7])
     else:
         ref = np.empty((2, 0, 2))
-        PV = np.empty((2, 0, 2))
     res = group_step(rows, idx, pair_mode, radius, src, dst, smode, n_s, rel_s, kappa_s,
                      distmax, obstacles, P_all, V_all, p, v, U_ref, h_spd, pin, consts, tail)
     if whole and res[5] >= 0:
@@ -134,7 +190,7 @@ def step(whole, read, qpos, qvel, X, io, ctrl, goals, prev, has_prev, obs_pos, c
         for n in range(rows.shape[0]):
             ctrl[cadr[rows[n], 0]] = U[n, 0]
             ctrl[cadr[rows[n], 1]] = U[n, 1]
-    return res, ref, PV
+    return res, ref
 
 
 def warm_up() -> float:
@@ -144,7 +200,10 @@ def warm_up() -> float:
     returns the seconds."""
     t0 = time.perf_counter()
     for args in step_kernel.example_args():
-        res = step(False, *NO_STATE, *args)[0]
+        rows, idx, *given, consts, tail = args
+        # (group_step's order: pair_mode .. distmax, obstacles, P_all .. pin)
+        S = fused_consts(rows, idx, given[9], consts, tail)
+        res = step(False, *NO_STATE, S, *given[:9], *given[10:])[0]
         for exempt in (np.zeros(0, dtype=np.bool_), np.zeros(2, dtype=np.bool_)):
             audit(res[1], res[2], 2, res[9], res[0], 1e-6, exempt)
     return time.perf_counter() - t0

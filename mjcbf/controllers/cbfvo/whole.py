@@ -48,23 +48,18 @@ test's or a wrapper's patch) hands the step back to the fused path."""
 class WholePlan(NamedTuple):
     """The constants of a world's whole step."""
 
-    io: tuple           # DoubleIntegrator.compiled_io(), as a plain tuple
-    static: tuple       # (smode, cut, obstacles) of kernel.step
-    consts: tuple       # group_step's consts (fused.Args.consts)
-    obs_pos: np.ndarray  # disc obstacles' centres (n_obs, 2) [m]
+    S: kernel.Consts    # the kernel's constants
+    rest: tuple         # kernel.step's arguments after S (the fused mode's: stand-ins)
+    PV: tuple           # views of S's PV: every object's positions, velocities (M, 2)
     no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
     scratch: np.ndarray  # (nu,): the kernel's ctrl outside Controller.act
     vehicle: DoubleIntegrator
 
 
-def _call(wp: WholePlan, p, read, qpos, qvel, X, ctrl, goals, prev, has_prev):
+def _call(wp: WholePlan, read, qpos, qvel, X, ctrl, goals, prev, has_prev):
     """:func:`.kernel.step` in its whole mode (the fused mode's arguments
     empty stand-ins)."""
-    smode, cut, obstacles = wp.static
-    return kernel.step(True, read, qpos, qvel, X, wp.io, ctrl, goals, prev, has_prev,
-                       wp.obs_pos, cut, p.rows, p.idx, *kernel.EVERY_PAIR, smode,
-                       *kernel.NO_CLOSEST, _EMPTY, obstacles, _EMPTY2, _EMPTY2, _EMPTY2,
-                       _EMPTY2, _EMPTY2, _EMPTY2, _EMPTY, wp.consts, p.tail)
+    return kernel.step(True, read, qpos, qvel, X, ctrl, goals, prev, has_prev, wp.S, *wp.rest)
 
 
 def plan(ctrl) -> WholePlan | None:
@@ -86,11 +81,15 @@ def plan(ctrl) -> WholePlan | None:
     consts = ctrl._args.consts(0, p, a, B, veh.input_vertices(X), G_in, h_in, G_spd)
     if not consts[7]:   # (not the vehicle's frozen constants: not cached)
         return None
-    static = (2, *p.query) if p.query is not None \
+    smode, cut, obstacles = (2, *p.query) if p.query is not None \
         else (0, kernel.NO_CUT, kernel.NO_OBSTACLES)
-    return WholePlan(tuple(veh.compiled_io()), static, consts,
-                     np.ascontiguousarray(ctrl.obs_pos, dtype=float).reshape(-1, 2),
-                     np.zeros((len(g.index), 2)), np.zeros(world.model.nu), veh)
+    obs_pos = np.ascontiguousarray(ctrl.obs_pos, dtype=float).reshape(-1, 2)
+    PV = np.zeros((2, len(g.index) + len(obs_pos), 2))
+    S = kernel.make_consts(tuple(veh.compiled_io()), obs_pos, PV, cut, p.rows, p.idx, obstacles,
+                           consts, p.tail)
+    rest = (*kernel.EVERY_PAIR, smode, *kernel.NO_CLOSEST, _EMPTY, *(_EMPTY2,) * 6, _EMPTY)
+    return WholePlan(S, rest, (PV[0], PV[1]), np.zeros((len(g.index), 2)),
+                     np.zeros(world.model.nu), veh)
 
 
 def warm_up(ctrl, wp: WholePlan) -> float:
@@ -99,7 +98,7 @@ def warm_up(ctrl, wp: WholePlan) -> float:
     t0 = time.perf_counter()
     p = ctrl._plans[0]
     data = ctrl.world.data
-    _call(wp, p, True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)),
+    _call(wp, True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)),
           data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False)
     return time.perf_counter() - t0
 
@@ -108,7 +107,7 @@ def applies(ctrl) -> bool:
     """Does this step take :func:`step` (a plan, and no filters now)?"""
     wp = ctrl._whole
     return wp is not None and not ctrl.observation_filters and not ctrl.reference_filters \
-        and not (vars(wp.vehicle).keys() & _METHODS)
+        and _METHODS.isdisjoint(vars(wp.vehicle))
 
 
 def step(ctrl, data) -> list[np.ndarray]:
@@ -117,7 +116,7 @@ def step(ctrl, data) -> list[np.ndarray]:
     inside :meth:`~mjcbf.controllers.base.Controller.act`)."""
     wp = ctrl._whole
     p = ctrl._plans[0]
-    veh = ctrl.world.groups[0].vehicle
+    veh = wp.vehicle
     snap = ctrl._snapshot
     read = snap is None or snap.time != data.time
     X = None if read else snap.states[0]
@@ -126,11 +125,11 @@ def step(ctrl, data) -> list[np.ndarray]:
     prev = veh.pd_memory
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
     # (ctrl is written by the kernel only inside act: compute alone has no side effect)
-    res, ref, PV = _call(wp, p, read, data.qpos, data.qvel, X,
+    res, ref = _call(wp, read, data.qpos, data.qvel, X,
                          data.ctrl if ctrl.acting else wp.scratch, ctrl.goal[p.span],
                          prev if has_prev else wp.no_prev, has_prev)
     veh.pd_memory = ref[1]
-    ctrl._PV = (PV[0], PV[1])
+    ctrl._PV = wp.PV   # (read within this step only: by the joint QP)
     ctrl._last_steps = []
     ctrl._failed = []
     U_ref = ref[0] if p.full else ref[0][p.rows]
