@@ -77,9 +77,11 @@ def test_packed_problems_and_audit_are_the_controllers(monkeypatch):
     rng = np.random.default_rng(4)
     checked = 0
     for k_u, U_ref, res in seen:
-        U, fb, ib, *_, qb, qi = res
+        U, fb, ib = res[:3]
         k = len(U_ref)
         sizes = res[9:13]
+        assert len(res) == 13
+        qb, qi = packed.problems_of(fb, ib, k, *sizes)
         hard, soft, speed, inputs = fused._blocks(k, fb, ib, sizes)
         offs = [b._offsets() for b in (soft, hard, speed, inputs)]
         for n in range(k):

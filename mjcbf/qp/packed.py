@@ -1,9 +1,9 @@
 """The packed results of a compiled group step (:func:`mjcbf.qp.step_kernel.group_step`).
 
 Boxing a returned array costs ~0.35 us, so the step returns its row blocks
-as two arrays (:func:`pack`; :func:`unpack` gives views of them) and the
-PIQP problems of the agents it leaves to Python as two more
-(:func:`problems`; :func:`packed_problem`). :func:`audit` counts hard-row
+and the PIQP problems of the agents it leaves to Python (:func:`problems`)
+as two arrays (:func:`pack`; :func:`unpack`, :func:`problems_of` and
+:func:`packed_problem` give views of them). :func:`audit` counts hard-row
 violations on the packed blocks without unpacking them in Python.
 """
 
@@ -126,6 +126,15 @@ def audit(fb, ib, k, Qc, U, tol, exempt):
     hard block, without unpacking it in Python."""
     return violators(ib[2 * k:2 * k + Qc], fb[k:k + 2 * Qc].reshape((Qc, 2)),
                      fb[k + 2 * Qc:k + 3 * Qc], U, k, tol, exempt)
+
+
+def problems_of(fb: np.ndarray, ib: np.ndarray, k: int, Qc: int, Qv: int, Qs: int,
+                Qi: int) -> tuple[np.ndarray, np.ndarray]:
+    """Views ``(qb, qi)`` of the packed PIQP problems (:func:`problems`) that
+    :func:`~mjcbf.qp.step_kernel.group_step` puts after its row blocks in
+    ``fb``, ``ib`` (``k`` agents; ``Qc``, ``Qv``, ``Qs``, ``Qi`` rows as in
+    :func:`unpack`), for :func:`packed_problem`."""
+    return fb[k + 4 * (Qc + Qv) + 3 * (Qs + Qi):], ib[2 * k + 2 * Qc + Qv + Qs + Qi:]
 
 
 def packed_problem(qb: np.ndarray, qi: np.ndarray, n: int) -> tuple | None:

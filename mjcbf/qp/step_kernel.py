@@ -126,7 +126,7 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
 
     Returns:
         ``(U, fb, ib, closed_form, exact_solves, violations, hmin, pairs,
-        queries, Qc, Qv, Qs, Qi, qb, qi)``: the inputs so far (k, 2); two
+        queries, Qc, Qv, Qs, Qi)``: the inputs so far (k, 2); two
         packed arrays (:func:`mjcbf.qp.packed.unpack`) of the smallest
         ``h_c`` per agent (k,), the answers
         (k,) as :class:`mjcbf.controllers.cbfvo.step.GroupStep`'s (-1:
@@ -139,9 +139,9 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
         is left to Python: audit after it); the group's smallest ``h_c``; the
         number of candidate pairs (closest points not included); the
         closest-point queries past the bounding-disc test; the numbers of
-        hard, VO, speed and input-set rows; the PIQP problems of the agents
-        left to PIQP, packed (:func:`mjcbf.qp.packed.problems`,
-        :func:`~mjcbf.qp.packed.packed_problem`).
+        hard, VO, speed and input-set rows. The PIQP problems of the agents
+        left to PIQP (:func:`mjcbf.qp.packed.problems`) come last in ``fb``
+        and ``ib`` (:func:`~mjcbf.qp.packed.problems_of`).
     """
     a, B, verts_all, have_verts, G_in_all, h_in_all, G_spd_all, cached, best_spd, uniform \
         = consts
@@ -233,12 +233,13 @@ def group_step(rows, idx, pair_mode, radius, src, dst, static_mode, n_s, rel_s, 
     viols = -1
     if left == 0:
         viols = violators(nc, Gc, bc, U, k, tol, np.zeros(0, dtype=np.bool_))
-    fb, ib = pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(), hs,
-                   Gi.ravel(), hi), (answer, status, nc, nv, ns, ni, jc))
     qb, qi = problems(U_ref, k_u, answer, status, left, Gv, bv, wv, nv, Gc, bc, nc, Gs, hs,
                       off_s, Gi, hi, off_i)
+    # (The PIQP problems last in the packed arrays: two fewer arrays to box.)
+    fb, ib = pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(), hs,
+                   Gi.ravel(), hi, qb), (answer, status, nc, nv, ns, ni, jc, qi))
     return (U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, bc.shape[0],
-            bv.shape[0], hs.shape[0], hi.shape[0], qb, qi)
+            bv.shape[0], hs.shape[0], hi.shape[0])
 
 
 @numba.njit(cache=True)

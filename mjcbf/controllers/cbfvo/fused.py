@@ -329,16 +329,17 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
     :func:`~mjcbf.qp.step_kernel.group_step`'s result, ``U_ref`` (k, 2) the
     reference inputs it was given. Returns the inputs (k, 2) and the
     group's smallest ``h_c``."""
-    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes, qb, qi = res
+    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = res
     st = ctrl.stats
     rows, idx = plan.rows, plan.idx
     k = len(idx)
     if queries:
         ctrl.static.queries += queries
     ctrl.pairs_considered += n_pairs
-    ctrl._hmin_a, answer = fb[:k], ib[:k]     # (unpack's block 0, without the status)
     st.exact_solves += n_exact
     if viols < 0:
+        # (unpack's block 0, without the status; _hmin_a is read by the fallback)
+        ctrl._hmin_a, answer = fb[:k], ib[:k]
         hard, soft, speed, inputs = _blocks(k, fb, ib, sizes)
         # Agents left to Python, in the unfused order: the certified
         # infeasible ones' fallback, then PIQP for the rest.
@@ -347,15 +348,14 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
             U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                          speed, inputs)
         _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
-                   qb, qi)
+                   *packed.problems_of(fb, ib, k, *sizes))
         joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                         inputs)
         viols = packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
                              _NO_EXEMPT if joint_set is None else joint_set)
         ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
     else:   # (made when CbfVoController.last is read)
-        ctrl._last_steps.append(functools.partial(_record, idx, U_ref, U, k, fb, ib, sizes,
-                                                  answer))
+        ctrl._last_steps.append(functools.partial(_record, idx, U_ref, U, k, fb, ib, sizes))
     ctrl.closed_form_solves += closed
     st.hard_row_violations += viols
     return U, hmin
@@ -381,7 +381,7 @@ def _blocks(k: int, fb: np.ndarray, ib: np.ndarray, sizes) -> tuple[LazyRowBlock
             LazyRowBlock(k, unpack, fb, ib, k, *sizes, 4))
 
 
-def _record(idx, U_ref, U, k, fb, ib, sizes, answer) -> GroupStep:
+def _record(idx, U_ref, U, k, fb, ib, sizes) -> GroupStep:
     """The :class:`GroupStep` of a fused step that left no agent to Python."""
     hard, soft, speed, inputs = _blocks(k, fb, ib, sizes)
-    return GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer)
+    return GroupStep(idx, U_ref, U, soft, hard, speed, inputs, ib[:k])

@@ -51,6 +51,7 @@ class WholePlan(NamedTuple):
     S: kernel.Consts    # the kernel's constants
     rest: tuple         # kernel.step's arguments after S (the fused mode's: stand-ins)
     PV: tuple           # views of S's PV: every object's positions, velocities (M, 2)
+    X: np.ndarray        # (k, 4): the states the kernel reads (used within a step only)
     no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
     scratch: np.ndarray  # (nu,): the kernel's ctrl outside Controller.act
     vehicle: DoubleIntegrator
@@ -88,7 +89,8 @@ def plan(ctrl) -> WholePlan | None:
     S = kernel.make_consts(tuple(veh.compiled_io()), obs_pos, PV, cut, p.rows, p.idx, obstacles,
                            consts, p.tail)
     rest = (*kernel.EVERY_PAIR, smode, *kernel.NO_CLOSEST, _EMPTY, *(_EMPTY2,) * 6, _EMPTY)
-    return WholePlan(S, rest, (PV[0], PV[1]), np.zeros((len(g.index), 2)),
+    return WholePlan(S, rest, (PV[0], PV[1]), np.zeros((len(g.index), 4)),
+                     np.zeros((len(g.index), 2)),
                      np.zeros(world.model.nu), veh)
 
 
@@ -119,9 +121,9 @@ def step(ctrl, data) -> list[np.ndarray]:
     veh = wp.vehicle
     snap = ctrl._snapshot
     read = snap is None or snap.time != data.time
-    X = None if read else snap.states[0]
-    if X is None or not (X.dtype == np.float64 and X.flags.c_contiguous and X.flags.writeable):
-        X, read = np.empty((len(wp.no_prev), 4)), True
+    X = wp.X if read else snap.states[0]
+    if not read and not (X.dtype == np.float64 and X.flags.c_contiguous and X.flags.writeable):
+        X, read = wp.X, True
     prev = veh.pd_memory
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
     # (ctrl is written by the kernel only inside act: compute alone has no side effect)
