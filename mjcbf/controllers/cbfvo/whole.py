@@ -109,7 +109,7 @@ def applies(ctrl) -> bool:
     """Does this step take :func:`step` (a plan, and no filters now)?"""
     wp = ctrl._whole
     return wp is not None and not ctrl.observation_filters and not ctrl.reference_filters \
-        and _METHODS.isdisjoint(vars(wp.vehicle))
+        and vars(wp.vehicle).keys().isdisjoint(_METHODS)
 
 
 def step(ctrl, data) -> list[np.ndarray]:
