@@ -10,11 +10,11 @@ the same floating-point operations in the same order.
 
 Why a :class:`Consts` argument: what does not change between a plan's steps
 (the vehicle's I/O addresses, the cut-off's and the obstacles' arrays, the
-group's rows and constants, about 70 values) is one structure, made once per
-plan. numba types and unboxes every leaf of a tuple argument on every call:
-about 4 us a step for those 70 values against about 1 us for one
-structure (timed as calls of an empty kernel of each signature; the whole
-circle12 step is about 60 us).
+group's rows and constants: 57 arrays and scalars) is one structure, made
+once per plan. numba types and unboxes every leaf of a tuple argument on
+every call: an empty kernel with the signature of one argument per value
+took 5.7 us a call, one with this signature 2.8 us (both timed on this
+project's 2-core test machine; a whole circle12 step is about 60 us).
 
 Why one kernel: numba compiles a kernel with every kernel it calls linked in
 and optimised again. A whole step calling a separately compiled group step
