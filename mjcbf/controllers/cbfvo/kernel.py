@@ -96,7 +96,8 @@ class Consts(structref.StructRefProxy):
 
     The arrays are held, not copied: an array changed in place (a
     controller's parameter array) is seen by the next step, as when they were
-    passed one by one.
+    passed one by one. The fields are read in compiled code only (the
+    proxy defines no Python attributes for them).
     """
 
 
