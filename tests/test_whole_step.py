@@ -177,3 +177,31 @@ def test_speed_offsets_round_the_dot_product_once():
             for j in range(9):
                 dot = float(Fraction(V[n, 1]) * Fraction(N[j, 1]) + Fraction(V[n, 0] * N[j, 0]))
                 assert got[n, j] == h0[n, j] - dot
+
+
+def test_whole_step_writes_the_steps_positions_and_velocities(monkeypatch):
+    """The whole step's positions and velocities, written into its plan's
+    buffer (kernel.Consts), are the state the step read: the agents', then
+    the disc obstacles' (at rest); and the fused step makes its kernel
+    constants once while the vehicle's arrays are frozen."""
+    scene = load_scene("scenes/pillars.toml")   # disc obstacles, boxes and capsules
+    world = World(scene)
+    ctrl = make_controller(scene.method, world)
+    assert ctrl._whole is not None and len(ctrl.obs_pos)
+    n = world.n
+    for _ in range(40):
+        ctrl(world.model, world.data)
+        snap = world.snapshot(world.data)
+        P, V = ctrl._PV
+        assert np.array_equal(P[:n], snap.P) and np.array_equal(V[:n], snap.V)
+        assert np.array_equal(P[n:], ctrl.obs_pos) and not V[n:].any()
+        mujoco.mj_step(world.model, world.data)
+    monkeypatch.setattr(CbfVoController, "use_whole", False)
+    world = World(scene)
+    ctrl = make_controller(scene.method, world)
+    made = set()
+    for _ in range(5):
+        ctrl(world.model, world.data)
+        made.add(id(ctrl._args._step[0][1]))
+        mujoco.mj_step(world.model, world.data)
+    assert len(made) == 1
