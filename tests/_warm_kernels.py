@@ -39,7 +39,13 @@ def tests_own() -> None:
 
     cells.pairs_within(np.random.default_rng(0).uniform(-5.0, 5.0, (50, 2)), 1.0)
     f, i = np.ones(3), np.ones(3, dtype=np.int64)
-    packed.pack((f,) * 11, (i,) * 6)
+    packed.pack((f,) * 12, (i,) * 8)
+    from mjcbf.sim import clearance   # (the contact monitor's: compiled when it is built)
+
+    e3 = np.zeros((2, 3))
+    clearance.min_gap_dense(e3, np.ones(2), 2)
+    clearance.min_gap_to_spheres(e3, np.ones(2), e3, np.ones(2), 2)
+    clearance.gap_candidates(e3, np.ones(2), e3, np.zeros((2, 9)), np.ones((2, 6)), 0.0)
 
 
 def planar() -> None:

@@ -37,11 +37,15 @@ def test_packed_results_unpack_to_the_blocks():
     hmin_a, Gc, bc, sc, Gv, bv, wv, Gs, hs, Gi, hi = (
         rng.normal(size=s) for s in (k, (Qc, 2), Qc, Qc, (Qv, 2), Qv, Qv, (Qs, 2), Qs,
                                      (Qi, 2), Qi))
-    answer, status, nc, nv, ns, ni = (rng.integers(0, 9, size=s)
-                                      for s in (k, k, Qc, Qv, Qs, Qi))
+    answer, status, nc, nv, ns, ni, jc = (rng.integers(0, 9, size=s)
+                                          for s in (k, k, Qc, Qv, Qs, Qi, Qc))
+    qb, qi = rng.normal(size=17), rng.integers(-1, 9, size=4 * k)   # (group_step's layout)
     fb, ib = packed.pack((hmin_a, Gc.ravel(), bc, sc, Gv.ravel(), bv, wv, Gs.ravel(),
-                          hs, Gi.ravel(), hi), (answer, status, nc, nv, ns, ni))
+                          hs, Gi.ravel(), hi, qb), (answer, status, nc, nv, ns, ni, jc, qi))
     got = [packed.unpack(fb, ib, k, Qc, Qv, Qs, Qi, b) for b in range(5)]
+    assert np.array_equal(packed.unpack(fb, ib, k, Qc, Qv, Qs, Qi, 5), jc)
+    for x, y in zip(packed.problems_of(fb, ib, k, Qc, Qv, Qs, Qi), (qb, qi)):
+        assert x.dtype == y.dtype and np.array_equal(x, y)
     for x, y in zip(got[0], (hmin_a, answer, status)):
         assert np.array_equal(x, y)
     for block, want in zip(got[1:], ((Gc, bc, nc, sc), (Gv, bv, nv, wv), (Gs, hs, ns),

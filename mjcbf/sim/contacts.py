@@ -34,6 +34,12 @@ import numpy as np
 from . import clearance
 
 
+_BOUND_MARGIN = 1.0e-4
+"""[m]: how far above the run's minimum clearance a bound must be before
+the monitor does not ask MuJoCo for that pair's distance (far more than the
+bound's rounding and MuJoCo's convex-distance tolerance)."""
+
+
 @dataclass
 class ContactEvent:
     """One contact onset: simulation time in [s] and the pair (agent, other).
@@ -90,10 +96,24 @@ class ContactMonitor:
         if self._all_spheres:
             self._sphere_geom = np.array([g[0] for g in agent_geoms], dtype=np.int64)
             self._sphere_r = model.geom_size[self._sphere_geom, 0].copy()
-            if self.n > 200:   # (the grid search: compiled or loaded now, not in a step)
+            # (the searches compiled or loaded now, not in a step)
+            if self.n > 200:
                 clearance.min_gap_within(np.zeros((2, self.dim)), np.ones(2), 1.0)
+            else:
+                clearance.min_gap_dense(np.zeros((2, 3)), np.ones(2), self.dim)
         self._obs_sphere = np.array([model.geom_type[g] == sphere for g in self.obstacle_geoms],
                                     dtype=bool)
+        self._obs_ball = self.obstacle_geoms[self._obs_sphere]
+        self._ball_r = model.geom_size[self._obs_ball, 0].copy()
+        self._obs_other = self.obstacle_geoms[~self._obs_sphere]
+        self._other_aabb = model.geom_aabb[self._obs_other].copy()
+        if self._all_spheres:
+            if len(self._obs_ball):
+                clearance.min_gap_to_spheres(np.zeros((1, 3)), np.ones(1), np.zeros((1, 3)),
+                                             np.ones(1), self.dim)
+            if len(self._obs_other):
+                clearance.gap_candidates(np.zeros((1, 3)), np.ones(1), np.zeros((1, 3)),
+                                         np.eye(3).reshape(1, 9), np.ones((1, 6)), 0.0)
         self.clearance_every = max(1, int(clearance_every))
         self._count = 0
         self._active: set[tuple[int, int]] = set()
@@ -172,25 +192,21 @@ class ContactMonitor:
     def _clearance(self, data: mujoco.MjData) -> None:
         rep = self.report
         if self._all_spheres:
-            pos = data.geom_xpos[self._sphere_geom, :self.dim]
+            xpos = data.geom_xpos
+            P3 = xpos[self._sphere_geom]
             if self.n >= 2:
                 if self.n <= 200:
-                    diff = pos[:, None, :] - pos[None, :, :]
-                    dist = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-                    gap = dist - (self._sphere_r[:, None] + self._sphere_r[None, :])
-                    np.fill_diagonal(gap, np.inf)
-                    rep.min_clearance = min(rep.min_clearance, float(gap.min()))
+                    rep.min_clearance = min(rep.min_clearance, clearance.min_gap_dense(
+                        P3, self._sphere_r, self.dim))
                 else:
-                    rep.min_clearance = min(rep.min_clearance,
-                                            self._grid_clearance(pos, rep.min_clearance))
-            for k, g in enumerate(self.obstacle_geoms):
-                if self._obs_sphere[k]:
-                    d = np.linalg.norm(pos - data.geom_xpos[g, :self.dim], axis=1)
-                    gap = d - self._sphere_r - self.model.geom_size[g, 0]
-                    rep.min_obstacle_clearance = min(rep.min_obstacle_clearance, float(gap.min()))
-                else:
-                    rep.min_obstacle_clearance = min(
-                        rep.min_obstacle_clearance, self._geom_distance(data, self._sphere_geom, g))
+                    rep.min_clearance = min(rep.min_clearance, self._grid_clearance(
+                        P3[:, :self.dim], rep.min_clearance))
+            if len(self._obs_ball):
+                rep.min_obstacle_clearance = min(rep.min_obstacle_clearance, (
+                    clearance.min_gap_to_spheres(P3, self._sphere_r, xpos[self._obs_ball],
+                                                 self._ball_r, self.dim)))
+            if len(self._obs_other):
+                self._other_clearance(data, P3)
         else:
             for i in range(self.n):
                 for j in range(i + 1, self.n):
@@ -201,6 +217,25 @@ class ContactMonitor:
                     rep.min_obstacle_clearance = min(
                         rep.min_obstacle_clearance,
                         self._geom_distance(data, self.agent_geoms[i], g))
+
+    def _other_clearance(self, data: mujoco.MjData, P3: np.ndarray) -> None:
+        """The sphere agents' (centres ``P3`` (n, 3)) smallest gap to the
+        obstacles that are not spheres, MuJoCo's ``mj_geomDistance``, for
+        the pairs that could beat the run's minimum: a pair whose lower bound
+        (the distance to the geom's bounding box,
+        :func:`.clearance.gap_candidates`) is ``_BOUND_MARGIN`` or more
+        above it cannot, so MuJoCo is not asked (the minimum is the same
+        float as when every pair is asked)."""
+        rep = self.report
+        box = self._obs_other
+        best = rep.min_obstacle_clearance
+        pairs = clearance.gap_candidates(P3, self._sphere_r, data.geom_xpos[box],
+                                         data.geom_xmat[box], self._other_aabb,
+                                         best + _BOUND_MARGIN)
+        for i, k in pairs.tolist():
+            best = min(best, mujoco.mj_geomDistance(self.model, data, int(self._sphere_geom[i]),
+                                                    int(box[k]), 1.0e3, self._fromto))
+        rep.min_obstacle_clearance = best
 
     def _geom_distance(self, data: mujoco.MjData, geoms: np.ndarray, other: int,
                        distmax: float = 1.0e3) -> float:
