@@ -202,9 +202,9 @@ class ContactMonitor:
                     rep.min_clearance = min(rep.min_clearance, self._grid_clearance(
                         P3[:, :self.dim], rep.min_clearance))
             if len(self._obs_ball):
-                rep.min_obstacle_clearance = min(rep.min_obstacle_clearance, (
-                    clearance.min_gap_to_spheres(P3, self._sphere_r, xpos[self._obs_ball],
-                                                 self._ball_r, self.dim)))
+                gap = clearance.min_gap_to_spheres(P3, self._sphere_r, xpos[self._obs_ball],
+                                                   self._ball_r, self.dim)
+                rep.min_obstacle_clearance = min(rep.min_obstacle_clearance, gap)
             if len(self._obs_other):
                 self._other_clearance(data, P3)
         else:

@@ -66,6 +66,14 @@ EVERY_PAIR = (EVERY, math.inf, _E_I, _E_I)
 """The candidate-pair arguments of the whole mode (every pair)."""
 NO_CLOSEST = (_E_I, _E2, _E)
 """Closest points ``(n_s, rel_s, kappa_s)`` where none are given."""
+
+
+def whole_args(smode: int) -> tuple:
+    """:func:`step`'s arguments after ``S`` in the whole mode, ``pair_mode ..
+    pin``: every pair, static mode ``smode``, and empty stand-ins for what
+    the kernel computes itself."""
+    return (*EVERY_PAIR, smode, *NO_CLOSEST, _E, *(_E2,) * 6, _E)
+
 _NO_PV = np.empty((2, 0, 2))
 FIELDS = ("io", "obs_pos", "PV", "cut", "rows", "idx", "obstacles", "consts", "tail")
 

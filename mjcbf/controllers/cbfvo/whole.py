@@ -37,8 +37,6 @@ from ...vehicles.double_integrator import DoubleIntegrator
 from ..base import Controller
 from . import fused, kernel
 
-_EMPTY = np.empty(0)
-_EMPTY2 = np.empty((0, 2))
 _METHODS = frozenset({"read_state", "point_dynamics", "reference", "input_rows",
                       "input_vertices", "write_ctrl"})
 """The vehicle methods the kernel does itself: one set on the instance (a
@@ -88,10 +86,8 @@ def plan(ctrl) -> WholePlan | None:
     PV = np.zeros((2, len(g.index) + len(obs_pos), 2))
     S = kernel.make_consts(tuple(veh.compiled_io()), obs_pos, PV, cut, p.rows, p.idx, obstacles,
                            consts, p.tail)
-    rest = (*kernel.EVERY_PAIR, smode, *kernel.NO_CLOSEST, _EMPTY, *(_EMPTY2,) * 6, _EMPTY)
-    return WholePlan(S, rest, (PV[0], PV[1]), np.zeros((len(g.index), 4)),
-                     np.zeros((len(g.index), 2)),
-                     np.zeros(world.model.nu), veh)
+    return WholePlan(S, kernel.whole_args(smode), (PV[0], PV[1]), np.zeros((len(g.index), 4)),
+                     np.zeros((len(g.index), 2)), np.zeros(world.model.nu), veh)
 
 
 def warm_up(ctrl, wp: WholePlan) -> float:
@@ -127,9 +123,8 @@ def step(ctrl, data) -> list[np.ndarray]:
     prev = veh.pd_memory
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
     # (ctrl is written by the kernel only inside act: compute alone has no side effect)
-    res, ref = _call(wp, read, data.qpos, data.qvel, X,
-                         data.ctrl if ctrl.acting else wp.scratch, ctrl.goal[p.span],
-                         prev if has_prev else wp.no_prev, has_prev)
+    res, ref = _call(wp, read, data.qpos, data.qvel, X, data.ctrl if ctrl.acting else wp.scratch,
+                     ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev)
     veh.pd_memory = ref[1]
     ctrl._PV = wp.PV   # (read within this step only: by the joint QP)
     ctrl._last_steps = []
