@@ -188,3 +188,28 @@ def test_the_safety_line_names_certified_joint_conflicts():
     assert line.startswith("by margin only")
     assert "3 with no admissible input for the agent and its neighbours (Farkas-certified)" in line
     assert "Farkas" not in safety_claim({**m, "joint_infeasible": 0})
+
+
+def test_the_planar_half_row_equals_sampled_brake_row_to_the_bit():
+    # pair_row's Python-float half row must repeat sampled_brake_row's numpy
+    # operations exactly: the joint QPs (and the shipped scenes' digests) see
+    # the same rows. Random states, with zeros, signed zeros, rest < 0 and
+    # receding pairs among them.
+    rng = np.random.default_rng(7)
+    for t in range(3000):
+        p = rng.normal(size=2) * 10.0 ** rng.uniform(-3, 2)
+        v = rng.normal(size=2) * 10.0 ** rng.uniform(-3, 1)
+        if t % 7 == 0:
+            v[:] = 0.0
+        if t % 11 == 0:
+            p[:] = 0.0
+        if t % 13 == 0:
+            p[0], v[0] = -0.0, -0.0
+        acc = rng.normal(size=2) if t % 3 else np.zeros(2)
+        B = rng.normal(size=(2, 2)) if t % 2 else np.eye(2)
+        args = (p, v, acc, B, rng.uniform(0.1, 2.0), rng.uniform(0.1, 5.0),
+                rng.uniform(0.1, 100.0), float(rng.choice([0.01, 0.05, 0.1])))
+        G1, b1 = joint._half_row(*args)
+        G2, b2 = joint._half_row_nd(*args)
+        assert G1.tobytes() == G2.tobytes()
+        assert np.float64(b1).tobytes() == np.float64(b2).tobytes()

@@ -9,6 +9,7 @@ import pytest
 
 from mjcbf.controllers import make_controller
 from mjcbf.controllers.cbfvo import CbfVoController
+from mjcbf.controllers.cbfvo.step import packed_blocks
 from mjcbf.qp import packed
 from mjcbf.qp.rows import LazyRowBlock, RowBlock, keep_rows, polygon_best, polygon_keep
 from mjcbf.scenefile import load_scene
@@ -86,7 +87,7 @@ def test_packed_problems_and_audit_are_the_controllers(monkeypatch):
         sizes = res[9:13]
         assert len(res) == 13
         qb, qi = packed.problems_of(fb, ib, k, *sizes)
-        hard, soft, speed, inputs = fused._blocks(k, fb, ib, sizes)
+        hard, soft, speed, inputs = packed_blocks(k, fb, ib, sizes)
         offs = [b._offsets() for b in (soft, hard, speed, inputs)]
         for n in range(k):
             got = packed.packed_problem(qb, qi, n)

@@ -32,12 +32,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ...qp import packed, step_kernel
-from ...qp.packed import unpack
-from ...qp.rows import LazyRowBlock
 from . import neighbours as nb_mod
 from . import joint, kernel
 from . import static as static_mod
-from .step import GroupInputs, GroupStep
+from .step import GroupInputs, GroupStep, packed_blocks, packed_step
 
 _EMPTY = np.empty(0)
 _EMPTY_I = np.empty(0, dtype=np.int64)
@@ -329,36 +327,54 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
     :func:`~mjcbf.qp.step_kernel.group_step`'s result, ``U_ref`` (k, 2) the
     reference inputs it was given. Returns the inputs (k, 2) and the
     group's smallest ``h_c``."""
-    U, fb, ib, closed, n_exact, viols, hmin, n_pairs, queries, *sizes = res
-    st = ctrl.stats
+    if res[5] >= 0:   # (no agent left to Python)
+        return done(ctrl, plan, U_ref, res, False)
+    U, fb, ib, hmin, sizes = res[0], res[1], res[2], res[6], res[9:]
     rows, idx = plan.rows, plan.idx
     k = len(idx)
-    if queries:
-        ctrl.static.queries += queries
-    ctrl.pairs_considered += n_pairs
-    st.exact_solves += n_exact
-    if viols < 0:
-        # (unpack's block 0, without the status; _hmin_a is read by the fallback)
-        ctrl._hmin_a, answer = fb[:k], ib[:k]
-        hard, soft, speed, inputs = _blocks(k, fb, ib, sizes)
-        # Agents left to Python, in the unfused order: the certified
-        # infeasible ones' fallback, then PIQP for the rest.
-        status = ib[k:2 * k]
-        for n in np.nonzero(status == 1)[0].tolist():
-            U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                         speed, inputs)
-        _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
-                   *packed.problems_of(fb, ib, k, *sizes))
-        joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
-                                        inputs)
-        viols = packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
-                             _NO_EXEMPT if joint_set is None else joint_set)
-        ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
-    else:   # (made when CbfVoController.last is read)
-        ctrl._last_steps.append(functools.partial(_record, idx, U_ref, U, k, fb, ib, sizes))
-    ctrl.closed_form_solves += closed
-    st.hard_row_violations += viols
+    # (unpack's block 0, without the status; _hmin_a is read by the fallback)
+    ctrl._hmin_a, answer = fb[:k], ib[:k]
+    hard, soft, speed, inputs = packed_blocks(k, fb, ib, sizes)
+    # Agents left to Python, in the unfused order: the certified
+    # infeasible ones' fallback, then PIQP for the rest.
+    status = ib[k:2 * k]
+    for n in np.nonzero(status == 1)[0].tolist():
+        U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
+                                     speed, inputs)
+    _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
+               *packed.problems_of(fb, ib, k, *sizes))
+    joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
+                                    inputs)
+    _count(ctrl, res, packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
+                                   _NO_EXEMPT if joint_set is None else joint_set))
+    ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
     return U, hmin
+
+
+def done(ctrl, plan: Plan, U_ref: np.ndarray, res: tuple, only: bool = True):
+    """:func:`finish` of a step that left no agent to Python (``res[5] >= 0``):
+    the statistics and a ``last`` entry made when first read, which replaces
+    ``ctrl._last_steps`` with ``only`` (the whole step's one group), else is
+    appended. Returns the inputs (k, 2) and the smallest ``h_c``."""
+    _count(ctrl, res, res[5])
+    entry = functools.partial(packed_step, plan.idx, U_ref, res[0], res[1], res[2], res[9:])
+    if only:
+        ctrl._last_steps = [entry]
+    else:
+        ctrl._last_steps.append(entry)
+    return res[0], res[6]
+
+
+def _count(ctrl, res: tuple, viols: int) -> None:
+    """Add a step's counts (``res`` as :func:`finish` takes it) to the
+    controller's, with ``viols`` agents violating a hard row."""
+    if res[8]:
+        ctrl.static.queries += res[8]
+    ctrl.pairs_considered += res[7]
+    ctrl.closed_form_solves += res[3]
+    st = ctrl.stats
+    st.exact_solves += res[4]
+    st.hard_row_violations += viols
 
 
 def _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, blocks, qb, qi) -> None:
@@ -369,19 +385,3 @@ def _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, blocks, qb, qi) ->
     for n in np.nonzero(answer < 0)[0].tolist():
         U[n], answer[n] = ctrl._solve_qp(veh, X_all, rows[n], idx[n], U_ref[n], n, blocks,
                                          packed.packed_problem(qb, qi, n))
-
-
-def _blocks(k: int, fb: np.ndarray, ib: np.ndarray, sizes) -> tuple[LazyRowBlock, ...]:
-    """The hard, VO (soft), speed and input-set row blocks of a fused step's
-    packed results: their arrays are views of ``fb``, ``ib``, made when first
-    read."""
-    return (LazyRowBlock(k, unpack, fb, ib, k, *sizes, 1, obj=5),
-            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 2),
-            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 3),
-            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 4))
-
-
-def _record(idx, U_ref, U, k, fb, ib, sizes) -> GroupStep:
-    """The :class:`GroupStep` of a fused step that left no agent to Python."""
-    hard, soft, speed, inputs = _blocks(k, fb, ib, sizes)
-    return GroupStep(idx, U_ref, U, soft, hard, speed, inputs, ib[:k])

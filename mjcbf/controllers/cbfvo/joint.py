@@ -44,14 +44,16 @@ neither: the failed agents keep their own fallbacks.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from ... import qp
-from ...barriers import sampled_brake_row
+from ...barriers import _EPS, sampled_brake_row
 from ...qp import farkas
 from ...qp.rows import RowBlock
+from .fallback import FIRM
 
 ANSWER = 6
 """``GroupStep.answer`` of the agents a joint QP set."""
@@ -121,11 +123,44 @@ def pair_row(ctrl, a: int, b: int, P: np.ndarray, V: np.ndarray, p: np.ndarray,
     (2, d, nu), ``a``'s first."""
     delta = float(ctrl.R[a] + ctrl.R[b])
     cap = float(min(ctrl.cap[a], ctrl.cap[b]))
-    _, Ga, ba = sampled_brake_row(P[b] - p[0], V[b] - v[0], acc[0], B[0], delta, cap,
-                                  float(ctrl.alpha_c[a]), ctrl.dt, share=2.0)
-    _, Gb, bb = sampled_brake_row(P[a] - p[1], V[a] - v[1], acc[1], B[1], delta, cap,
-                                  float(ctrl.alpha_c[b]), ctrl.dt, share=2.0)
+    row = _half_row if P.shape[1] == 2 else _half_row_nd
+    Ga, ba = row(P[b] - p[0], V[b] - v[0], acc[0], B[0], delta, cap, float(ctrl.alpha_c[a]),
+                 ctrl.dt)
+    Gb, bb = row(P[a] - p[1], V[a] - v[1], acc[1], B[1], delta, cap, float(ctrl.alpha_c[b]),
+                 ctrl.dt)
     return Ga, Gb, float(ba + bb)
+
+
+def _half_row_nd(p, v, acc, B, delta, cap, alpha, dt) -> tuple[np.ndarray, float]:
+    """One agent's half ``(G (nu,), b)`` of a pair's sampled row (share 2), by
+    :func:`mjcbf.barriers.sampled_brake_row`."""
+    _, G, b = sampled_brake_row(p, v, acc, B, delta, cap, alpha, dt, share=2.0)
+    return G, b
+
+
+def _half_row(p, v, acc, B, delta, cap, alpha, dt) -> tuple[np.ndarray, float]:
+    """:func:`_half_row_nd` in the plane on Python floats: the same
+    operations in the same order as :func:`mjcbf.barriers.sampled_brake_row`
+    (to the bit: tests/test_joint_conflicts.py), without numpy's cost per call on
+    2-vectors (~40 us against ~4, once per agent of each pair in a joint QP)."""
+    p0, p1 = p.tolist()
+    v0, v1 = v.tolist()
+    a0, a1 = acc.tolist()
+    (b00, *r0), (b10, *r1) = B.tolist()
+    # (0.0 + ...: einsum's sums start from zero, which turns a leading -0.0 into 0.0)
+    d = math.sqrt(0.0 + p0 * p0 + p1 * p1)
+    n = max(d, _EPS)
+    h0, h1 = p0 / n, p1 / n
+    proj = 0.0 + v0 * h0 + v1 * h1
+    nv = min(proj, 0.0)
+    h = d - delta - nv * nv / (2.0 * cap)
+    gamma = min(1.0, alpha * dt) if alpha * dt == alpha * dt else alpha * dt
+    rest = d - delta - (1.0 - gamma) * h
+    s_star = -cap * (math.sqrt(dt * dt + 2.0 * rest / cap) - dt) if rest >= 0.0 else -rest / dt
+    c = 2.0 * dt
+    G = np.array([c * (0.0 + h0 * b00 + h1 * b10)]
+                 + [c * (0.0 + h0 * x + h1 * y) for x, y in zip(r0, r1)])
+    return G, proj - c * (0.0 + h0 * a0 + h1 * a1) - s_star
 
 
 def resolve_group(ctrl, gi: int, veh, X_all, rows: np.ndarray, idx: np.ndarray, U: np.ndarray,
@@ -265,8 +300,6 @@ def _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts):
     on rows against controlled agents and on speed rows, ``FIRM`` times that
     on rows against objects that do not brake (obstacles, passive agents);
     the input-set rows stay hard."""
-    from .fallback import FIRM
-
     p_all, v_all, acc_all, B_all = pts
     nu = U.shape[1]
     members = {int(idx[n]): q for q, n in enumerate(comp)}

@@ -7,7 +7,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...qp.rows import RowBlock
+from ...qp.packed import unpack
+from ...qp.rows import LazyRowBlock, RowBlock
 
 
 class GroupStep(NamedTuple):
@@ -64,3 +65,22 @@ class GroupInputs(NamedTuple):
 def plain(a: np.ndarray) -> bool:
     """C-contiguous float64, as a concatenation would return it."""
     return a.dtype == np.float64 and a.flags.c_contiguous
+
+
+def packed_blocks(k: int, fb: np.ndarray, ib: np.ndarray, sizes) -> tuple[LazyRowBlock, ...]:
+    """The hard, VO (soft), speed and input-set row blocks of a fused step's
+    packed results (:func:`mjcbf.qp.packed.unpack`; ``k`` agents): their
+    arrays are views of ``fb``, ``ib``, made when first read."""
+    return (LazyRowBlock(k, unpack, fb, ib, k, *sizes, 1, obj=5),
+            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 2),
+            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 3),
+            LazyRowBlock(k, unpack, fb, ib, k, *sizes, 4))
+
+
+def packed_step(idx, U_ref, U, fb, ib, sizes) -> GroupStep:
+    """The :class:`GroupStep` of a fused step that left no agent to Python,
+    from its packed results (scene indices ``idx`` (k,), ``U_ref``, ``U``
+    (k, 2))."""
+    k = len(idx)
+    hard, soft, speed, inputs = packed_blocks(k, fb, ib, sizes)
+    return GroupStep(idx, U_ref, U, soft, hard, speed, inputs, ib[:k])

@@ -53,6 +53,7 @@ class WholePlan(NamedTuple):
     no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
     scratch: np.ndarray  # (nu,): the kernel's ctrl outside Controller.act
     vehicle: DoubleIntegrator
+    plan: fused.Plan     # the controller's plan of its group (S was made from it)
 
 
 def _call(wp: WholePlan, read, qpos, qvel, X, ctrl, goals, prev, has_prev):
@@ -87,7 +88,7 @@ def plan(ctrl) -> WholePlan | None:
     S = kernel.make_consts(tuple(veh.compiled_io()), obs_pos, PV, cut, p.rows, p.idx, obstacles,
                            consts, p.tail)
     return WholePlan(S, kernel.whole_args(smode), (PV[0], PV[1]), np.zeros((len(g.index), 4)),
-                     np.zeros((len(g.index), 2)), np.zeros(world.model.nu), veh)
+                     np.zeros((len(g.index), 2)), np.zeros(world.model.nu), veh, p)
 
 
 def warm_up(ctrl, wp: WholePlan) -> float:
@@ -113,27 +114,36 @@ def step(ctrl, data) -> list[np.ndarray]:
     sets ``ctrl._ctrl_written`` when the kernel wrote ``data.ctrl`` (only
     inside :meth:`~mjcbf.controllers.base.Controller.act`)."""
     wp = ctrl._whole
-    p = ctrl._plans[0]
-    veh = wp.vehicle
     snap = ctrl._snapshot
-    read = snap is None or snap.time != data.time
-    X = wp.X if read else snap.states[0]
-    if not read and not (X.dtype == np.float64 and X.flags.c_contiguous and X.flags.writeable):
+    if snap is None or snap.time != data.time:
         X, read = wp.X, True
+    else:
+        X, read = snap.states[0], False
+        if not (X.dtype == np.float64 and X.flags.c_contiguous and X.flags.writeable):
+            X, read = wp.X, True
+    veh = wp.vehicle
     prev = veh.pd_memory
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
+    acting = ctrl.acting
+    p = wp.plan
     # (ctrl is written by the kernel only inside act: compute alone has no side effect)
-    res, ref = _call(wp, read, data.qpos, data.qvel, X, data.ctrl if ctrl.acting else wp.scratch,
-                     ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev)
+    res, ref = kernel.step(True, read, data.qpos, data.qvel, X,
+                           data.ctrl if acting else wp.scratch, ctrl.goal[p.span],
+                           prev if has_prev else wp.no_prev, has_prev, wp.S, *wp.rest)
     veh.pd_memory = ref[1]
     ctrl._PV = wp.PV   # (read within this step only: by the joint QP)
-    ctrl._last_steps = []
-    ctrl._failed = []
     U_ref = ref[0] if p.full else ref[0][p.rows]
-    ctrl._ctrl_written = ctrl.acting and res[5] >= 0
-    U, hmin = fused.finish(ctrl, 0, veh, X, U_ref, p, res)
+    if res[5] >= 0:   # (no agent left to Python: the kernel wrote ctrl if acting)
+        ctrl._ctrl_written = acting
+        U, hmin = fused.done(ctrl, p, U_ref, res)
+    else:
+        ctrl._ctrl_written = False
+        ctrl._last_steps = []
+        ctrl._failed = []
+        U, hmin = fused.finish(ctrl, 0, veh, X, U_ref, p, res)
     st = ctrl.stats
-    st.min_h_c = min(st.min_h_c, hmin)
+    if hmin < st.min_h_c:   # (as min(st.min_h_c, hmin))
+        st.min_h_c = hmin
     if hmin < 0:
         st.negative_h_c_steps += 1
     return [U]
