@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mjcbf import load_scene, run
-from mjcbf.qp import Solution, SolverPool
+from mjcbf.qp import SolverPool
 
 
 @pytest.fixture(scope="module")
@@ -59,18 +59,20 @@ def test_controller_called_twice_at_same_time_does_not_advance(circle4):
 
 
 def test_every_qp_solution_satisfies_its_hard_rows_and_bounds(monkeypatch, circle4):
+    # (SolverPool.solve_arrays: every PIQP solve of the controller and its
+    # fallbacks goes through it; SolverPool.solve wraps it)
     checked = []
-    original = SolverPool.solve
+    original = SolverPool.solve_arrays
 
-    def checking_solve(self, prob):
-        sol = original(self, prob)
-        if sol.ok:
-            viol = prob.G @ sol.x - prob.h
+    def checking_solve(self, P, c, G, h, lb, ub):
+        x, ok, status, seconds = original(self, P, c, G, h, lb, ub)
+        if ok:
+            viol = G @ x - h
             checked.append(max(float(np.max(viol, initial=0.0)),
-                               float(np.max(prob.lb - sol.x, initial=0.0))))
-        return sol
+                               float(np.max(lb - x, initial=0.0))))
+        return x, ok, status, seconds
 
-    monkeypatch.setattr(SolverPool, "solve", checking_solve)
+    monkeypatch.setattr(SolverPool, "solve_arrays", checking_solve)
     scene = load_scene(circle4.to_document(), overrides=["duration=12", "stop_at_goal=false"])
     run(scene)
     # Steps where u_ref satisfies every row skip the solver (exact), so count solves.
@@ -78,12 +80,12 @@ def test_every_qp_solution_satisfies_its_hard_rows_and_bounds(monkeypatch, circl
     assert max(checked) < 1e-6
 
 
-def _always_fail(self, prob):
-    return Solution(np.zeros(prob.P.shape[0]), False, "PIQP_MAX_ITER_REACHED", 0.0)
+def _always_fail(self, P, c, G, h, lb, ub):
+    return np.zeros(P.shape[0]), False, "PIQP_MAX_ITER_REACHED", 0.0
 
 
 def test_failed_qps_fall_back_to_braking_and_are_counted(monkeypatch, circle4):
-    monkeypatch.setattr(SolverPool, "solve", _always_fail)
+    monkeypatch.setattr(SolverPool, "solve_arrays", _always_fail)
     scene = load_scene(circle4.to_document(), overrides=["duration=2"])
     m = run(scene).metrics
     assert m["qp_failures"] == m["qp_solves"] == 4 * 40
@@ -92,16 +94,16 @@ def test_failed_qps_fall_back_to_braking_and_are_counted(monkeypatch, circle4):
 
 
 def test_relaxed_fallback_is_used_when_only_the_exact_qp_fails(monkeypatch, circle4):
-    original = SolverPool.solve
+    original = SolverPool.solve_arrays
     calls = {"n": 0}
 
-    def fail_odd(self, prob):
+    def fail_odd(self, *arrays):
         calls["n"] += 1
         if calls["n"] % 2 == 1:  # every exact solve fails; its fallback solve succeeds
-            return _always_fail(self, prob)
-        return original(self, prob)
+            return _always_fail(self, *arrays)
+        return original(self, *arrays)
 
-    monkeypatch.setattr(SolverPool, "solve", fail_odd)
+    monkeypatch.setattr(SolverPool, "solve_arrays", fail_odd)
     scene = load_scene(circle4.to_document(), overrides=["duration=2"])
     m = run(scene).metrics
     assert m["qp_failures"] == m["qp_solves"] > 0

@@ -59,35 +59,46 @@ class SolverPool:
         return s
 
     def solve(self, prob: Problem) -> Solution:
+        """Solve ``prob`` (its arrays are not written to)."""
+        return Solution(*self.solve_arrays(prob.P, prob.c, prob.G, prob.h, prob.lb, prob.ub))
+
+    def solve_arrays(self, P: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray,
+                     lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, bool, str, float]:
+        """:meth:`solve` on a :class:`~mjcbf.qp.problem.Problem`'s arrays, without
+        building it or the :class:`Solution` (the controller's per-agent solves:
+        ~2 us of the ~40 of a solve); returns the solution's fields ``(x, ok,
+        status, seconds)``."""
         t0 = time.perf_counter()
-        key = (prob.P.shape[0], prob.G.shape[0])
+        r = G.shape[0]
+        key = (P.shape[0], r)
         solver = self._solvers.get(key)
-        G = np.asfortranarray(prob.G) if prob.G.shape[0] else None
-        h = prob.h if prob.G.shape[0] else None
-        P = np.asfortranarray(prob.P)
+        if r:
+            G = G if G.flags.f_contiguous else np.asfortranarray(G)
+        else:
+            G = h = None
+        P = P if P.flags.f_contiguous else np.asfortranarray(P)
         try:
             held = self._bounds.get(key)
             # (identity is sameness only for arrays nobody can write to)
-            same = held is not None and held[0] is prob.lb and held[1] is prob.ub \
-                and not (prob.lb.flags.writeable or prob.ub.flags.writeable)
+            same = held is not None and held[0] is lb and held[1] is ub \
+                and not (lb.flags.writeable or ub.flags.writeable)
             if solver is None:
                 solver = self._new()
-                solver.setup(P, prob.c, None, None, G, None, h, prob.lb, prob.ub)
+                solver.setup(P, c, None, None, G, None, h, lb, ub)
                 self._solvers[key] = solver
             elif G is None:
-                solver.update(P=P, c=prob.c, x_l=prob.lb, x_u=prob.ub)
+                solver.update(P=P, c=c, x_l=lb, x_u=ub)
             elif same:   # (the same answers to the bit, ~2 us less per solve)
-                solver.update(P=P, c=prob.c, G=G, h_u=h)
+                solver.update(P=P, c=c, G=G, h_u=h)
             else:
-                solver.update(P=P, c=prob.c, G=G, h_u=h, x_l=prob.lb, x_u=prob.ub)
-            self._bounds[key] = (prob.lb, prob.ub)
+                solver.update(P=P, c=c, G=G, h_u=h, x_l=lb, x_u=ub)
+            self._bounds[key] = (lb, ub)
             status = solver.solve()
         except (ValueError, RuntimeError) as exc:  # malformed data: never crash a run
             self._solvers.pop(key, None)
             self._bounds.pop(key, None)
-            return Solution(np.zeros(prob.P.shape[0]), False, f"error: {exc}",
-                            time.perf_counter() - t0)
+            return (np.zeros(P.shape[0]), False, f"error: {exc}", time.perf_counter() - t0)
         x = np.array(solver.result.x)
         # (Python floats: cheaper than isfinite().all() or a sum for these sizes.)
         ok = status == _SOLVED and all(map(math.isfinite, x.tolist()))
-        return Solution(x, ok, "PIQP_SOLVED" if ok else status.name, time.perf_counter() - t0)
+        return x, ok, "PIQP_SOLVED" if ok else status.name, time.perf_counter() - t0

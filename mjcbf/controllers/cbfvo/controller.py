@@ -370,12 +370,12 @@ class CbfVoController(Controller):
         """PIQP on one agent's ``arrays = (P, c, G, h, m slacks)``; if it fails, the
         fallback on the group's hard, soft, speed and input-set ``blocks``."""
         st = self.stats
-        sol = self.pool.solve(qp.Problem(*arrays[:4], *qp.variable_bounds(veh.nu, arrays[4]),
-                                         veh.nu))
+        x, ok, _, seconds = self.pool.solve_arrays(*arrays[:4],
+                                                   *qp.variable_bounds(veh.nu, arrays[4]))
         st.qp_solves += 1
-        st.solve_seconds.append(sol.seconds)
-        if sol.ok:
-            return sol.x[:veh.nu], 2
+        st.solve_seconds.append(seconds)
+        if ok:
+            return x[:veh.nu], 2
         return self._fail(veh, X_all, row, i, u_ref, n, *blocks)
 
     def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs):
