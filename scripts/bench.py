@@ -114,6 +114,7 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
     import mujoco
 
     from mjcbf.controllers import make_controller
+    from mjcbf.qp.problem import problem_of
     from mjcbf.sim.contacts import ContactMonitor
     from mjcbf.world import World
 
@@ -126,14 +127,15 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
     monitor = ContactMonitor(model, world.agent_geoms, world.obstacle_geoms)
     captured: dict[int, list] = {}
     if capture:
-        original = ctrl.pool.solve
+        # (every PIQP solve of the controller goes through solve_arrays)
+        original = ctrl.pool.solve_arrays
 
-        def solve(prob):
+        def solve(*arrays):
             if ctrl.stats.steps in capture:
-                captured.setdefault(ctrl.stats.steps, []).append(prob)
-            return original(prob)
+                captured.setdefault(ctrl.stats.steps, []).append(problem_of(*arrays))
+            return original(*arrays)
 
-        ctrl.pool.solve = solve
+        ctrl.pool.solve_arrays = solve
     mj, mon, cpu = [], [], []
     done = False
     for _ in range(min(steps, scene.steps)):

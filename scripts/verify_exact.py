@@ -33,6 +33,7 @@ import numpy as np
 import mjcbf
 from mjcbf.formations.random import random_scene_document
 from mjcbf.qp import exact, exact3
+from mjcbf.qp.problem import problem_of
 from mjcbf.qp.solver import SolverPool
 from mjcbf.scenefile import scene_source
 
@@ -69,25 +70,33 @@ def record(scene, budget, dim=2):
     of its QPs with ``nu = dim`` (at most ``budget``) and the scene's largest
     ``u_max``."""
     out = []
-    orig = SolverPool.solve
+    seen = [0]
+    # (every PIQP solve of the controller and its fallbacks goes through solve_arrays)
+    orig = SolverPool.solve_arrays
 
-    def solve(self, prob):
-        sol = orig(self, prob)
+    def solve(self, *arrays):
+        x, ok, status, seconds = orig(self, *arrays)
+        seen[0] += 1
+        prob = problem_of(*arrays)
         if prob.nu == dim:
-            out.append((arrays_of(prob), sol.ok, sol.x[:dim].copy(), sol.seconds))
+            out.append((arrays_of(prob), ok, x[:dim].copy(), seconds))
             if len(out) >= budget:
                 raise _Enough
-        return sol
+        return x, ok, status, seconds
 
-    SolverPool.solve = solve
+    SolverPool.solve_arrays = solve
     try:
         world = mjcbf.World(scene)
         u_max = float(world.param_array("u_max").max())
-        mjcbf.run(scene, world=world)
+        solves = mjcbf.run(scene, world=world).metrics.get("qp_solves", 0)
+        # A solve path that bypassed solve_arrays would leave its QPs unchecked.
+        if seen[0] < solves:
+            raise SystemExit(f"verify_exact: {scene.name}: recorded {seen[0]} PIQP solves of "
+                             f"the controller's {solves}; a solve bypassed SolverPool.solve_arrays")
     except _Enough:
         pass
     finally:
-        SolverPool.solve = orig
+        SolverPool.solve_arrays = orig
     return out, u_max
 
 

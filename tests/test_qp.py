@@ -184,3 +184,19 @@ def test_controller_steps_compile_nothing():
     assert isinstance(scene.params.alpha_vo, float)
     sim.run(scene)
     assert [len(kf.signatures) for kf in kernels] == before
+
+
+def test_problem_of_recovers_a_built_problem_from_its_arrays():
+    # (scripts that record solves intercept SolverPool.solve_arrays, which
+    # takes arrays; problem_of must give back the Problem, nu included)
+    from mjcbf.qp.problem import problem_of, variable_bounds
+
+    for nu, soft in ((2, []), (2, [(RNG.normal(size=(3, 2)), RNG.normal(size=3), np.ones(3))]),
+                     (3, [(RNG.normal(size=(2, 3)), RNG.normal(size=2), np.ones(2))])):
+        prob = build(RNG.normal(size=nu), 1.0, soft, [(RNG.normal(size=(4, nu)),
+                                                       RNG.normal(size=4))])
+        got = problem_of(prob.P, prob.c, prob.G, prob.h, prob.lb, prob.ub)
+        assert got.nu == prob.nu
+        assert all(getattr(got, f) is getattr(prob, f) for f in ("P", "c", "G", "h", "lb", "ub"))
+    free = variable_bounds(4, 0)
+    assert problem_of(np.eye(4), np.zeros(4), np.zeros((0, 4)), np.zeros(0), *free).nu == 4

@@ -100,6 +100,17 @@ def variable_bounds(nu: int, m: int) -> tuple[np.ndarray, np.ndarray]:
     return bounds
 
 
+def problem_of(P: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray,
+               ub: np.ndarray) -> Problem:
+    """The :class:`Problem` of the arrays :meth:`mjcbf.qp.SolverPool.solve_arrays`
+    takes (scripts that record solves intercept that method): ``nu`` is the
+    number of leading variables without a lower bound, the inputs of
+    :func:`variable_bounds` (slacks are bounded by 0)."""
+    free = np.isneginf(lb)
+    nu = int(np.argmin(free)) if not free.all() else int(free.shape[0])
+    return Problem(P, c, G, h, lb, ub, nu)
+
+
 def _f64(a: np.ndarray) -> np.ndarray:
     """C-contiguous, writable float64 (one array type for the compiled kernel)."""
     a = np.ascontiguousarray(a, dtype=np.float64)
