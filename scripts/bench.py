@@ -138,10 +138,13 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         ctrl.pool.solve_arrays = solve
     mj, mon, cpu = [], [], []
     done = False
+    failed = []   # (per step: an agent's exact QP failed, the fallback ran in Python)
     for _ in range(min(steps, scene.steps)):
+        f0 = ctrl.stats.qp_failures
         c0 = time.process_time()
         ctrl(model, data)
         cpu.append(time.process_time() - c0)
+        failed.append(ctrl.stats.qp_failures > f0)
         t0 = time.perf_counter()
         mujoco.mj_step(model, data)
         t1 = time.perf_counter()
@@ -154,6 +157,8 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
             break
     st = ctrl.stats
     per = st.per_agent_step_us()
+    secs = np.asarray(st.step_seconds)
+    flags = np.asarray(failed[:len(secs)], dtype=bool)
     return {
         "ctrl_mean": float(per.mean()), "ctrl_p95": float(np.percentile(per, 95)),
         "ctrl_cpu": float(np.mean(cpu) * 1e6 / max(ctrl.n_controlled, 1)),
@@ -165,6 +170,8 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "steps": st.steps, "done": done,
         "collisions": monitor.report.collisions, "qp_failures": st.qp_failures,
         "sim_time": float(data.time), "captured": captured, "build_s": t_build,
+        "fail_steps": int(flags.sum()),
+        "fail_share": float(secs[flags].sum() / secs.sum()) if secs.sum() > 0 else 0.0,
     }
 
 
@@ -352,14 +359,15 @@ def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes besid
               "the ratio is to circle12 with the same solver."), "",
              ("| scene | solver | steps | ctrl mean [us/agent-step] | ctrl CPU | / circle12 | "
               "/ circle12 (CPU) | agent-steps solved by PIQP | contacts | QP fail | "
-              "all at goal | ctrl mean, each run |"), "|" + "---|" * 12]
+              "steps with a failed QP (their share of the controller time) | "
+              "all at goal | ctrl mean, each run |"), "|" + "---|" * 13]
     for r in obstacles:
         lines.append(
             f"| {r['scene']} | {solver_label(r['solver'])} | {r['steps']} | "
             f"{r['ctrl_mean']:.1f} | {r['ctrl_cpu']:.1f} | {r['ratio']:.2f} | "
             f"{r['ratio_cpu']:.2f} | {100 * r['piqp_share']:.0f} % | {r['collisions']} | "
-            f"{r['qp_failures']} | {r['done']} | "
-            + " / ".join(f"{x:.1f}" for x in r["runs"]) + " |")
+            f"{r['qp_failures']} | {r['fail_steps']} ({100 * r['fail_share']:.0f} %) | "
+            f"{r['done']} | " + " / ".join(f"{x:.1f}" for x in r["runs"]) + " |")
     return lines
 
 

@@ -170,7 +170,8 @@ def check(recs, u_max, rows, odd=None):
 
 def batch_seconds(recs):
     """Wall time of the batch solver (:func:`exact.solve_batch`,
-    :func:`exact3.solve_batch3`) over ``recs`` (one call)."""
+    :func:`exact3.solve_batch3`) over ``recs`` (one call, after a first
+    call that compiles or loads it)."""
     k = len(recs)
     nu = len(recs[0][0][0])
     blocks = []
@@ -185,8 +186,10 @@ def batch_seconds(recs):
     U_ref = np.array([r[0][0] for r in recs])
     k_u = np.array([r[0][1] for r in recs])
     todo = np.ones(k, dtype=np.bool_)
+    args = (U_ref, k_u, (Gs,), (hs,), (ws,), (so,), (A,), (b,), (ao,), todo)
+    BATCH[nu](*args)   # (compile, or load from numba's cache, outside the timing)
     t0 = time.perf_counter()
-    BATCH[nu](U_ref, k_u, (Gs,), (hs,), (ws,), (so,), (A,), (b,), (ao,), todo)
+    BATCH[nu](*args)
     return time.perf_counter() - t0
 
 
