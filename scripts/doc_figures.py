@@ -848,6 +848,11 @@ FIGURES: list[Figure] = [
                       "/ circle12", {"scene": sc, "solver": so})) <= 1.5 else "missed",
                       f"met if {sc}'s {so} ratio to circle12 <= 1.5")
                  for so in ("PIQP", "exact") for sc in ("doorway", "corridor", "pillars"))),
+    Figure("docs/scale.md", "with the exact solver its steps with a failed QP took {} % of its "
+                            "controller time)", "results/bench.md",
+           (Calc(lambda r: r.cell("steps with a failed QP (their share of the controller time)",
+                                  {"scene": "doorway", "solver": "exact"}).split("(")[1].split()[0],
+                 "doorway's exact-solver share of controller time in steps with a failed QP"),)),
     # docs/safety.md
     Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
     Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,
