@@ -139,12 +139,15 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
     mj, mon, cpu = [], [], []
     done = False
     failed = []   # (per step: an agent's exact QP failed, the fallback ran in Python)
+    solves_at_capture = 0   # (the controller's own count, to check the capture against)
     for _ in range(min(steps, scene.steps)):
-        f0 = ctrl.stats.qp_failures
+        f0, s0, step = ctrl.stats.qp_failures, ctrl.stats.qp_solves, ctrl.stats.steps
         c0 = time.process_time()
         ctrl(model, data)
         cpu.append(time.process_time() - c0)
         failed.append(ctrl.stats.qp_failures > f0)
+        if capture and step in capture:
+            solves_at_capture += ctrl.stats.qp_solves - s0
         t0 = time.perf_counter()
         mujoco.mj_step(model, data)
         t1 = time.perf_counter()
@@ -170,6 +173,7 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "steps": st.steps, "done": done,
         "collisions": monitor.report.collisions, "qp_failures": st.qp_failures,
         "sim_time": float(data.time), "captured": captured, "build_s": t_build,
+        "solves_at_capture": solves_at_capture,
         "fail_steps": int(flags.sum()),
         "fail_share": float(secs[flags].sum() / secs.sum()) if secs.sum() > 0 else 0.0,
     }
@@ -333,8 +337,14 @@ def main() -> None:
         c["ctrl_runs"] = means
         o = sorted((o for _, o in runs), key=lambda o: o["step_us"])[len(runs) // 2]
         if cap:
-            block = block_sparse_vs_dense(c["captured"])
-            block["why"] = block_missing(args.block_steps, runs[0][0]["steps"], n)
+            first = runs[0][0]
+            n_captured = sum(len(v) for v in first["captured"].values())
+            if n_captured < first["solves_at_capture"]:
+                raise SystemExit(f"bench.py: the N = {n} run made {first['solves_at_capture']} "
+                                 f"PIQP solves at steps {args.block_steps} and {n_captured} were "
+                                 "captured: a solve bypassed SolverPool.solve_arrays")
+            block = block_sparse_vs_dense(first["captured"])
+            block["why"] = block_missing(args.block_steps, first["steps"], n)
         rows.append((n, scene.name, c, o, rss_mb, ce))
         print(f"N={n}: ctrl {c['ctrl_mean']:.1f} us (p95 {c['ctrl_p95']:.1f}), exact solver "
               f"{ce['ctrl_mean']:.1f} us, qp {c['qp_mean']:.1f} us, orca {o['step_us']:.2f} us, "
