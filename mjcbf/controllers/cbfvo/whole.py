@@ -126,7 +126,8 @@ def step(ctrl, data) -> list[np.ndarray]:
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
     acting = ctrl.acting
     p = wp.plan
-    # (ctrl is written by the kernel only inside act: compute alone has no side effect)
+    # (ctrl is written by the kernel only inside act: compute alone has no side effect;
+    # _call's body, inline: one Python call less a step)
     res, ref = kernel.step(True, read, data.qpos, data.qvel, X,
                            data.ctrl if acting else wp.scratch, ctrl.goal[p.span],
                            prev if has_prev else wp.no_prev, has_prev, wp.S, *wp.rest)
