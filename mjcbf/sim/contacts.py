@@ -101,11 +101,10 @@ class ContactMonitor:
                 clearance.min_gap_within(np.zeros((2, self.dim)), np.ones(2), 1.0)
             else:
                 clearance.min_gap_dense(np.zeros((2, 3)), np.ones(2), self.dim)
-        self._obs_sphere = np.array([model.geom_type[g] == sphere for g in self.obstacle_geoms],
-                                    dtype=bool)
-        self._obs_ball = self.obstacle_geoms[self._obs_sphere]
+        ball = np.array([model.geom_type[g] == sphere for g in self.obstacle_geoms], dtype=bool)
+        self._obs_ball = self.obstacle_geoms[ball]
         self._ball_r = model.geom_size[self._obs_ball, 0].copy()
-        self._obs_other = self.obstacle_geoms[~self._obs_sphere]
+        self._obs_other = self.obstacle_geoms[~ball]
         self._other_aabb = model.geom_aabb[self._obs_other].copy()
         if self._all_spheres:
             if len(self._obs_ball):

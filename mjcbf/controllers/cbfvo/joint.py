@@ -154,7 +154,8 @@ def _half_row(p, v, acc, B, delta, cap, alpha, dt) -> tuple[np.ndarray, float]:
     proj = 0.0 + v0 * h0 + v1 * h1
     nv = min(proj, 0.0)
     h = d - delta - nv * nv / (2.0 * cap)
-    gamma = min(1.0, alpha * dt) if alpha * dt == alpha * dt else alpha * dt
+    ad = alpha * dt
+    gamma = min(1.0, ad) if ad == ad else ad   # (np.minimum's NaN, which min() drops)
     rest = d - delta - (1.0 - gamma) * h
     s_star = -cap * (math.sqrt(dt * dt + 2.0 * rest / cap) - dt) if rest >= 0.0 else -rest / dt
     c = 2.0 * dt

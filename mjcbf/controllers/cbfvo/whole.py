@@ -95,7 +95,7 @@ def warm_up(ctrl, wp: WholePlan) -> float:
     """Compile (or load) :func:`.kernel.step` for ``ctrl``'s argument types by
     one call on copies (nothing of the run changes); returns the seconds."""
     t0 = time.perf_counter()
-    p = ctrl._plans[0]
+    p = wp.plan
     data = ctrl.world.data
     _call(wp, True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)),
           data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False)
@@ -126,11 +126,9 @@ def step(ctrl, data) -> list[np.ndarray]:
     has_prev = prev is not None and prev.shape == wp.no_prev.shape
     acting = ctrl.acting
     p = wp.plan
-    # (ctrl is written by the kernel only inside act: compute alone has no side effect;
-    # _call's body, inline: one Python call less a step)
-    res, ref = kernel.step(True, read, data.qpos, data.qvel, X,
-                           data.ctrl if acting else wp.scratch, ctrl.goal[p.span],
-                           prev if has_prev else wp.no_prev, has_prev, wp.S, *wp.rest)
+    # (ctrl is written by the kernel only inside act: compute alone has no side effect)
+    res, ref = _call(wp, read, data.qpos, data.qvel, X, data.ctrl if acting else wp.scratch,
+                     ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev)
     veh.pd_memory = ref[1]
     ctrl._PV = wp.PV   # (read within this step only: by the joint QP)
     U_ref = ref[0] if p.full else ref[0][p.rows]
