@@ -249,7 +249,8 @@ def write_md(args, rows, orca_us: float, orca: list[dict]) -> None:
         "step equals the run loop's to the bit, in every run. All times in us per agent-step.",
         "",
         "| scene | agents | steps | run loop: controller | of it the kernel call | of it Python "
-        "| / circle12 | compiled loop: controller | / circle12 | steps by the controller "
+        "| / circle12 (run loop) | compiled loop: controller | / circle12 (compiled loop) "
+        "| steps by the controller "
         "(compiled loop) | trajectory equal | contacts | QP fail | run loop, each run "
         "| compiled loop, each run |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
