@@ -853,6 +853,27 @@ FIGURES: list[Figure] = [
            (Calc(lambda r: r.cell("steps with a failed QP (their share of the controller time)",
                                   {"scene": "doorway", "solver": "exact"}).split("(")[1].split()[0],
                  "doorway's exact-solver share of controller time in steps with a failed QP"),)),
+    # docs/scale.md: results/overhead.md
+    *(Figure("docs/scale.md", f"| {row} | {{}} | {{}} | {{}} | {{}} |", "results/overhead.md",
+             tuple(Cell(col, {"scene": sc}) for sc in ("circle12", "doorway", "corridor",
+                                                         "pillars")))
+      for row, col in (("run loop: controller", "run loop: controller"),
+                       ("of it the kernel call", "of it the kernel call"),
+                       ("compiled loop: controller", "compiled loop: controller"))),
+    Figure("docs/scale.md", "In the run loop the obstacle scenes take {} / {} / {} times circle12's",
+           "results/overhead.md", tuple(Cell("/ circle12 (run loop)", {"scene": sc})
+                                        for sc in ("doorway", "corridor", "pillars"))),
+    Figure("docs/scale.md", "(doorway / corridor / pillars), in the compiled loop\n{} / {} / {} (same order).",
+           "results/overhead.md", tuple(Cell("/ circle12 (compiled loop)", {"scene": sc})
+                                        for sc in ("doorway", "corridor", "pillars"))),
+    Figure("docs/scale.md", "same process: {}x\nin the run loop, {}x in the compiled loop.",
+           "results/overhead.md", (Match(r"run loop (\S+)x, compiled loop"),
+                                   Match(r"compiled loop (\S+)x\.\s*$"))),
+    Figure("docs/scale.md", "Doorway's\n{} steps done by the controller in the compiled loop",
+           "results/overhead.md",
+           (Cell("steps by the controller (compiled loop)", {"scene": "doorway"}),)),
+    Figure("docs/scale.md", "with a failed QP, whose fallback runs in Python) keep it at {} times",
+           "results/overhead.md", (Cell("/ circle12 (compiled loop)", {"scene": "doorway"}),)),
     # docs/safety.md
     Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
     Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,
