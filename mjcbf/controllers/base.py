@@ -66,6 +66,8 @@ class ControllerStats:
             infeasible at the step that ended the run.
         setup_seconds: One-off controller setup not in ``step_seconds``
             (CBF-VO: compiling or loading its numba kernels), in [s].
+        stretch_steps: Steps of ``steps`` that ran in compiled stretches
+            (:mod:`mjcbf.sim.stretch`; the rest ran in Python).
     """
 
     steps: int = 0
@@ -88,6 +90,7 @@ class ControllerStats:
     infeasible_stop: bool = False
     setup_seconds: float = 0.0
     infeasible_agents: list[int] = field(default_factory=list)
+    stretch_steps: int = 0
 
     def per_agent_step_us(self) -> np.ndarray:
         """Controller time per agent-step of each step, in [us]."""
@@ -201,9 +204,25 @@ class Controller(abc.ABC):
             self._snapshot = None
             self.acting = False
         self._write(data, commands)
-        self.stats.step_seconds.append(time.perf_counter() - t0)
+        self._finish_step(time.perf_counter() - t0, now, commands)
+
+    def _finish_step(self, seconds: float, now: float, commands: list[np.ndarray]) -> None:
+        """Count a step computed at ``data.time`` ``now`` [s] in ``seconds`` [s]."""
+        self.stats.step_seconds.append(seconds)
         self.stats.steps += 1
         self.stats.agent_steps += self.n_controlled
+        self._last_time = now
+        self._last = commands
+
+    def _finish_steps(self, seconds: list[float], now: float, commands: list[np.ndarray]
+                      ) -> None:
+        """:meth:`_finish_step` of several steps (a compiled stretch,
+        :mod:`mjcbf.sim.stretch`), each in its ``seconds`` [s]; the last at
+        ``data.time`` ``now`` [s] gave ``commands``."""
+        self.stats.step_seconds.extend(seconds)
+        self.stats.steps += len(seconds)
+        self.stats.stretch_steps += len(seconds)
+        self.stats.agent_steps += self.n_controlled * len(seconds)
         self._last_time = now
         self._last = commands
 

@@ -25,7 +25,7 @@ from ..spec import Scene
 from ..state import Snapshot
 from ..tables.record import RECORD_DTYPES
 from ..world import World
-from . import deadlock, perturbation
+from . import deadlock, perturbation, stretch
 from .contacts import ContactMonitor
 from .metrics import RunRecord, compute_metrics
 from .recorder import Recorder
@@ -59,7 +59,8 @@ step's snapshot."""
 
 
 def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
-        on_step: StepHook | None = None, world: World | None = None) -> RunResult:
+        on_step: StepHook | None = None, world: World | None = None,
+        stretches: bool = True) -> RunResult:
     """Simulate a scene.
 
     Args:
@@ -73,6 +74,8 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
             next control step see it); a hook that takes three arguments is
             called as ``on_step(world, data, step)``.
         world: A world built from ``scene`` already (else one is built).
+        stretches: Run the steps in compiled stretches where the run allows
+            it (:mod:`.stretch`: the same results; ``False`` steps in Python).
 
     Returns:
         A :class:`RunResult`. Ctrl-C ends the run early with outcome
@@ -98,13 +101,78 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
     bar = _progress(steps, progress, f"{scene.name} [{scene.method}]")
     path_length = np.zeros(world.n)
     diverged = interrupted = False
+    # Stretches of compiled steps where the run allows them (.stretch).
+    fast = stretches and stretch.applies(controller, acting, use_callback, on_step)
+    if fast:
+        controller.stats.setup_seconds += stretch.warm_up(controller, model)
+    scratch = mujoco.MjData(model) if fast else None
+    python_until = 0   # (steps up to this one are done one by one)
     t_wall = time.perf_counter()
     step = 0
     sim_time = float(data.time)
+
+    def after_step(d: mujoco.MjData) -> bool:
+        """The bookkeeping of step ``step`` from ``d`` as ``mj_step`` left it;
+        True when the run ends here."""
+        nonlocal sim_time, snap, P, episode_time, diverged, path_length
+        sim_time = float(d.time)
+        monitor.update(d)
+        P_prev = P
+        snap = world.snapshot(d)
+        P = snap.P
+        path_length += np.linalg.norm(P - P_prev, axis=1)
+        at_goal = world.at_goal(P)
+        done = bool(np.all(at_goal[world.controlled])) if len(world.controlled) else False
+        last = step == steps or (done and scene.stop_at_goal) or \
+            controller.stats.infeasible_stop
+        recorder.record(d, P, snap.V, monitor.in_contact, force=last)
+        if on_step is not None:
+            hook(world, d, step, snap)
+        if bar is not None:
+            bar.update(1)
+        if not np.all(np.isfinite(P)):
+            diverged = True
+            return True
+        if done and episode_time is None:
+            episode_time = float(d.time)
+            if scene.stop_at_goal:
+                return True
+        return bool(controller.stats.infeasible_stop)
+
     if use_callback:
         mujoco.set_mjcb_control(acting)
+    st, j_done = None, -1   # (the stretch being booked, its last booked step)
     try:
-        for step in range(1, steps + 1):
+        while step < steps:
+            if fast and step >= python_until and stretch.ready(controller):
+                st, j_done = stretch.Stretch(controller, model, data), -1
+                asked = min(stretch.LENGTH, steps - step)
+                st.run(asked)
+                if st.unstable:   # (MuJoCo reset a state: these steps one by one)
+                    st.rewind(-1)
+                    python_until = step + st.n + 1
+                    st = None
+                    continue
+                if st.n == 0:   # (its first step leaves an agent to Python)
+                    python_until = step + 1
+                    st = None
+                    continue
+                ended, stretch_n = False, st.n
+                for j_done in range(st.n):
+                    step += 1
+                    if after_step(st.data_after(j_done, scratch)):
+                        ended = True
+                        break
+                if ended or step == steps:
+                    st.rewind(j_done)
+                st.account(j_done)
+                st, j_done = None, -1
+                if ended or step == steps:
+                    break
+                if stretch_n < asked:   # (the next step leaves an agent to Python)
+                    python_until = step + 1
+                continue
+            step += 1
             if not use_callback:
                 acting.act(data, snap)
             mujoco.mj_step(model, data)
@@ -113,32 +181,14 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                 # included): stop before that reset state is read.
                 diverged = True
                 break
-            sim_time = float(data.time)
-            monitor.update(data)
-            P_prev = P
-            snap = world.snapshot(data)
-            P = snap.P
-            path_length += np.linalg.norm(P - P_prev, axis=1)
-            at_goal = world.at_goal(P)
-            done = bool(np.all(at_goal[world.controlled])) if len(world.controlled) else False
-            last = step == steps or (done and scene.stop_at_goal) or \
-                controller.stats.infeasible_stop
-            recorder.record(data, P, snap.V, monitor.in_contact, force=last)
-            if on_step is not None:
-                hook(world, data, step, snap)
-            if bar is not None:
-                bar.update(1)
-            if not np.all(np.isfinite(P)):
-                diverged = True
-                break
-            if done and episode_time is None:
-                episode_time = float(data.time)
-                if scene.stop_at_goal:
-                    break
-            if controller.stats.infeasible_stop:
+            if after_step(data):
                 break
     except KeyboardInterrupt:
         interrupted = True
+        if st is not None:   # (as in Python: the step under way counted, data after it)
+            if j_done >= 0:
+                st.account(j_done)
+            st.rewind(j_done)
     finally:
         if use_callback:
             mujoco.set_mjcb_control(None)

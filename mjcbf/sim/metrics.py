@@ -283,6 +283,7 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
         "negative_h_c_steps": st.negative_h_c_steps, "diverged": r.diverged,
         "controller_time_us": _stat_us(st.per_agent_step_us(), 1.0),
         "controller_setup_s": st.setup_seconds, "qp_time_us": _stat_us(st.solve_seconds),
+        "stretch_steps": st.stretch_steps,
         "path_length_ratio": float(ratio.mean()) if ratio.size else None,
         "wall_time_s": r.wall,
         "contact_events": [[e.time, e.a, e.b] for e in rep.events[:1000]],

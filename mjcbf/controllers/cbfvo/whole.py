@@ -129,6 +129,19 @@ def step(ctrl, data) -> list[np.ndarray]:
     # (ctrl is written by the kernel only inside act: compute alone has no side effect)
     res, ref = _call(wp, read, data.qpos, data.qvel, X, data.ctrl if acting else wp.scratch,
                      ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev)
+    return after(ctrl, res, ref, X, acting)
+
+
+def after(ctrl, res: tuple, ref: np.ndarray, X: np.ndarray, acting: bool) -> list[np.ndarray]:
+    """What :func:`step` does with the kernel's ``(res, ref)`` (its result
+    and the reference inputs with the new PD memory, on the states ``X``):
+    the PD memory, the statistics, the agents left to Python, if any
+    (``acting``: inside :meth:`~mjcbf.controllers.base.Controller.act`, where
+    the kernel wrote ``ctrl``). Also the accounting of each step of a
+    compiled stretch (:mod:`mjcbf.sim.stretch`). Returns :func:`step`'s."""
+    wp = ctrl._whole
+    veh = wp.vehicle
+    p = wp.plan
     veh.pd_memory = ref[1]
     ctrl._PV = wp.PV   # (read within this step only: by the joint QP)
     U_ref = ref[0] if p.full else ref[0][p.rows]
@@ -140,9 +153,14 @@ def step(ctrl, data) -> list[np.ndarray]:
         ctrl._last_steps = []
         ctrl._failed = []
         U, hmin = fused.finish(ctrl, 0, veh, X, U_ref, p, res)
+    h_stats(ctrl, hmin, hmin < 0)
+    return [U]
+
+
+def h_stats(ctrl, hmin: float, negative: int) -> None:
+    """Count steps' smallest ``h_c`` ``hmin`` [m] (the least of them) and
+    the number of them that were negative (also :mod:`mjcbf.sim.stretch`)."""
     st = ctrl.stats
     if hmin < st.min_h_c:   # (as min(st.min_h_c, hmin))
         st.min_h_c = hmin
-    if hmin < 0:
-        st.negative_h_c_steps += 1
-    return [U]
+    st.negative_h_c_steps += negative
