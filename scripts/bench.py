@@ -87,9 +87,10 @@ def obstacle_runs(names: list[str], steps: int, repeats: int) -> list[dict]:
     runs: dict[tuple[str, str], list[dict]] = {}
     for _ in range(repeats):
         for name in scenes:
-            for solver in ("piqp", "exact"):
+            for solver in ("piqp", "exact", "stretch"):
+                scene = named_scene(name, "exact" if solver == "stretch" else solver)
                 runs.setdefault((name, solver), []).append(
-                    run_cbfvo(named_scene(name, solver), steps))
+                    run_stretched(scene, steps) if solver == "stretch" else run_cbfvo(scene, steps))
     out = []
     for (name, solver), rs in runs.items():
         med = sorted(rs, key=lambda x: x["ctrl_mean"])[len(rs) // 2]
@@ -101,13 +102,18 @@ def obstacle_runs(names: list[str], steps: int, repeats: int) -> list[dict]:
         r["ratio"] = r["ctrl_mean"] / b["ctrl_mean"]
         r["ratio_cpu"] = r["ctrl_cpu"] / b["ctrl_cpu"]
         print(f"{r['scene']} [{solver_label(r['solver'])}]: ctrl {r['ctrl_mean']:.1f} "
-              f"us/agent-step (CPU {r['ctrl_cpu']:.1f}), {r['ratio']:.2f}x circle12 "
-              f"(CPU {r['ratio_cpu']:.2f}x)", file=sys.stderr, flush=True)
+              f"us/agent-step (CPU {_f(r['ctrl_cpu'], '.1f')}), {r['ratio']:.2f}x circle12 "
+              f"(CPU {_f(r['ratio_cpu'], '.2f')}x)", file=sys.stderr, flush=True)
     return out
 
 
 def solver_label(solver: str) -> str:
-    return "PIQP" if solver == "piqp" else "exact"
+    return {"piqp": "PIQP", "exact": "exact", "stretch": "exact, stretches"}[solver]
+
+
+def _f(x: float, fmt: str) -> str:
+    """``x`` formatted, or "-" where not measured (NaN)."""
+    return "-" if x != x else format(x, fmt)
 
 
 def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
@@ -177,6 +183,33 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "fail_steps": int(flags.sum()),
         "fail_share": float(secs[flags].sum() / secs.sum()) if secs.sum() > 0 else 0.0,
     }
+
+
+def run_stretched(scene, steps: int) -> dict:
+    """The scene through ``mjcbf.run`` (at most ``steps`` steps), whose loop
+    runs compiled stretches of steps where the run allows them
+    (``mjcbf/sim/stretch.py``: the exact solver and the whole step). Its
+    controller times are the controller's own; the CPU time and the split
+    of ``mj_step`` and the contact monitor are not measured per step there
+    (NaN)."""
+    import dataclasses
+
+    from mjcbf.sim.loop import run
+
+    gc.collect()
+    capped = dataclasses.replace(scene, duration=min(steps, scene.steps) * scene.timestep)
+    r = run(capped)
+    st = r.controller.stats
+    per = st.per_agent_step_us()
+    nan = float("nan")
+    return {"ctrl_mean": float(per.mean()), "ctrl_p95": float(np.percentile(per, 95)),
+            "ctrl_cpu": nan, "qp_mean": float(np.mean(st.solve_seconds) * 1e6)
+            if st.solve_seconds else 0.0,
+            "closed_form": r.metrics["closed_form_solves"] / max(st.agent_steps, 1),
+            "piqp_share": st.qp_solves / max(st.agent_steps, 1),
+            "steps": st.steps, "done": bool(r.metrics["success"]),
+            "collisions": r.metrics["collisions"], "qp_failures": st.qp_failures,
+            "stretch_steps": st.stretch_steps, "fail_steps": nan, "fail_share": nan}
 
 
 def run_orca(scene, steps: int):
@@ -316,18 +349,24 @@ def main() -> None:
         except RuntimeError as exc:
             sys.exit(f"bench.py: --against {args.against}: {exc}")
         sys.exit(0 if ok else 1)
-    rows, block = [], {}
+    rows, block, stretched = [], {}, {}
     for n in args.sizes:
         scene = scene_for(n, args.steps)
         exact_scene = scene_for(n, args.steps, "exact")
         cap = set(args.block_steps) if n == max(args.sizes) else None
         # Repeats, interleaved with ORCA; the median run (by mean controller
         # time) is reported: one run can land in a slow spell of a shared VM.
-        runs, exact_runs = [], []
+        runs, exact_runs, stretch_runs = [], [], []
         for r in range(args.repeats):
             runs.append((run_cbfvo(scene, args.steps, cap if r == 0 else None),
                          run_orca(scene, args.steps)))
             exact_runs.append(run_cbfvo(exact_scene, args.steps))
+            if n == 12:   # (circle12: the whole step, so compiled stretches in mjcbf.run)
+                stretch_runs.append(run_stretched(exact_scene, args.steps))
+        if stretch_runs:
+            cs = sorted(stretch_runs, key=lambda x: x["ctrl_mean"])[len(stretch_runs) // 2]
+            cs["ctrl_runs"] = [x["ctrl_mean"] for x in stretch_runs]
+            stretched[n] = cs
         ce = sorted(exact_runs, key=lambda x: x["ctrl_mean"])[len(exact_runs) // 2]
         ce["ctrl_runs"] = [x["ctrl_mean"] for x in exact_runs]
         rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -357,7 +396,7 @@ def main() -> None:
     in_3d = set(args.three_d or []) - {"circle12"}
     three_d = [r for r in timed if r["scene"] in in_3d or r["scene"] == "circle12"]
     obstacles = [r for r in timed if r["scene"] not in in_3d]
-    write_md(args, rows, block, obstacles, three_d)
+    write_md(args, rows, block, obstacles, three_d, stretched)
 
 
 def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes beside circle12",
@@ -366,22 +405,29 @@ def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes besid
              (f"Controller time per agent-step of {what} and of "
               f"circle12, each with both solvers, run {args.repeats} times interleaved in this "
               f"process (at most {args.steps} steps; the median run by mean controller time); "
-              "the ratio is to circle12 with the same solver."), "",
+              "the ratio is to circle12 with the same solver. *exact* runs this script's loop, "
+              "a step at a time in Python; *exact, stretches* runs `mjcbf.run`, whose loop runs "
+              "compiled stretches of steps where the run allows them (the whole step, "
+              "`mjcbf/sim/stretch.py`: the same runs to the bit; its steps in stretches are "
+              "in the last column; CPU time and failed-QP steps not measured there)."), "",
              ("| scene | solver | steps | ctrl mean [us/agent-step] | ctrl CPU | / circle12 | "
               "/ circle12 (CPU) | agent-steps solved by PIQP | contacts | QP fail | "
               "steps with a failed QP (their share of the controller time) | "
-              "all at goal | ctrl mean, each run |"), "|" + "---|" * 13]
+              "all at goal | ctrl mean, each run | steps in stretches |"), "|" + "---|" * 14]
     for r in obstacles:
+        failed = "-" if r["fail_steps"] != r["fail_steps"] else \
+            f"{r['fail_steps']} ({100 * r['fail_share']:.0f} %)"
         lines.append(
             f"| {r['scene']} | {solver_label(r['solver'])} | {r['steps']} | "
-            f"{r['ctrl_mean']:.1f} | {r['ctrl_cpu']:.1f} | {r['ratio']:.2f} | "
-            f"{r['ratio_cpu']:.2f} | {100 * r['piqp_share']:.0f} % | {r['collisions']} | "
-            f"{r['qp_failures']} | {r['fail_steps']} ({100 * r['fail_share']:.0f} %) | "
-            f"{r['done']} | " + " / ".join(f"{x:.1f}" for x in r["runs"]) + " |")
+            f"{r['ctrl_mean']:.1f} | {_f(r['ctrl_cpu'], '.1f')} | {r['ratio']:.2f} | "
+            f"{_f(r['ratio_cpu'], '.2f')} | {100 * r['piqp_share']:.0f} % | {r['collisions']} | "
+            f"{r['qp_failures']} | {failed} | "
+            f"{r['done']} | " + " / ".join(f"{x:.1f}" for x in r["runs"])
+            + f" | {r.get('stretch_steps', 0)} |")
     return lines
 
 
-def write_md(args, rows, block, obstacles=(), three_d=()) -> None:
+def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None) -> None:
     import mujoco
 
     cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
@@ -439,6 +485,15 @@ def write_md(args, rows, block, obstacles=(), three_d=()) -> None:
             f"{ce['ctrl_mean'] / max(o['step_us'], 1e-9):.1f}x | "
             f"{ce['ctrl_cpu'] / max(o['cpu_us'], 1e-9):.1f}x | {ce['qp_failures']} | "
             f"{ce['done']} | " + " / ".join(f"{x:.1f}" for x in ce["ctrl_runs"]) + " |")
+    orca_by_n = {n: o for n, _, _, o, _, _ in rows}
+    for n, cs in sorted((stretched or {}).items()):
+        o = orca_by_n[n]
+        lines += ["", f"With compiled stretches of steps (`mjcbf.run`, the exact solver: "
+                      f"`mjcbf/sim/stretch.py`; {cs['stretch_steps']} of its {cs['steps']} "
+                      f"steps in stretches, the same run to the bit), N = {n}: "
+                      f"{cs['ctrl_mean']:.2f} us/agent-step, {cs['ctrl_mean'] / o['step_us']:.2f}x "
+                      f"ORCA's doStep (each run: "
+                      + " / ".join(f"{x:.2f}" for x in cs["ctrl_runs"]) + ")."]
     by_n = {n: c for n, _, c, _, _, _ in rows}
     if 100 in by_n and 1000 in by_n:
         g = by_n[1000]["ctrl_mean"] / by_n[100]["ctrl_mean"]

@@ -1,9 +1,10 @@
 """Where a small scene's controller time goes, and what steps without Python would cost.
 
-An experiment, not a mode of mjcbf: it measures how much of the controller
-time of circle12 and the obstacle scenes (exact solver) is the compiled step
-itself and how much is the Python around it, and what the controller would
-cost if nothing but compiled code ran between two ``mj_step`` calls.
+An experiment (the compiled loop of item 3 is not a mode of mjcbf): it
+measures how much of the controller time of circle12 and the obstacle
+scenes (exact solver) is the compiled step itself and how much is the
+Python around it, and what the controller would cost if nothing but
+compiled code ran between two ``mj_step`` calls.
 
 For each scene, ``--repeats`` times interleaved (the median run by the
 run loop's controller time is reported):
@@ -13,7 +14,9 @@ run loop's controller time is reported):
    agent-step (its own timer), and of it the whole step's compiled call
    (:func:`mjcbf.controllers.cbfvo.kernel.step`, timed around the call);
    the rest is Python.
-2. **A compiled loop** from the same start: one ``numba.njit`` loop calls
+2. **mjcbf.run**, whose loop runs compiled stretches of steps where the
+   run allows them (``mjcbf/sim/stretch.py``, the product's form of item 3).
+3. **A compiled loop** from the same start: one ``numba.njit`` loop calls
    the same kernel and then ``mj_step`` through MuJoCo's C API (``ctypes``,
    on ``MjModel._address`` / ``MjData._address``), with no Python between
    steps; the controller time is the kernel's, timed in the loop with
@@ -23,7 +26,7 @@ run loop's controller time is reported):
    and no statistics: its trajectory (``qpos`` after every step) is
    checked equal to the run loop's, to the bit, so its contacts are the
    run loop's.
-3. **ORCA** (RVO2's ``do_step``, as ``scripts/bench.py`` runs it) on
+4. **ORCA** (RVO2's ``do_step``, as ``scripts/bench.py`` runs it) on
    circle12 in the same process.
 
 Ratios are per agent-step, to circle12's with the same loop, and to ORCA's.
@@ -212,7 +215,8 @@ def main() -> None:
             r, q_run = run_loop(scene, args.steps, kernel)
             c, q_c = compiled_loop(scene, r["steps"], loop)
             r.update(compiled=c["ctrl"], by_python=c["by_python"],
-                     same=bool(np.array_equal(q_run, q_c)))
+                     same=bool(np.array_equal(q_run, q_c)),
+                     stretched=bench.run_stretched(scene, args.steps)["ctrl_mean"])
             runs[name].append(r)
             print(f"[{rep + 1}/{args.repeats}] {name}: run loop {r['ctrl']:.2f} us/agent-step "
                   f"(kernel {r['kernel']:.2f}), compiled loop {r['compiled']:.2f}, "
@@ -246,19 +250,25 @@ def write_md(args, rows, orca_us: float, orca: list[dict]) -> None:
         "Python between steps (an experiment, not a mode of mjcbf: no contact judge, recorder "
         "or statistics run in it); steps that leave an agent to Python are the controller's, "
         "as in the run loop, and their time counts. \"Trajectory equal\": `qpos` after every "
-        "step equals the run loop's to the bit, in every run. All times in us per agent-step.",
+        "step equals the run loop's to the bit, in every run. *mjcbf.run, stretches*: the "
+        "product's run loop, which runs compiled stretches of steps where the run allows "
+        "them (`mjcbf/sim/stretch.py`: the same kernel and `mj_step` in one call per stretch, "
+        "then the contact judge, recorder and statistics of each step from its logs). All "
+        "times in us per agent-step.",
         "",
         "| scene | agents | steps | run loop: controller | of it the kernel call | of it Python "
-        "| / circle12 (run loop) | compiled loop: controller | / circle12 (compiled loop) "
+        "| / circle12 (run loop) | mjcbf.run, stretches: controller | / circle12 (stretches) "
+        "| compiled loop: controller | / circle12 (compiled loop) "
         "| steps by the controller "
         "(compiled loop) | trajectory equal | contacts | QP fail | run loop, each run "
         "| compiled loop, each run |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|" + "---|" * 17,
     ]
     for r in rows:
         lines.append(
             f"| {r['scene']} | {r['agents']} | {r['steps']} | {r['ctrl']:.2f} | "
             f"{r['kernel']:.2f} | {r['python']:.2f} | {r['ctrl'] / base['ctrl']:.2f} | "
+            f"{r['stretched']:.2f} | {r['stretched'] / base['stretched']:.2f} | "
             f"{r['compiled']:.2f} | {r['compiled'] / base['compiled']:.2f} | {r['by_python']} | "
             f"{r['all_same']} | {r['collisions']} | {r['failures']} | "
             f"{' / '.join(f'{x:.2f}' for x in r['each'])} | "
@@ -268,8 +278,8 @@ def write_md(args, rows, orca_us: float, orca: list[dict]) -> None:
         "",
         f"ORCA (`do_step`, circle12, same process, median of {len(orca)}): {orca_us:.2f} us per "
         f"agent-step (each run: {each}). circle12's "
-        f"controller / ORCA: run loop {base['ctrl'] / orca_us:.2f}x, compiled loop "
-        f"{base['compiled'] / orca_us:.2f}x.",
+        f"controller / ORCA: run loop {base['ctrl'] / orca_us:.2f}x, mjcbf.run with stretches "
+        f"{base['stretched'] / orca_us:.2f}x, compiled loop {base['compiled'] / orca_us:.2f}x.",
     ]
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)
