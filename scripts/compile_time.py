@@ -7,7 +7,9 @@ controller's kernels (cold), the second loads them (warm). The table gives
 ``controller_setup_s`` (``metrics.json``: building the controller, which
 compiles or loads every kernel a step needs) and the whole process's wall
 time. A planar scene compiles the 2-D solvers and the compiled step only, a
-scene in space the 3-D solvers (mjcbf.qp.warm_up).
+scene in space the 3-D solvers (mjcbf.qp.warm_up). ``SCENE:exact`` runs the
+scene with ``params.qp_solver = "exact"``: where the run takes compiled
+stretches of steps (mjcbf/sim/stretch.py) their loop is compiled too.
 
 Usage::
 
@@ -30,19 +32,27 @@ from pathlib import Path
 from _provenance import code_version, cpu_model  # scripts/_provenance.py
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ["scenes/circle12.toml", "scenes/sphere16.toml"]
+SCENES = ["scenes/circle12.toml", "scenes/circle12.toml:exact", "scenes/sphere16.toml"]
 
 
 def one_run(scene: str, cache: Path, work: Path, tag: str) -> tuple[float, float]:
     """``(controller_setup_s, wall s)`` of one ``mjcbf run`` of ``scene``
     (1 s of simulated time) with numba's cache in ``cache``."""
-    out = work / f"{Path(scene).stem}-{tag}"
+    path, _, solver = scene.partition(":")
+    out = work / f"{_label(scene)}-{tag}".replace(" ", "_")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    extra = ["--set", f'params.qp_solver="{solver}"'] if solver else []
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "mjcbf", "run", scene, "--out", str(out), "--quiet",
-                    "--set", "duration=1.0"], cwd=ROOT, env=env, check=True)
+    subprocess.run([sys.executable, "-m", "mjcbf", "run", path, "--out", str(out), "--quiet",
+                    "--set", "duration=1.0", *extra], cwd=ROOT, env=env, check=True)
     wall = time.perf_counter() - t0
     return json.loads((out / "metrics.json").read_text())["controller_setup_s"], wall
+
+
+def _label(scene: str) -> str:
+    """A table row's name: the scene's stem, and its solver if given."""
+    path, _, solver = scene.partition(":")
+    return Path(path).stem + (f" ({solver} solver)" if solver else "")
 
 
 def main(argv=None) -> int:
@@ -54,7 +64,7 @@ def main(argv=None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for scene in args.scenes:
-            cache = Path(tmp) / f"cache-{Path(scene).stem}"
+            cache = Path(tmp) / f"cache-{_label(scene)}".replace(" ", "_")
             cache.mkdir()
             cold = one_run(scene, cache, Path(tmp), "cold")
             warm = one_run(scene, cache, Path(tmp), "warm")
@@ -72,7 +82,7 @@ def main(argv=None) -> int:
              "| process wall, warm [s] |",
              "|---|---|---|---|---|"]
     for scene, cold, warm in rows:
-        lines.append(f"| {Path(scene).stem} | {cold[0]:.1f} | {warm[0]:.2f} | {cold[1]:.1f} "
+        lines.append(f"| {_label(scene)} | {cold[0]:.1f} | {warm[0]:.2f} | {cold[1]:.1f} "
                      f"| {warm[1]:.1f} |")
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")
