@@ -5,7 +5,9 @@ warning and an interruption; and only where the run allows them."""
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +19,15 @@ from mjcbf.sim.loop import run
 pytestmark = pytest.mark.skipif(stretch._functions() is None,
                                 reason="compiled stretches need Linux")
 
-TIMING = {"controller_time_us", "controller_setup_s", "qp_time_us", "wall_time_s",
-          "compute_us_per_agent_step", "stretch_steps"}
+def _script():
+    spec = importlib.util.spec_from_file_location(
+        "stretch_check", Path(__file__).resolve().parents[1] / "scripts" / "stretch_check.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+differences = _script().differences
 
 
 def _exact(name: str, duration: float | None = None):
@@ -28,28 +37,19 @@ def _exact(name: str, duration: float | None = None):
 
 def assert_same_run(a, b) -> None:
     """Two runs of a scene with the same trajectory, metrics (but timings),
-    controller statistics and final state, to the bit."""
-    assert a.trajectory.keys() == b.trajectory.keys()
-    for k in a.trajectory:
-        assert np.array_equal(a.trajectory[k], b.trajectory[k]), k
-    ma = {k: v for k, v in a.metrics.items() if k not in TIMING}
-    mb = {k: v for k, v in b.metrics.items() if k not in TIMING}
-    assert ma == mb
-    sa, sb = a.controller.stats, b.controller.stats
-    for f in dataclasses.fields(sa):
-        if f.name not in ("step_seconds", "solve_seconds", "setup_seconds", "stretch_steps"):
-            assert getattr(sa, f.name) == getattr(sb, f.name), f.name
-    assert len(sa.step_seconds) == len(sb.step_seconds) == sa.steps
-    assert np.array_equal(a.world.data.qpos, b.world.data.qpos)
-    assert np.array_equal(a.world.data.qvel, b.world.data.qvel)
-    assert a.world.data.time == b.world.data.time
-    assert np.array_equal(a.controller._whole.vehicle.pd_memory,
-                          b.controller._whole.vehicle.pd_memory)
-    la, lb = a.controller.last, b.controller.last
-    assert len(la) == len(lb) == 1
-    for f in ("index", "u_ref", "u", "answer"):
-        assert np.array_equal(getattr(la[0], f), getattr(lb[0], f)), f
-    assert np.array_equal(la[0].hard.G, lb[0].hard.G) and np.array_equal(la[0].hard.h, lb[0].hard.h)
+    controller statistics, final state, PD memory and ``last`` entry, to the
+    bit (scripts/stretch_check.py's check)."""
+    assert differences(a, b) == []
+
+
+def test_the_check_sees_a_difference():
+    scene = _exact("corridor", 3.0)
+    a, b = run(scene, stretches=False), run(scene)
+    assert differences(a, b) == []
+    b.trajectory["pos"][5, 0, 0] += 1e-12
+    b.world.data.qvel[0] += 1e-12
+    b.controller.stats.exact_solves += 1
+    assert differences(a, b) == ["trajectory[pos]", "stats.exact_solves", "data.qvel"]
 
 
 @pytest.mark.parametrize("name, duration", [
