@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -91,16 +90,13 @@ def check(name: str) -> dict:
                        overrides=['params.qp_solver="exact"'])
     if Path(name).name in TRUNCATE:
         scene = dataclasses.replace(scene, duration=TRUNCATE[Path(name).name])
-    t0 = time.perf_counter()
     slow = run(scene, stretches=False)
-    t1 = time.perf_counter()
     fast = run(scene)
-    t2 = time.perf_counter()
     return {"scene": name, "steps": fast.controller.stats.steps,
             "stretch": fast.metrics["stretch_steps"],
             "slow_us": slow.metrics["controller_time_us"]["mean"],
             "fast_us": fast.metrics["controller_time_us"]["mean"],
-            "slow_s": t1 - t0, "fast_s": t2 - t1, "diff": differences(fast, slow)}
+            "diff": differences(fast, slow)}
 
 
 def main() -> None:
@@ -129,18 +125,16 @@ def main() -> None:
         "the final `qpos`, `qvel`, `ctrl`, `qacc_warmstart` and time, and for the whole step "
         "the PD memory and the `last` entry are equal to the bit. "
         + ", ".join(f"{k} ran {v:g} s" for k, v in TRUNCATE.items()) + ". Controller time: "
-        "`metrics.json`'s mean per agent-step; wall: the whole `mjcbf.run` call (world build "
-        "included).", "",
+        "`metrics.json`'s mean per agent-step, one run each (the run in Python first).", "",
         f"**{same} of {len(rows)} scenes the same.**", "",
         "| scene | steps | steps in stretches | same | controller [us/agent-step], in Python "
-        "| with stretches | wall [s], in Python | with stretches |",
-        "|---|---|---|---|---|---|---|---|",
+        "| with stretches |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(f"| {r['scene']} | {r['steps']} | {r['stretch']} | "
                      f"{'yes' if not r['diff'] else 'no: ' + ', '.join(r['diff'])} | "
-                     f"{r['slow_us']:.2f} | {r['fast_us']:.2f} | {r['slow_s']:.2f} | "
-                     f"{r['fast_s']:.2f} |")
+                     f"{r['slow_us']:.2f} | {r['fast_us']:.2f} |")
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}: {same} of {len(rows)} the same", file=sys.stderr)
     sys.exit(0 if same == len(rows) else 1)
