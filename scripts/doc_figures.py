@@ -838,17 +838,21 @@ FIGURES: list[Figure] = [
                  "met if exact controller + mj_step + contact monitor <= 50 ms per step"),
             Calc(lambda r: f"{_whole_step_ms(r):.0f}",
                  "exact controller + mj_step + contact monitor, ms per step"))),
-    Figure("docs/scale.md", "doorway / corridor / pillars | PIQP {} / {} / {}; exact {} / {} / {} | issue",
-           "results/bench.md",
+    Figure("docs/scale.md", "doorway / corridor / pillars | PIQP {} / {} / {}; exact with compiled "
+                            "stretches (`mjcbf.run`) {} / {} / {}; exact a step at a time in Python "
+                            "{} / {} / {} | issue", "results/bench.md",
            tuple(Cell("/ circle12", {"scene": sc, "solver": so})
-                 for so in ("PIQP", "exact") for sc in ("doorway", "corridor", "pillars"))),
-    Figure("docs/scale.md", "issue target <= 1.5x with either solver: PIQP {} / {} / {}, exact {} / {} / {} "
+                 for so in ("PIQP", "exact, stretches", "exact")
+                 for sc in ("doorway", "corridor", "pillars"))),
+    Figure("docs/scale.md", "issue target <= 1.5x with either solver: PIQP {} / {} / {}; exact with "
+                            "compiled stretches {} / {} / {}, a step at a time in Python {} / {} / {} "
                             "(doorway / corridor / pillars;", "results/bench.md",
            tuple(Calc(lambda r, sc=sc, so=so: "met" if float(r.cell(
                       "/ circle12", {"scene": sc, "solver": so})) <= 1.5 else "missed",
                       f"met if {sc}'s {so} ratio to circle12 <= 1.5")
-                 for so in ("PIQP", "exact") for sc in ("doorway", "corridor", "pillars"))),
-    Figure("docs/scale.md", "with the exact solver its steps with a failed QP took {} % of its "
+                 for so in ("PIQP", "exact, stretches", "exact")
+                 for sc in ("doorway", "corridor", "pillars"))),
+    Figure("docs/scale.md", "a step at a time,\nits steps with a failed QP took {} % of its "
                             "controller time)", "results/bench.md",
            (Calc(lambda r: r.cell("steps with a failed QP (their share of the controller time)",
                                   {"scene": "doorway", "solver": "exact"}).split("(")[1].split()[0],
@@ -859,6 +863,7 @@ FIGURES: list[Figure] = [
                                                          "pillars")))
       for row, col in (("run loop: controller", "run loop: controller"),
                        ("of it the kernel call", "of it the kernel call"),
+                       ("`mjcbf.run`, compiled stretches", "mjcbf.run, stretches: controller"),
                        ("compiled loop: controller", "compiled loop: controller"))),
     Figure("docs/scale.md", "In the run loop the obstacle scenes take {} / {} / {} times circle12's",
            "results/overhead.md", tuple(Cell("/ circle12 (run loop)", {"scene": sc})
@@ -867,13 +872,21 @@ FIGURES: list[Figure] = [
            "results/overhead.md", tuple(Cell("/ circle12 (compiled loop)", {"scene": sc})
                                         for sc in ("doorway", "corridor", "pillars"))),
     Figure("docs/scale.md", "same process: {}x\nin the run loop, {}x in the compiled loop.",
-           "results/overhead.md", (Match(r"run loop (\S+)x, compiled loop"),
+           "results/overhead.md", (Match(r"run loop (\S+)x, mjcbf\.run"),
                                    Match(r"compiled loop (\S+)x\.\s*$"))),
-    Figure("docs/scale.md", "Doorway's\n{} steps done by the controller in the compiled loop",
-           "results/overhead.md",
-           (Cell("steps by the controller (compiled loop)", {"scene": "doorway"}),)),
-    Figure("docs/scale.md", "with a failed QP, whose fallback runs in Python) keep it at {} times",
-           "results/overhead.md", (Cell("/ circle12 (compiled loop)", {"scene": "doorway"}),)),
+    Figure("docs/scale.md", "statistics and final state; {} of {} scenes the same);",
+           "results/stretch_check.md", (Match(r"\*\*(\d+) of \d+ scenes the same"),
+                                        Match(r"\*\*\d+ of (\d+) scenes the same"))),
+    Figure("docs/scale.md", "circle12's setup {} s cold with the exact solver,\nagainst {} s with PIQP",
+           "results/compile_time.md",
+           (Cell("setup, cold [s]", {"scene": "circle12 (exact solver)"}),
+            Cell("setup, cold [s]", {"scene": "circle12"}))),
+    Figure("docs/scale.md", "that gives circle12 {} us\nper agent-step with the exact solver, {}x ORCA's",
+           "results/bench.md", (Match(r"N = 12: (\S+) us/agent-step, \S+x ORCA"),
+                                Match(r"N = 12: \S+ us/agent-step, (\S+)x ORCA"))),
+    Figure("docs/scale.md", "and the obstacle\nscenes {} / {} / {} times circle12's (doorway / corridor",
+           "results/bench.md", tuple(Cell("/ circle12", {"scene": sc, "solver": "exact, stretches"})
+                                     for sc in ("doorway", "corridor", "pillars"))),
     # docs/safety.md
     Figure(S, "head-on at a resting CBF-VO agent, {} cases", G, (guarantee("passive", "", "rows"),)),
     Figure(S, "**`h_c(0) >= 0`: no contact in every case ({} of {})**", G,
@@ -978,8 +991,10 @@ FIGURES: list[Figure] = [
     Figure(SC, "sets 900 s (all arrive at {} s; `results/scale_runs.md`)", "results/scale_runs.md",
            (scale("crossing1000", "cbfvo", "episode / simulated time [s]", None),)),
     Figure(SC, "| the same with `params.qp_solver = \"exact\"`, N = 12 / 100 / 1000 (bench) | {}x / {}x "
-               "/ {}x | issue target 3x / 2x / 2x: {} / {} / {} |", "results/bench.md",
+               "/ {}x; N = 12 with compiled stretches (`mjcbf.run`): {}x | issue target 3x / 2x / "
+               "2x: {} / {} / {} |", "results/bench.md",
            tuple(Cell("exact / ORCA", {"N": str(n)}, part=0) for n in (12, 100, 1000))
+           + (Match(r"N = 12: \S+ us/agent-step, (\S+)x ORCA"),)
            + tuple(Calc(lambda r, n=n, t=t: "met" if float(TOKEN.findall(r.cell(
                         "exact / ORCA", {"N": str(n)}))[0]) <= t else "missed",
                         f"met if exact / ORCA at N = {n} <= {t}")
