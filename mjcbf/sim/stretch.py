@@ -223,7 +223,10 @@ def applies(controller, acting, use_callback: bool, on_step) -> bool:
     return (acting is controller and not use_callback and on_step is None
             and getattr(controller, "_whole", None) is not None
             and getattr(controller, "exact", False) and whole.applies(controller)
-            and _functions() is not None)
+            and _functions() is not None
+            # (the bindings' struct addresses: tested by MuJoCo, but not documented)
+            and isinstance(getattr(controller.world.model, "_address", None), int)
+            and isinstance(getattr(controller.world.data, "_address", None), int))
 
 
 def ready(controller) -> bool:
