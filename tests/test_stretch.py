@@ -89,6 +89,24 @@ def test_a_stretch_with_a_mujoco_warning_is_done_again_step_by_step(monkeypatch)
     assert fast.metrics["stretch_steps"] == fast.controller.stats.steps - 1 - made[1] - 1
 
 
+def test_warnings_in_two_stretches_end_the_stretches(monkeypatch):
+    scene = _exact("doorway", 8.0)
+    slow = run(scene, stretches=False)
+    made = []
+
+    def flagged(self, n):
+        done = run_stretch(self, n)
+        made.append(done)
+        self.unstable = len(made) >= 2   # (as if MuJoCo warned in every stretch but the first)
+        return done
+
+    run_stretch = stretch.Stretch.run
+    monkeypatch.setattr(stretch.Stretch, "run", flagged)
+    fast = run(scene)
+    assert_same_run(fast, slow)
+    assert len(made) == 3 and fast.metrics["stretch_steps"] == made[0]
+
+
 def test_an_interrupted_run_ends_at_the_step_it_booked(monkeypatch):
     scene = _exact("corridor", 20.0)
     update = contacts.ContactMonitor.update

@@ -107,6 +107,7 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
         controller.stats.setup_seconds += stretch.warm_up(controller, model)
     scratch = mujoco.MjData(model) if fast else None
     python_until = 0   # (steps up to this one are done one by one)
+    warned = 0         # (stretches that MuJoCo warned in)
     t_wall = time.perf_counter()
     step = 0
     sim_time = float(data.time)
@@ -148,10 +149,12 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                 st, j_done = stretch.Stretch(controller, model, data), -1
                 asked = min(stretch.LENGTH, steps - step)
                 st.run(asked)
-                if st.unstable:   # (MuJoCo reset a state: these steps one by one)
+                if st.unstable:   # (a MuJoCo warning, e.g. a reset: these steps one by one)
                     st.rewind(-1)
                     python_until = step + st.n + 1
                     st = None
+                    warned += 1
+                    fast = warned < 2   # (warnings that recur: no more stretches)
                     continue
                 if st.n == 0:   # (its first step leaves an agent to Python)
                     python_until = step + 1
