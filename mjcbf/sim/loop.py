@@ -8,6 +8,11 @@ all commands of the next step from it and writes all of ``ctrl``
 :class:`~mjcbf.sim.contacts.ContactMonitor` reads MuJoCo's contacts. Perturbations (:mod:`.perturbation`) and
 deadlock handling (:mod:`.deadlock`) act through the controller's explicit
 observation and reference hooks (:class:`mjcbf.controllers.base.Controller`).
+
+Where the run allows it (:mod:`.stretch`: the exact solver and the
+controller's whole step), the loop runs compiled stretches of steps and
+then does each step's bookkeeping from their logs (:func:`run`'s
+``after_step``, the same for both): the same results to the bit.
 """
 
 from __future__ import annotations
