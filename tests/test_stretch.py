@@ -141,3 +141,13 @@ def test_the_loops_clock_is_perf_counters():
     t = stretch._now(fns[2], ts)
     b = time.perf_counter()
     assert a - 1e-3 <= t <= b + 1e-3
+
+
+def test_the_run_summary_says_how_many_steps_ran_in_stretches(tmp_path, capsys):
+    from mjcbf.cli import main
+
+    args = ["run", "scenes/corridor.toml", "--set", "duration=2.0", "--out"]
+    assert main(args + [str(tmp_path / "exact"), "--set", 'params.qp_solver="exact"']) == 0
+    assert "39 of 40 steps in compiled stretches" in capsys.readouterr().out
+    assert main(args + [str(tmp_path / "piqp")]) == 0
+    assert "compiled stretches" not in capsys.readouterr().out

@@ -151,7 +151,9 @@ def summary(m: dict, out: Path | None = None) -> str:
             f"  safety           {safety_claim(m)}",
             f"  controller time  {m['controller_time_us']['mean']:.1f} us mean,"
             f" {m['controller_time_us']['p95']:.1f} us p95 per agent-step;"
-            f" PIQP {m['qp_time_us']['mean']:.1f} us mean per solve",
+            f" PIQP {m['qp_time_us']['mean']:.1f} us mean per solve"
+            + (f"; {m['stretch_steps']} of {m['steps']} steps in compiled stretches"
+               if m.get("stretch_steps") else ""),
         ]
     else:
         lines.append(f"  controller time  {m['controller_time_us']['mean']:.1f} us mean,"
