@@ -17,8 +17,9 @@ run loop's controller time is reported):
 2. **mjcbf.run**, whose loop runs compiled stretches of steps where the
    run allows them (``mjcbf/sim/stretch.py``, the product's form of item 3).
 3. **A compiled loop** from the same start: one ``numba.njit`` loop calls
-   the same kernel and then ``mj_step`` through MuJoCo's C API (``ctypes``,
-   on ``MjModel._address`` / ``MjData._address``), with no Python between
+   the same kernel and then ``mj_step`` through MuJoCo's C API (the function
+   addresses and intrinsics of ``mjcbf/sim/stretch.py``, on
+   ``MjModel._address`` / ``MjData._address``), with no Python between
    steps; the controller time is the kernel's, timed in the loop with
    ``clock_gettime``. A step that leaves an agent to Python (a failed QP
    and its fallback) is done by the controller as in the run loop, and
@@ -42,9 +43,6 @@ Linux only (the C library's ``clock_gettime`` and MuJoCo's ``libmujoco.so``).
 from __future__ import annotations
 
 import argparse
-import ctypes
-import ctypes.util
-import glob
 import os
 import sys
 import time
@@ -57,45 +55,35 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 
-def _c_functions():
-    """``mj_step(m, d)`` and ``clock_gettime(clock, ts)`` as ctypes functions
-    that compiled code can call (pointers passed as integers)."""
-    import mujoco
-
-    libs = glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*"))
-    libc_name = ctypes.util.find_library("c")
-    if not libs or libc_name is None:
-        sys.exit("overhead.py: needs Linux (libmujoco.so in the mujoco package, and libc)")
-    step = ctypes.CDLL(libs[0]).mj_step
-    step.argtypes, step.restype = [ctypes.c_size_t, ctypes.c_size_t], None
-    clock = ctypes.CDLL(libc_name).clock_gettime
-    clock.argtypes, clock.restype = [ctypes.c_int, ctypes.c_size_t], ctypes.c_int
-    return step, clock
-
-
-def _make_loop(kernel_step, mj_step, clock):
+def _make_loop(kernel_step):
+    """The experiment's loop: ``kernel_step`` and ``mj_step`` in one numba
+    loop, through the C functions and intrinsics of ``mjcbf/sim/stretch.py``
+    (no logs, no bookkeeping)."""
     import numba
 
-    monotonic = 1   # CLOCK_MONOTONIC (Linux), perf_counter's clock
+    from mjcbf.sim import stretch
+
+    fns = stretch._functions()
+    if fns is None:
+        sys.exit("overhead.py: needs Linux (libmujoco.so in the mujoco package, and libc)")
+    mj_step, _, clock = fns
+    call, now = stretch._call_pp, stretch._now
 
     @numba.njit
     def loop(start, n, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, rest, qlog, secs, ts):
         """Steps ``start .. n-1`` until one leaves an agent to Python; returns
         ``(the step reached, the PD memory)``."""
         s = start
-        addr = ts.ctypes.data
         while s < n:
-            clock(monotonic, addr)
-            t0 = ts[0] * 1e9 + ts[1]
+            t0 = now(clock, ts)
             res, ref = kernel_step(True, True, qpos, qvel, X, ctrl, goals, prev, True, S,
                                    *rest)
-            clock(monotonic, addr)
-            t1 = ts[0] * 1e9 + ts[1]
+            t1 = now(clock, ts)
             if res[5] < 0:   # (an agent left to Python: the controller does this step)
                 return s, prev
             prev = ref[1]
-            secs[s] = (t1 - t0) * 1e-9
-            mj_step(maddr, daddr)
+            secs[s] = t1 - t0
+            call(mj_step, maddr, daddr)
             qlog[s] = qpos
             s += 1
         return s, prev
@@ -204,8 +192,7 @@ def main() -> None:
 
     from mjcbf.controllers.cbfvo import kernel
 
-    step_c, clock = _c_functions()
-    loop = _make_loop(kernel.step, step_c, clock)
+    loop = _make_loop(kernel.step)
     scenes = ["circle12"] + [s for s in args.scenes if s != "circle12"]
     runs: dict[str, list[dict]] = {s: [] for s in scenes}
     orca = []

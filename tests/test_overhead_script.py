@@ -29,8 +29,7 @@ def test_the_compiled_loop_follows_the_run_loop_through_doorways_fallback_steps(
 
     from mjcbf.controllers.cbfvo import kernel
 
-    step_c, clock = oh._c_functions()
-    loop = oh._make_loop(kernel.step, step_c, clock)
+    loop = oh._make_loop(kernel.step)
     scene = bench.named_scene("doorway", "exact")
     original = kernel.step
     run, q_run = oh.run_loop(scene, 230, kernel)

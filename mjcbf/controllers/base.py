@@ -204,24 +204,14 @@ class Controller(abc.ABC):
             self._snapshot = None
             self.acting = False
         self._write(data, commands)
-        self._finish_step(time.perf_counter() - t0, now, commands)
+        self._finish_steps((time.perf_counter() - t0,), now, commands)
 
-    def _finish_step(self, seconds: float, now: float, commands: list[np.ndarray]) -> None:
-        """Count a step computed at ``data.time`` ``now`` [s] in ``seconds`` [s]."""
-        self.stats.step_seconds.append(seconds)
-        self.stats.steps += 1
-        self.stats.agent_steps += self.n_controlled
-        self._last_time = now
-        self._last = commands
-
-    def _finish_steps(self, seconds: list[float], now: float, commands: list[np.ndarray]
-                      ) -> None:
-        """:meth:`_finish_step` of several steps (a compiled stretch,
-        :mod:`mjcbf.sim.stretch`), each in its ``seconds`` [s]; the last at
-        ``data.time`` ``now`` [s] gave ``commands``."""
+    def _finish_steps(self, seconds, now: float, commands: list[np.ndarray]) -> None:
+        """Count steps computed in ``seconds`` [s] each (one: :meth:`act`'s;
+        several: a compiled stretch, :mod:`mjcbf.sim.stretch`), the last at
+        ``data.time`` ``now`` [s], which gave ``commands``."""
         self.stats.step_seconds.extend(seconds)
         self.stats.steps += len(seconds)
-        self.stats.stretch_steps += len(seconds)
         self.stats.agent_steps += self.n_controlled * len(seconds)
         self._last_time = now
         self._last = commands

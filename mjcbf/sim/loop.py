@@ -108,9 +108,9 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
     diverged = interrupted = False
     # Stretches of compiled steps where the run allows them (.stretch).
     fast = stretches and stretch.applies(controller, acting, use_callback, on_step)
-    if fast:
-        controller.stats.setup_seconds += stretch.warm_up(controller, model)
     scratch = mujoco.MjData(model) if fast else None
+    if fast:
+        controller.stats.setup_seconds += stretch.warm_up(controller, model, scratch)
     python_until = 0   # (steps up to this one are done one by one)
     warned = 0         # (stretches that MuJoCo warned in)
     t_wall = time.perf_counter()
@@ -165,19 +165,20 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                     python_until = step + 1
                     st = None
                     continue
-                ended, stretch_n = False, st.n
+                ended, short = False, st.n < asked
                 for j_done in range(st.n):
                     step += 1
                     if after_step(st.data_after(j_done, scratch)):
                         ended = True
                         break
-                if ended or step == steps:
+                stop = ended or step == steps
+                if stop:
                     st.rewind(j_done)
                 st.account(j_done)
                 st, j_done = None, -1
-                if ended or step == steps:
+                if stop:
                     break
-                if stretch_n < asked:   # (the next step leaves an agent to Python)
+                if short:   # (the next step leaves an agent to Python)
                     python_until = step + 1
                 continue
             step += 1

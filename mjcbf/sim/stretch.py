@@ -292,7 +292,7 @@ class Stretch:
 
     def time_before(self, j: int) -> float:
         """``data.time`` before step ``j`` [s]."""
-        return float(self._state(j - 1)[0]) if j else float(self.start[0])
+        return float(self._state(j - 1)[0])
 
     def _state(self, j: int) -> np.ndarray:
         return self.start if j < 0 else self.states[j]
@@ -306,14 +306,14 @@ class Stretch:
         t0 = time.perf_counter()
         if j > 0:
             k = self._counts[:j].sum(axis=0).tolist()
-            # (the kernel's result layout, as fused._count reads it)
-            fused._count(c, (None, None, None, k[0], k[1], k[2], None, k[3], k[4]), k[2])
+            fused.count(c, *k[:5])
             h = self._hmin[:j]
             whole.h_stats(c, float(h.min()), int(np.count_nonzero(h < 0)))
         res, ref = self.result(j)
         commands = whole.after(c, res, ref, c._whole.X, False)
         share = (time.perf_counter() - t0) / (j + 1)
         c._finish_steps((self.seconds[:j + 1] + share).tolist(), self.time_before(j), commands)
+        c.stats.stretch_steps += j + 1
 
     def data_after(self, j: int, scratch: mujoco.MjData) -> mujoco.MjData:
         """``scratch`` as ``mj_step`` of step ``j`` left ``data``: the
@@ -333,11 +333,11 @@ class Stretch:
             w.number = k
 
 
-def warm_up(controller, model: mujoco.MjModel) -> float:
-    """Compile (or load) :func:`_loop` by a call of no steps on a copy;
+def warm_up(controller, model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Compile (or load) :func:`_loop` by a call of no steps on ``data``
+    (a scratch ``MjData`` of ``model``: nothing of it is read or written);
     returns the seconds."""
     t0 = time.perf_counter()
-    data = mujoco.MjData(model)
     wp = controller._whole
     k, k_all = len(wp.plan.rows), len(wp.no_prev)
     z = np.zeros(1, dtype=np.int64)

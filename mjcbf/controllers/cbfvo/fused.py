@@ -345,8 +345,9 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
                *packed.problems_of(fb, ib, k, *sizes))
     joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
                                     inputs)
-    _count(ctrl, res, packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
-                                   _NO_EXEMPT if joint_set is None else joint_set))
+    count(ctrl, res[3], res[4], packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
+                                             _NO_EXEMPT if joint_set is None else joint_set),
+          res[7], res[8])
     ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
     return U, hmin
 
@@ -356,7 +357,7 @@ def done(ctrl, plan: Plan, U_ref: np.ndarray, res: tuple, only: bool = True):
     the statistics and a ``last`` entry made when first read, which replaces
     ``ctrl._last_steps`` with ``only`` (the whole step's one group), else is
     appended. Returns the inputs (k, 2) and the smallest ``h_c``."""
-    _count(ctrl, res, res[5])
+    count(ctrl, res[3], res[4], res[5], res[7], res[8])
     entry = functools.partial(packed_step, plan.idx, U_ref, res[0], res[1], res[2], res[9:])
     if only:
         ctrl._last_steps = [entry]
@@ -365,15 +366,17 @@ def done(ctrl, plan: Plan, U_ref: np.ndarray, res: tuple, only: bool = True):
     return res[0], res[6]
 
 
-def _count(ctrl, res: tuple, viols: int) -> None:
-    """Add a step's counts (``res`` as :func:`finish` takes it) to the
-    controller's, with ``viols`` agents violating a hard row."""
-    if res[8]:
-        ctrl.static.queries += res[8]
-    ctrl.pairs_considered += res[7]
-    ctrl.closed_form_solves += res[3]
+def count(ctrl, closed: int, exact: int, viols: int, pairs: int, queries: int) -> None:
+    """Add the counts of a step (or several: :mod:`mjcbf.sim.stretch`) to
+    the controller's: agents answered by a shortcut, certified exact answers,
+    agents violating a hard row, candidate pairs and closest-point queries
+    (results 3, 4, 5 and 7, 8 of the compiled step)."""
+    if queries:
+        ctrl.static.queries += queries
+    ctrl.pairs_considered += pairs
+    ctrl.closed_form_solves += closed
     st = ctrl.stats
-    st.exact_solves += res[4]
+    st.exact_solves += exact
     st.hard_row_violations += viols
 
 
