@@ -200,7 +200,8 @@ class QpSettings(_Section):
         qp_solver: Who solves the exact QPs that no shortcut answers:
             ``"piqp"`` (the default) or ``"exact"`` (:mod:`mjcbf.qp.exact`,
             the compiled active-set solver with a KKT certificate on every
-            answer; it hands degenerate cases to PIQP). One value per scene.
+            answer; it hands degenerate cases to PIQP, and answers an
+            agent's relaxed fallback QP too). One value per scene.
         joint_conflicts: When an agent's QP has no solution, first solve one
             QP over it and its controlled neighbours with their pair rows
             un-split (:mod:`mjcbf.controllers.cbfvo.joint`); the fallback acts

@@ -151,3 +151,61 @@ def test_the_run_summary_says_how_many_steps_ran_in_stretches(tmp_path, capsys):
     assert "39 of 40 steps in compiled stretches" in capsys.readouterr().out
     assert main(args + [str(tmp_path / "piqp")]) == 0
     assert "compiled stretches" not in capsys.readouterr().out
+
+
+def test_the_step_that_ends_a_stretch_takes_its_kernel_result(monkeypatch):
+    # A step whose kernel leaves an agent to Python ends the stretch; the
+    # step in Python then takes that kernel's result instead of calling the
+    # kernel again on the same state, and its time includes the kernel's.
+    from mjcbf.controllers.cbfvo import whole
+
+    scene = _exact("doorway")
+    slow = run(scene, stretches=False)
+    calls, presets, taken = [0], [], []
+    real_call, real_preset, real_after = whole._call, whole.preset, whole.after
+
+    def counting_call(*args):
+        calls[0] += 1
+        return real_call(*args)
+
+    def counting_preset(ctrl, now, res, ref, X, seconds):
+        presets.append((now, seconds))
+        real_preset(ctrl, now, res, ref, X, seconds)
+
+    def after(ctrl, res, ref, X, acting):
+        if acting:
+            taken.append(ctrl.carried_seconds)
+        return real_after(ctrl, res, ref, X, acting)
+
+    monkeypatch.setattr(whole, "_call", counting_call)
+    monkeypatch.setattr(whole, "preset", counting_preset)
+    monkeypatch.setattr(whole, "after", after)
+    fast = run(scene)
+    assert_same_run(fast, slow)
+    st = fast.controller.stats
+    by_python = st.steps - st.stretch_steps
+    assert len(presets) == st.qp_failures > 0   # (doorway: one failed QP a step)
+    # Each step in Python took the kernel's result handed over or called it
+    # (and the controller's warm-up called it once).
+    assert calls[0] == 1 + by_python - len(presets)
+    assert all(s > 0.0 for _, s in presets)
+    assert [t for t in taken if t > 0.0] == [s for _, s in presets]
+    assert fast.controller.carried_seconds == 0.0
+
+
+def test_a_result_handed_over_is_dropped_at_another_time():
+    from mjcbf.controllers.cbfvo import whole
+    from mjcbf.world import World
+    from mjcbf.controllers import make_controller
+
+    scene = _exact("corridor", 1.0)
+    w = World(scene)
+    c = make_controller("cbfvo", w)
+    c.act(w.data)
+    whole.preset(c, w.data.time + 1.0, None, None, None, 1.0)   # (would fail if taken)
+    c.act(w.data)   # (the same time: act repeats its last commands)
+    import mujoco
+    mujoco.mj_step(w.model, w.data)
+    c.act(w.data)
+    assert c._whole_preset is None and c.carried_seconds == 0.0
+    assert c.stats.step_seconds[-1] < 0.5

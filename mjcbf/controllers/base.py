@@ -155,6 +155,9 @@ class Controller(abc.ABC):
         self.acting = False
         """True while :meth:`compute` runs inside :meth:`act` (its commands are
         then written to ``data.ctrl``; a compiled step may write them itself)."""
+        self.carried_seconds = 0.0
+        """Seconds of this step's work done before :meth:`act` (a compiled
+        stretch's kernel, :mod:`mjcbf.sim.stretch`): added to its time once."""
         self._ctrl_rows = [np.nonzero(~world.passive[g.index])[0] for g in world.groups]
         self.n_controlled = int(len(world.controlled))
         self.observation_filters: list[ObservationFilter] = []
@@ -204,7 +207,8 @@ class Controller(abc.ABC):
             self._snapshot = None
             self.acting = False
         self._write(data, commands)
-        self._finish_steps((time.perf_counter() - t0,), now, commands)
+        carried, self.carried_seconds = self.carried_seconds, 0.0
+        self._finish_steps((time.perf_counter() - t0 + carried,), now, commands)
 
     def _finish_steps(self, seconds, now: float, commands: list[np.ndarray]) -> None:
         """Count steps computed in ``seconds`` [s] each (one: :meth:`act`'s;

@@ -163,6 +163,7 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                     continue
                 if st.n == 0:   # (its first step leaves an agent to Python)
                     python_until = step + 1
+                    st.hand_over()
                     st = None
                     continue
                 ended, short = False, st.n < asked
@@ -175,11 +176,12 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
                 if stop:
                     st.rewind(j_done)
                 st.account(j_done)
+                if short and not stop:   # (the next step leaves an agent to Python)
+                    python_until = step + 1
+                    st.hand_over()
                 st, j_done = None, -1
                 if stop:
                     break
-                if short:   # (the next step leaves an agent to Python)
-                    python_until = step + 1
                 continue
             step += 1
             if not use_callback:

@@ -155,9 +155,10 @@ def _loop(n, fns, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, rest, state
     ``ref_log[s]`` the kernel's ``ref`` (2, k_all, 2).
 
     Returns:
-        ``(steps done, float buffer, int buffer)``. A step whose kernel
-        leaves an agent to Python is not done (and ends the loop before its
-        ``mj_step``).
+        ``(steps done, float buffer, int buffer, broke)``. A step whose
+        kernel leaves an agent to Python is not done: it ends the loop before
+        its ``mj_step``, with ``broke`` set and its kernel's result and time
+        logged (``timing[s, 0]``) for the step in Python to take.
     """
     mj_step, get_state, clock = fns
     fbuf = np.empty(0)
@@ -165,17 +166,12 @@ def _loop(n, fns, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, rest, state
     f_off[0] = 0
     i_off[0] = 0
     done = 0
+    broke = False
     for s in range(n):
         t0 = _now(clock, ts)
         res, ref = kernel.step(True, True, qpos, qvel, X, ctrl, goals, prev, True, S, *rest)
         t1 = _now(clock, ts)
-        if res[5] < 0:
-            break
-        prev = ref[1]
-        _call_pp(mj_step, maddr, daddr)
-        _call_pppi(get_state, maddr, daddr, states[s].ctypes.data, _STATE)
         timing[s, 0] = t1 - t0
-        timing[s, 1] = _now(clock, ts) - t1
         U_log[s] = res[0]
         ref_log[s] = ref
         fb, ib = res[1], res[2]
@@ -189,8 +185,15 @@ def _loop(n, fns, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, rest, state
         c[0], c[1], c[2] = res[3], res[4], res[5]
         hmin[s] = res[6]
         c[3], c[4], c[5], c[6], c[7], c[8] = res[7], res[8], res[9], res[10], res[11], res[12]
+        if res[5] < 0:
+            broke = True
+            break
+        prev = ref[1]
+        _call_pp(mj_step, maddr, daddr)
+        _call_pppi(get_state, maddr, daddr, states[s].ctypes.data, _STATE)
+        timing[s, 1] = _now(clock, ts) - t1
         done += 1
-    return done, fbuf, ibuf
+    return done, fbuf, ibuf, broke
 
 
 # (kernel.step's sources too: numba links its compiled code into _loop's.)
@@ -270,17 +273,33 @@ class Stretch:
         self._f_off = np.zeros(n + 1, dtype=np.int64)
         self._i_off = np.zeros(n + 1, dtype=np.int64)
         t0 = time.perf_counter()
-        self.n, self._fb, self._ib = _loop(
+        self.n, self._fb, self._ib, broke = _loop(
             n, _functions(), model._address, data._address, data.qpos, data.qvel, wp.X,
             data.ctrl, c.goal[wp.plan.span], wp.vehicle.pd_memory, wp.S, wp.rest,
             self.states, self.timing, self._U, self._ref, self._counts, self._hmin,
             self._f_off, self._i_off, np.zeros(2, dtype=np.int64))
         wall = time.perf_counter() - t0
         # The call's time outside the timed kernels and mj_step calls, shared out.
-        rest = wall - float(self.timing[:self.n].sum())
-        self.seconds = self.timing[:self.n, 0] + max(rest, 0.0) / max(self.n, 1)
+        m = self.n + broke
+        rest = wall - float(self.timing[:m].sum())
+        self.seconds = self.timing[:m, 0] + max(rest, 0.0) / max(m, 1)
         self.unstable = any(w.number != k for w, k in zip(data.warning, self.warnings))
+        # (the state the breaking step's kernel read: wp.X is scratch)
+        self._X_break = wp.X.copy() if broke else None
         return self.n
+
+    def hand_over(self) -> None:
+        """Give the step that ended the stretch (its kernel left an agent to
+        Python) to the controller's next step in Python: the kernel's result
+        on that same state, and its share of the stretch's time
+        (:func:`mjcbf.controllers.cbfvo.whole.preset`), so the step is not
+        computed twice. Call only with ``data`` in the state the stretch left
+        (not rewound)."""
+        if self._X_break is None or self.unstable:
+            return
+        res, ref = self.result(self.n)
+        whole.preset(self.controller, float(self._state(self.n - 1)[0]), res, ref,
+                     self._X_break, float(self.seconds[self.n]))
 
     def result(self, j: int) -> tuple[tuple, np.ndarray]:
         """Step ``j``'s ``(result, ref)`` as the kernel returned them."""

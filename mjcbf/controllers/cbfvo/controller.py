@@ -27,7 +27,7 @@ import numpy as np
 
 from ... import qp
 from ...errors import ParameterError
-from ...qp import exact, exact3, pair_kernel, shortcuts, static_kernel
+from ...qp import exact, exact3, pair_kernel, projection, shortcuts, static_kernel
 from ...qp.problem import agent_arrays
 from ...qp.rows import RowBlock, keep_rows
 from ...world import World
@@ -35,7 +35,7 @@ from ..base import Controller
 from .config import CBFVO, CbfVoConfig
 from .barrier import (BicycleRows, MixedRows, barrier_of_groups, extra_radius, shared_pairs,
                       split_by_group)
-from .fallback import certified_infeasible, relaxed_of_agent
+from .fallback import fail
 from . import fused, joint, kernel, pinning, whole
 from .neighbours import Neighbours
 from .static import StaticRows
@@ -111,6 +111,8 @@ class CbfVoController(Controller):
         if len(solvers) > 1:
             raise ParameterError(f"params.qp_solver: one solver per scene, got {sorted(solvers)}")
         self.exact = solvers == {"exact"}
+        if self.exact:   # (the joint QP's exact solver)
+            self.stats.setup_seconds += projection.warm_up()
         self.joint = any(q.joint_conflicts for q in p)
         self._failed: list[int] = []   # (local indices of this group's failed QPs)
         self.modes, cap = barrier_of_groups(world)
@@ -151,6 +153,7 @@ class CbfVoController(Controller):
                                    for g, r in zip(world.groups, self._ctrl_rows))
         self._whole = whole.plan(self) if self.use_whole else None
         self._ctrl_written = False     # (the whole step's kernel wrote this step's ctrl)
+        self._whole_preset = None      # (whole.preset: a stretch's kernel result for a step)
         self.stats.setup_seconds += whole.warm_up(self, self._whole) if self._whole else 0.0
 
     @property
@@ -352,7 +355,7 @@ class CbfVoController(Controller):
         self.stats.exact_solves += int(np.count_nonzero(ok | infeasible))
         for n in np.nonzero(infeasible)[0].tolist():   # (the fallback does not read U)
             U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                         speed, inputs)
+                                         speed, inputs, True)
 
     def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, ranges):
         """One agent's exact QP with PIQP; the fallback if it fails. ``ranges``:
@@ -378,22 +381,7 @@ class CbfVoController(Controller):
             return x[:veh.nu], 2
         return self._fail(veh, X_all, row, i, u_ref, n, *blocks)
 
-    def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs):
-        """An exact QP without a solution: count it, then the fallback."""
-        st = self.stats
-        st.qp_failures += 1
-        self._failed.append(n)
-        # (_hmin_a: every pair's h_c, boxes' and capsules' closest points too.)
-        if self._hmin_a[n] >= 0.0 and certified_infeasible(
-                u_ref, (hard.rows_of(n)[:2], speed.rows_of(n)[:2], inputs.rows_of(n)[:2])):
-            st.qp_conflicts += 1
-        if self.config.stop_on_infeasible:
-            st.infeasible_stop = True
-            st.infeasible_agents.append(int(i))
-        u = relaxed_of_agent(self.pool, u_ref, self.k_u[i], self.slack_w[i], n, hard, soft, speed,
-                             inputs, self.config.vo_hard)
-        if u is not None:
-            st.fallback_relaxed += 1
-            return u, 3
-        st.fallback_brake += 1
-        return veh.brake(X_all)[row], 4
+    def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs,
+              certified: bool = False):
+        """An exact QP without a solution: :func:`.fallback.fail`."""
+        return fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, certified)

@@ -5,7 +5,9 @@
    weight ``params.hard_slack_weight``, times ``FIRM`` (1000) on the rows
    against obstacles and passive agents: a controlled neighbour brakes too,
    a wall does not, so the neighbour's row gives way first. It is always feasible (``u = 0`` is
-   admissible), so it fails only numerically.
+   admissible), so it fails only numerically. With ``params.qp_solver =
+   "exact"`` the exact solver answers it first (a certified optimum only;
+   else PIQP, as with the default solver).
 2. If that fails too, **maximum braking**
    (:meth:`mjcbf.vehicles.base.Vehicle.brake`).
 
@@ -32,12 +34,43 @@ FIRM = 1.0e3
 obstacle or passive agent than on one against a controlled neighbour."""
 
 
+def fail(ctrl, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs,
+         certified: bool = False) -> tuple[np.ndarray, int]:
+    """The controller ``ctrl``'s answer to a failed exact QP of local agent
+    ``n`` (global ``i``, row ``row`` of ``X_all``) of a group: count it, then
+    the relaxed QP (:func:`relaxed_of_agent`), else maximum braking.
+    ``certified``: the exact solver has already certified its hard rows
+    infeasible (status 1). Returns the input (nu,) and its answer code (3
+    relaxed, 4 braking)."""
+    st = ctrl.stats
+    st.qp_failures += 1
+    ctrl._failed.append(n)
+    # (_hmin_a: every pair's h_c, boxes' and capsules' closest points too.)
+    # With VO rows hard the exact solver's certificate may rest on them,
+    # which qp_conflicts does not count: then the braking rows are tested.
+    if ctrl._hmin_a[n] >= 0.0 and (
+            (certified and not ctrl.config.vo_hard) or certified_infeasible(
+                u_ref, (hard.rows_of(n)[:2], speed.rows_of(n)[:2], inputs.rows_of(n)[:2]))):
+        st.qp_conflicts += 1
+    if ctrl.config.stop_on_infeasible:
+        st.infeasible_stop = True
+        st.infeasible_agents.append(int(i))
+    u = relaxed_of_agent(ctrl.pool, u_ref, ctrl.k_u[i], ctrl.slack_w[i], n, hard, soft, speed,
+                         inputs, ctrl.config.vo_hard, ctrl.exact)
+    if u is not None:
+        st.fallback_relaxed += 1
+        return u, 3
+    st.fallback_brake += 1
+    return veh.brake(X_all)[row], 4
+
+
 def relaxed_of_agent(pool: SolverPool, u_ref: np.ndarray, k_u: float, slack_weight: float,
-                     n: int, hard, soft, speed, inputs, vo_hard: bool) -> np.ndarray | None:
+                     n: int, hard, soft, speed, inputs, vo_hard: bool,
+                     exact: bool = False) -> np.ndarray | None:
     """:func:`relaxed_solve` of local agent ``n`` of a group, from the
     group's row blocks (:class:`mjcbf.qp.rows.RowBlock`: braking, VO, speed,
     input set): every row but the input set is relaxed (VO rows too, if
-    ``vo_hard``)."""
+    ``vo_hard``); ``exact`` as :func:`relaxed_solve`'s."""
     nu = u_ref.shape[0]
     E2 = _EMPTY2 if nu == 2 else np.zeros((0, nu))
     vo = soft.rows_of(n)
@@ -52,15 +85,20 @@ def relaxed_of_agent(pool: SolverPool, u_ref: np.ndarray, k_u: float, slack_weig
     firm = [np.where(share == 2.0, w, FIRM * w)]
     weights = np.concatenate(firm + [np.full(len(b[1]), w) for b in relax[1:]])
     soft_rows = (E2, _EMPTY, _EMPTY) if vo_hard else vo
-    return relaxed_solve(pool, u_ref, k_u, soft_rows, relax, (gi, hi), weights)
+    return relaxed_solve(pool, u_ref, k_u, soft_rows, relax, (gi, hi), weights, exact)
 
 
 def relaxed_solve(pool: SolverPool, u_ref: np.ndarray, k_u: float,
                   soft: tuple[np.ndarray, np.ndarray, np.ndarray],
                   relax: Sequence[tuple[np.ndarray, np.ndarray]],
-                  inputs: tuple[np.ndarray, np.ndarray], slack_weight: float | np.ndarray
-                  ) -> np.ndarray | None:
+                  inputs: tuple[np.ndarray, np.ndarray], slack_weight: float | np.ndarray,
+                  exact: bool = False) -> np.ndarray | None:
     """The relaxed QP's input (nu,), or ``None`` if PIQP fails on it too.
+
+    With ``exact`` (``params.qp_solver = "exact"``) and 2 or 3 inputs the
+    compiled exact solver answers it first: the relaxed QP is in its problem
+    class (every relaxed row a soft row, the input set hard), and only a
+    certified optimum is taken; an uncertain answer goes to PIQP as before.
 
     Args:
         pool: The controller's solvers.
@@ -74,9 +112,26 @@ def relaxed_solve(pool: SolverPool, u_ref: np.ndarray, k_u: float,
     G = np.concatenate([b[0] for b in relax], axis=0)
     h = np.concatenate([b[1] for b in relax], axis=0)
     w = np.broadcast_to(np.asarray(slack_weight, dtype=float), h.shape)
+    if exact and u_ref.shape[0] in (2, 3):
+        u = _relaxed_exact(u_ref, k_u, soft, (G, h, w), inputs)
+        if u is not None:
+            return u
     prob = qp.build(u_ref, k_u, [soft, (G, h, np.ascontiguousarray(w))], [inputs])
     sol = pool.solve(prob)
     return sol.x[:u_ref.shape[0]] if sol.ok else None
+
+
+def _relaxed_exact(u_ref, k_u, soft, relaxed, inputs) -> np.ndarray | None:
+    """The relaxed QP by the exact solver: its input (nu,) if certified
+    optimal, else ``None``."""
+    f = np.ascontiguousarray
+    Gs = f(np.concatenate([soft[0], relaxed[0]]), dtype=float)
+    hs = f(np.concatenate([soft[1], relaxed[1]]), dtype=float)
+    ws = f(np.concatenate([soft[2], relaxed[2]]), dtype=float)
+    solve = solve_exact if u_ref.shape[0] == 2 else solve_exact3
+    status, u = solve(f(u_ref, dtype=float), float(k_u), Gs, hs, ws, f(inputs[0], dtype=float),
+                      f(inputs[1], dtype=float))[:2]
+    return u if status == 0 else None
 
 
 def certified_infeasible(u_ref: np.ndarray, blocks) -> bool:

@@ -340,7 +340,7 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
     status = ib[k:2 * k]
     for n in np.nonzero(status == 1)[0].tolist():
         U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                     speed, inputs)
+                                     speed, inputs, True)
     _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
                *packed.problems_of(fb, ib, k, *sizes))
     joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,

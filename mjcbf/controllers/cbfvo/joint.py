@@ -27,7 +27,9 @@ failed agents). This is the smallest change of those inputs under which every
 pair keeps its barrier condition: pairs inside the cluster through their
 sum, pairs with outsiders through each side's own half (the outsider's own QP
 keeps its half), obstacles and passive agents through the full row. Where it
-has a solution (PIQP, audited against every row) the members take it and the
+has a solution (PIQP, audited against every row; with ``params.qp_solver =
+"exact"`` first :func:`mjcbf.qp.projection.project`, whose certified
+optima only are taken, the rest going to PIQP) the members take it and the
 fallback's answers are withdrawn. Where not, with ``params.conflict_fallback
 = "cluster"`` (the default), the cluster grows by every controlled agent
 joined to it through pair rows, transitively (:func:`component`; not the
@@ -52,6 +54,7 @@ import numpy as np
 from ... import qp
 from ...barriers import _EPS, sampled_brake_row
 from ...qp import farkas
+from ...qp.projection import project
 from ...qp.rows import RowBlock
 from .fallback import FIRM
 
@@ -345,12 +348,25 @@ def _joint_qp(ctrl, comp, idx, rows, U, hard, speed, inputs, P, V, pts):
     weights.append(np.full(len(joint_h), float(ctrl.slack_w[idx[comp]].min())))
     w = np.repeat(np.asarray(ctrl.k_u[idx[comp]], dtype=float), nu)
     u0 = U[comp].reshape(-1)
+    x = _solve_joint(ctrl, w, u0, G, h)
+    ok = x is not None and bool(np.all(G @ x - h
+                                       <= ctrl.ROW_TOL * (1.0 + np.abs(h).max(initial=0.0))))
+    return JointQP(x if ok else None, G, h, np.concatenate(weights), joint_h, u0)
+
+
+def _solve_joint(ctrl, w: np.ndarray, u0: np.ndarray, G: np.ndarray, h: np.ndarray
+                 ) -> np.ndarray | None:
+    """``min sum w (x - u0)^2`` s.t. ``G x <= h``: its answer (n,), or ``None``
+    where PIQP has none. With the exact solver, a certified optimum of
+    :func:`mjcbf.qp.projection.project` first."""
+    nv = u0.shape[0]
+    if ctrl.exact:
+        status, x = project(w, u0, G, h)[:2]
+        if status == 0:
+            return x
     prob = qp.Problem(np.diag(2.0 * w), -2.0 * w * u0, G, h, *qp.variable_bounds(nv, 0), nv)
     sol = ctrl.pool.solve(prob)
-    ok = sol.ok and bool(np.all(G @ sol.x[:nv] - h
-                                <= ctrl.ROW_TOL * (1.0 + np.abs(h).max(initial=0.0))))
-    return JointQP(sol.x[:nv].copy() if ok else None, G, h, np.concatenate(weights), joint_h,
-                   u0)
+    return sol.x[:nv].copy() if sol.ok else None
 
 
 def relaxed(jq: JointQP, k_u: float, pool) -> np.ndarray | None:

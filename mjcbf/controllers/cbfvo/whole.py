@@ -109,10 +109,25 @@ def applies(ctrl) -> bool:
         and vars(wp.vehicle).keys().isdisjoint(_METHODS)
 
 
+def preset(ctrl, now: float, res: tuple, ref: np.ndarray, X: np.ndarray,
+           seconds: float) -> None:
+    """The kernel's ``(res, ref)`` on the states ``X`` (k, 4) of the step at
+    ``data.time`` ``now`` [s], computed already, in ``seconds`` [s], by a
+    compiled stretch that this step ended (:meth:`mjcbf.sim.stretch.Stretch.hand_over`).
+    The next :func:`step`, if it acts at that time, takes them instead of
+    calling the kernel again on the same state (the same call: the same
+    result), and its time includes ``seconds``; any other step drops them."""
+    ctrl._whole_preset = (now, res, ref, X, seconds)
+
+
 def step(ctrl, data) -> list[np.ndarray]:
     """This step's inputs of the only group (k, 2), as the fused path's;
     sets ``ctrl._ctrl_written`` when the kernel wrote ``data.ctrl`` (only
     inside :meth:`~mjcbf.controllers.base.Controller.act`)."""
+    pre, ctrl._whole_preset = ctrl._whole_preset, None
+    if pre is not None and pre[0] == data.time and ctrl.acting:
+        ctrl.carried_seconds += pre[4]
+        return after(ctrl, pre[1], pre[2], pre[3], True)
     wp = ctrl._whole
     snap = ctrl._snapshot
     if snap is None or snap.time != data.time:
