@@ -5,7 +5,7 @@
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
 # Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter chatter sphere
-# table3d formations3d quad exact robustness stretch bench overhead bench10k episode compile scale render frame digests.
+# table3d formations3d quad exact solvers robustness stretch bench overhead bench10k episode compile scale render frame digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
 # logs go to $LOGS). At the end, scripts/doc_figures.py --check lists every
@@ -22,7 +22,7 @@ LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
 [ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter
-                               chatter sphere table3d formations3d quad exact robustness stretch bench overhead bench10k episode compile scale render frame digests)
+                               chatter sphere table3d formations3d quad exact solvers robustness stretch bench overhead bench10k episode compile scale render frame digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
     { echo "# $2"; echo; echo "Command: \`$3\` (commit $(git rev-parse --short HEAD))"; echo
@@ -169,6 +169,9 @@ for s in "${STEPS[@]}"; do
             # revisions: bench.py's --reference option is gone; see results/README.md)
         step "$s"
         python scripts/bench.py ;;
+    solvers)   # results/solver_runs.md (~5 min: every scene, PIQP and the exact solver)
+        step "$s"
+        python scripts/solver_runs.py ;;
     stretch)   # results/stretch_check.md (~1 min: every scene, stretches on and off)
         step "$s"
         python scripts/stretch_check.py ;;

@@ -39,11 +39,29 @@ def load_reference(path: str):
 
 
 def replay(scene_path: str, Reference) -> dict:
+    """:func:`replay_worlds` of the scene file with ``Reference`` driving and
+    the installed :class:`CbfVoController` evaluated."""
     scene = load_scene(scene_path)
-    w_ref, w_new = World(scene), World(scene)
-    ref, new = Reference(w_ref), CbfVoController(w_new)
+    return replay_worlds(scene, scene, Reference, CbfVoController)
+
+
+def replay_worlds(scene_ref, scene_new, make_ref, make_new, steps: int | None = None) -> dict:
+    """The controller ``make_ref(World(scene_ref))`` drives its world; the
+    controller ``make_new(World(scene_new))`` is evaluated on the identical
+    state of a second world at every step (the scenes differ in controller
+    settings only, e.g. ``params.qp_solver``), for at most ``steps`` steps
+    (default the scene's) or until every controlled agent is at its goal.
+
+    Returns:
+        ``steps``; ``max``, ``p99``, ``mean``: the largest, 99th-percentile
+        and mean per-step ``max |ctrl_new - ctrl_ref|`` (ctrl units); ``over_1e-6``: steps
+        above 1e-6; both controllers' QP failures; the new one's closed-form
+        answers and agent-steps.
+    """
+    w_ref, w_new = World(scene_ref), World(scene_new)
+    ref, new = make_ref(w_ref), make_new(w_new)
     diffs = []
-    for _ in range(scene.steps):
+    for _ in range(scene_ref.steps if steps is None else steps):
         mujoco.mj_step1(w_ref.model, w_ref.data)
         w_new.data.qpos[:] = w_ref.data.qpos
         w_new.data.qvel[:] = w_ref.data.qvel
@@ -51,16 +69,17 @@ def replay(scene_path: str, Reference) -> dict:
         mujoco.mj_forward(w_new.model, w_new.data)
         ref(w_ref.model, w_ref.data)
         new(w_new.model, w_new.data)
-        diffs.append(float(np.max(np.abs(w_ref.data.ctrl - w_new.data.ctrl))))
+        diffs.append(float(np.max(np.abs(w_ref.data.ctrl - w_new.data.ctrl), initial=0.0)))
         mujoco.mj_step2(w_ref.model, w_ref.data)
         P = w_ref.read()[1]
         if np.all(w_ref.at_goal(P)[w_ref.controlled]):
             break
     d = np.array(diffs)
     return {"steps": len(d), "max": float(d.max()), "p99": float(np.percentile(d, 99)),
-            "over_1e-6": int(np.sum(d > 1e-6)),
+            "mean": float(d.mean()), "over_1e-6": int(np.sum(d > 1e-6)),
             "qp_failures": (ref.stats.qp_failures, new.stats.qp_failures),
-            "closed_form": new.closed_form_solves, "qp_solves": new.stats.agent_steps}
+            "closed_form": getattr(new, "closed_form_solves", 0),
+            "qp_solves": new.stats.agent_steps}
 
 
 def main() -> None:

@@ -1,0 +1,56 @@
+"""scripts/solver_runs.py: its replay sees no difference between a controller
+and itself, its gap measure, and one scene's row."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script(name: str):
+    sys.path.insert(0, str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_replay_of_a_controller_against_itself_is_zero_and_sees_a_change():
+    from mjcbf.controllers import make_controller
+
+    rc, sr = _script("replay_check"), _script("solver_runs")
+    scene = sr.scene_of("circle2", "piqp")
+    make = lambda w: make_controller(scene.method, w)   # noqa: E731
+    same = rc.replay_worlds(scene, scene, make, make, steps=60)
+    assert same["steps"] == 60 and same["max"] == 0.0 and same["mean"] == 0.0
+    exact = sr.scene_of("circle2", "exact")
+    other = rc.replay_worlds(scene, exact, make, make, steps=60)
+    assert 0.0 <= other["mean"] <= other["max"] < 1e-3
+
+
+def test_the_gap_is_taken_at_common_times():
+    sr = _script("solver_runs")
+    t = np.arange(5) * 0.05
+    a = {"t": t, "pos": np.zeros((5, 2, 2))}
+    b = {"t": t[1:], "pos": np.zeros((4, 2, 2))}
+    b["pos"][2, 1] = (3.0, 4.0)   # (time 0.15)
+    assert sr.largest_gap(a, b) == 5.0
+    assert np.isnan(sr.largest_gap(a, {"t": t + 1.0, "pos": a["pos"]}))
+
+
+def test_one_scenes_row(tmp_path):
+    sr = _script("solver_runs")
+    row = sr.one("circle2")
+    assert row["same"] and row["piqp"]["success"] and row["exact"]["collisions"] == 0
+    assert set(row["steps"]) == {"piqp", "exact", "nudged", "tight", "perturbed"}
+    assert row["gap_exact"] >= 0.0 and row["du_max"] >= row["du_mean"] >= 0.0
+    out = tmp_path / "s.md"
+    sr.write([row], out, ["--scenes", "circle2"])
+    text = out.read_text()
+    assert "Outcomes the same with either solver: 1 of 1 scenes." in text
+    assert "| circle2 |" in text
