@@ -65,6 +65,7 @@ def replay_worlds(scene_ref, scene_new, make_ref, make_new, steps: int | None = 
         mujoco.mj_step1(w_ref.model, w_ref.data)
         w_new.data.qpos[:] = w_ref.data.qpos
         w_new.data.qvel[:] = w_ref.data.qvel
+        w_new.data.act[:] = w_ref.data.act   # (actuator states: the cars' speeds)
         w_new.data.time = w_ref.data.time
         mujoco.mj_forward(w_new.model, w_new.data)
         ref(w_ref.model, w_ref.data)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -20,14 +21,23 @@ def _script(name: str):
     return module
 
 
-def test_the_replay_of_a_controller_against_itself_is_zero_and_sees_a_change():
+@pytest.mark.parametrize("name", ["circle2", "cars2"])   # (cars: a speed in data.act)
+def test_the_replay_of_a_controller_against_itself_is_zero(name):
+    from mjcbf.controllers import make_controller
+
+    rc, sr = _script("replay_check"), _script("solver_runs")
+    scene = sr.scene_of(name, "piqp")
+    make = lambda w: make_controller(scene.method, w)   # noqa: E731
+    same = rc.replay_worlds(scene, scene, make, make, steps=60)
+    assert same["steps"] == 60 and same["max"] == 0.0 and same["mean"] == 0.0
+
+
+def test_the_replay_sees_the_other_solver():
     from mjcbf.controllers import make_controller
 
     rc, sr = _script("replay_check"), _script("solver_runs")
     scene = sr.scene_of("circle2", "piqp")
     make = lambda w: make_controller(scene.method, w)   # noqa: E731
-    same = rc.replay_worlds(scene, scene, make, make, steps=60)
-    assert same["steps"] == 60 and same["max"] == 0.0 and same["mean"] == 0.0
     exact = sr.scene_of("circle2", "exact")
     other = rc.replay_worlds(scene, exact, make, make, steps=60)
     assert 0.0 <= other["mean"] <= other["max"] < 1e-3
