@@ -112,7 +112,7 @@ def one(name: str) -> dict:
            "gap_perturbed": largest_gap(runs["piqp"].trajectory,
                                         runs["perturbed"].trajectory),
            "du_max": rep["max"] / u_max, "du_p99": rep["p99"] / u_max,
-           "du_mean": rep["mean"] / u_max,
+           "du_mean": rep["mean"] / u_max, "replay_failures": rep["qp_failures"],
            "replay_steps": rep["steps"], "seconds": time.perf_counter() - t0}
     out["same"] = out["piqp"] == out["exact"]
     out["nudge_same"] = out["piqp"] == out["nudged"] == out["tight"]
@@ -152,6 +152,13 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
     differ = [r for r in rows if not r["same"]]
     sensitive = [r for r in differ if not r["nudge_same"]]
     calm = [r for r in rows if r["nudge_same"]]
+    keys = ("piqp", "exact", "tight", "nudged", "perturbed")
+    sc = sum(r["piqp"]["success"] == r["exact"]["success"]
+             and r["piqp"]["collisions"] == r["exact"]["collisions"]
+             and r["piqp"]["obstacle_collisions"] == r["exact"]["obstacle_collisions"]
+             for r in rows)
+    contacts = sum(r[k]["collisions"] + r[k]["obstacle_collisions"] for r in rows for k in keys)
+    same_fail = sum(r["replay_failures"][0] == r["replay_failures"][1] for r in rows)
     lines = [
         "# Whole runs of every shipped scene with either QP solver", "",
         f"Command: `{' '.join(['python scripts/solver_runs.py', *argv])}` "
@@ -173,7 +180,12 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
         "closed-loop amplification of a difference of that size; *within* where the "
         "exact run's gap is at most the perturbed run's. "
         + ", ".join(f"{k} is cut to {v:g} s" for k, v in TRUNCATE.items()) + ".", "",
-        f"**Outcomes the same with either solver: {same} of {len(rows)} scenes.** "
+        f"**Success and contacts the same with either solver: {sc} of {len(rows)} "
+        f"scenes; MuJoCo contacts in all {len(rows) * len(keys)} runs of the table: "
+        f"{contacts}.** On identical states (the replay) both solvers' QPs fail at as "
+        f"many steps in {same_fail} of {len(rows)} scenes (column *replay failures*).", "",
+        f"**Outcomes (success, contacts, QP failures, fallbacks, joint QPs) the same "
+        f"with either solver: {same} of {len(rows)} scenes.** "
         + (f"Where they differ ({', '.join(r['scene'] for r in differ)}), a "
            f"rounding-level change of the PIQP run alone (tighter tolerances or the "
            f"nudge) changes its outcome in {len(sensitive)} of {len(differ)}. "
@@ -185,8 +197,9 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
         f"{len(rows)} scenes.**", "",
         "| scene | steps PIQP / exact / tight / nudged | PIQP | exact | PIQP tight "
         "| PIQP nudged | same outcome | gap exact [m] | gap tight [m] | gap nudged [m] "
-        "| gap perturbed [m] | within | du max | du p99 | du mean |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| gap perturbed [m] | within | du max | du p99 | du mean | replay failures "
+        "PIQP / exact |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         st = r["steps"]
@@ -197,7 +210,8 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
             f"{'yes' if r['same'] else '**no**'} | {r['gap_exact']:.2e} | "
             f"{r['gap_tight']:.2e} | {r['gap_nudged']:.2e} | {r['gap_perturbed']:.2e} | "
             f"{'yes' if r['within'] else '**no**'} | {r['du_max']:.1e} | "
-            f"{r['du_p99']:.1e} | {r['du_mean']:.1e} |")
+            f"{r['du_p99']:.1e} | {r['du_mean']:.1e} | {r['replay_failures'][0]} / "
+            f"{r['replay_failures'][1]} |")
     path.write_text("\n".join(lines) + "\n")
 
 

@@ -62,5 +62,6 @@ def test_one_scenes_row(tmp_path):
     out = tmp_path / "s.md"
     sr.write([row], out, ["--scenes", "circle2"])
     text = out.read_text()
-    assert "Outcomes the same with either solver: 1 of 1 scenes." in text
+    assert "Success and contacts the same with either solver: 1 of 1 scenes" in text
+    assert "the same with either solver: 1 of 1 scenes." in text
     assert "| circle2 |" in text
