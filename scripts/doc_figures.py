@@ -877,6 +877,24 @@ FIGURES: list[Figure] = [
     Figure("docs/scale.md", "statistics and final state; {} of {} scenes the same);",
            "results/stretch_check.md", (Match(r"\*\*(\d+) of \d+ scenes the same"),
                                         Match(r"\*\*\d+ of (\d+) scenes the same"))),
+    Figure("docs/scale.md", "every step by the replay's mean difference. Success and MuJoCo contacts are\n"
+           "the same with either solver in {} of {} scenes, and no run of the table has a\n"
+           "contact ({} in {} runs). On identical states both solvers' QPs fail at as many\n"
+           "steps in {} of {} scenes. The fuller outcome (QP failures, fallbacks, joint\n"
+           "QPs too) is the same in {} of {};", "results/solver_runs.md",
+           (Match(r"either solver: (\d+) of \d+\s+scenes; MuJoCo"),
+            Match(r"either solver: \d+ of (\d+)\s+scenes; MuJoCo"),
+            Match(r"runs of the table: (\d+)\."), Match(r"contacts in all (\d+) runs"),
+            Match(r"as many steps in (\d+) of \d+"), Match(r"as many steps in \d+ of (\d+)"),
+            Match(r"joint QPs\) the same with either solver: (\d+) of"),
+            Match(r"joint QPs\) the same with either solver: \d+ of (\d+)"))),
+    Figure("docs/scale.md", "its outcome in {} of those {}).", "results/solver_runs.md",
+           (Match(r"changes its outcome in (\d+) of \d+"),
+            Match(r"changes its outcome in \d+ of (\d+)"))),
+    Figure("docs/scale.md", "of the perturbed PIQP run in {} of {} scenes; in the rest the exact",
+           "results/solver_runs.md",
+           (Match(r"per-step difference in (\d+) of \d+"),
+            Match(r"per-step difference in \d+ of (\d+)"))),
     Figure("docs/scale.md", "circle12's setup {} s cold with the exact solver,\nagainst {} s with PIQP",
            "results/compile_time.md",
            (Cell("setup, cold [s]", {"scene": "circle12 (exact solver)"}),
