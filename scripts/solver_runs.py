@@ -8,18 +8,22 @@ scene of ``scenes/`` and ``scenes/hard/`` (the large ones cut short,
 
 - the scene with PIQP and with the exact solver (``mjcbf.run``; contacts are
   MuJoCo's, on the true geometry);
-- two rounding-level changes of the PIQP run, to show what such a
-  difference does in closed loop on its own: PIQP with tolerances
-  :data:`TIGHT` (100 and 10 times tighter than the controller's), and every
-  start nudged by :data:`NUDGE` m (the pattern of ``scripts/shake.py``);
+- two small changes of the PIQP run, to show what such a difference does
+  in closed loop on its own: *accurate* PIQP, with the tolerances
+  :data:`TIGHT` (the controller's PIQP stops at its default duality-gap
+  tolerance, 1e-8 absolute, which on these small objectives leaves answers
+  up to ~2e-5 u_max off the optimum), and every start nudged by
+  :data:`NUDGE` m (the pattern of ``scripts/shake.py``);
 - a same-snapshot replay (``scripts/replay_check.py``): PIQP drives, the
   exact solver's controller is evaluated on the identical state at every
   step, which gives the per-step input difference without the amplification;
 - the closed-loop amplification of a difference of that size: the PIQP run
   with every control input changed at every step by the replay's mean
   per-step difference (times a fixed pattern ``sin(1 + 2 j + 3 step)`` over
-  inputs ``j``). The exact run is *within the amplification* where its gap
-  (below) is at most this run's.
+  inputs ``j``). The exact run is *within the perturbation* where its gap
+  (below) is at most this run's, and *within PIQP's own error* where it is
+  at most the larger of this run's and the accurate PIQP run's (the
+  default PIQP run's own error, amplified).
 
 One row per scene: success, contacts, QP failures, fallbacks (relaxed and
 braking) and joint QPs resolved of each run; the largest distance between
@@ -53,8 +57,10 @@ TRUNCATE = {"circle100": 10.0, "crossing1000": 3.0}
 """Simulated seconds of the scenes cut short (their full PIQP runs take minutes)."""
 NUDGE = 1e-9
 """The start displacement of the nudged PIQP run, in [m]."""
-TIGHT = (1e-10, 1e-10)
-"""PIQP's ``eps_abs``, ``eps_rel`` in the tight run (the controller's: 1e-8, 1e-9)."""
+TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "eps_duality_gap_abs": 1e-10,
+         "eps_duality_gap_rel": 1e-11}
+"""PIQP's settings in the accurate run (the controller's: 1e-8, 1e-9, and PIQP's
+default duality-gap tolerances 1e-8, 1e-9)."""
 OUTCOME = ("success", "collisions", "obstacle_collisions", "qp_failures", "fallback_relaxed",
            "fallback_brake", "joint_resolved")
 """metrics.json keys compared between the runs."""
@@ -93,12 +99,19 @@ def one(name: str) -> dict:
     runs = {key: mjcbf.run(scene_of(name, solver, eps))
             for key, solver, eps in (("piqp", "piqp", 0.0), ("exact", "exact", 0.0),
                                      ("nudged", "piqp", NUDGE))}
-    defaults = SolverPool.__init__.__defaults__
-    SolverPool.__init__.__defaults__ = (*TIGHT, *defaults[2:])   # (this worker's pools only)
+    real_new = SolverPool._new
+
+    def accurate(self):   # (this worker's pools only, for this run)
+        solver = real_new(self)
+        for key, value in TIGHT.items():
+            setattr(solver.settings, key, value)
+        return solver
+
+    SolverPool._new = accurate
     try:
         runs["tight"] = mjcbf.run(scene_of(name, "piqp"))
     finally:
-        SolverPool.__init__.__defaults__ = defaults
+        SolverPool._new = real_new
     piqp, exact = scene_of(name, "piqp"), scene_of(name, "exact")
     rep = replay_worlds(piqp, exact, lambda w: make_controller(piqp.method, w),
                         lambda w: make_controller(exact.method, w))
@@ -109,6 +122,7 @@ def one(name: str) -> dict:
            "gap_exact": largest_gap(runs["piqp"].trajectory, runs["exact"].trajectory),
            "gap_nudged": largest_gap(runs["piqp"].trajectory, runs["nudged"].trajectory),
            "gap_tight": largest_gap(runs["piqp"].trajectory, runs["tight"].trajectory),
+           "gap_exact_tight": largest_gap(runs["exact"].trajectory, runs["tight"].trajectory),
            "gap_perturbed": largest_gap(runs["piqp"].trajectory,
                                         runs["perturbed"].trajectory),
            "du_max": rep["max"] / u_max, "du_p99": rep["p99"] / u_max,
@@ -117,6 +131,7 @@ def one(name: str) -> dict:
     out["same"] = out["piqp"] == out["exact"]
     out["nudge_same"] = out["piqp"] == out["nudged"] == out["tight"]
     out["within"] = out["gap_exact"] <= out["gap_perturbed"]
+    out["within_own"] = out["gap_exact"] <= max(out["gap_perturbed"], out["gap_tight"])
     return out
 
 
@@ -149,6 +164,8 @@ def _cell(o: dict) -> str:
 def write(rows: list[dict], path: Path, argv: list[str]) -> None:
     same = sum(r["same"] for r in rows)
     within = sum(r["within"] for r in rows)
+    within_own = sum(r["within_own"] for r in rows)
+    closer = sum(r["gap_exact_tight"] < r["gap_exact"] for r in rows)
     differ = [r for r in rows if not r["same"]]
     sensitive = [r for r in differ if not r["nudge_same"]]
     calm = [r for r in rows if r["nudge_same"]]
@@ -164,8 +181,10 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
         f"Command: `{' '.join(['python scripts/solver_runs.py', *argv])}` "
         f"({code_version()}, {cpu_model()})", "",
         "Each scene runs with PIQP (the default), with the exact solver "
-        "(`params.qp_solver = \"exact\"`), with PIQP at tolerances eps_abs, eps_rel = "
-        f"{TIGHT[0]:g}, {TIGHT[1]:g} (the controller's: 1e-08, 1e-09) and with PIQP and "
+        "(`params.qp_solver = \"exact\"`), with *accurate* PIQP ("
+        + ", ".join(f"{k} {v:g}" for k, v in TIGHT.items())
+        + "; the controller's: eps_abs 1e-08, eps_rel 1e-09 and PIQP's default "
+        "duality-gap tolerances 1e-08, 1e-09) and with PIQP and "
         f"every start nudged by {NUDGE:g} m (`scripts/shake.py`'s pattern); then a "
         "same-snapshot replay "
         "(`scripts/replay_check.py`): PIQP drives, the exact solver's controller is "
@@ -178,7 +197,10 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
         "with every control input changed at every step by the replay's mean "
         "per-step difference (times sin(1 + 2 j + 3 step) over inputs j): the "
         "closed-loop amplification of a difference of that size; *within* where the "
-        "exact run's gap is at most the perturbed run's. "
+        "exact run's gap is at most the perturbed run's, *within own* where it is at "
+        "most the larger of the perturbed and the accurate run's (the default PIQP "
+        "run's own error, amplified). Gap exact-accurate: between the exact and the "
+        "accurate PIQP run. "
         + ", ".join(f"{k} is cut to {v:g} s" for k, v in TRUNCATE.items()) + ".", "",
         f"**Success and contacts the same with either solver: {sc} of {len(rows)} "
         f"scenes; MuJoCo contacts in all {len(rows) * len(keys)} runs of the table: "
@@ -187,19 +209,21 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
         f"**Outcomes (success, contacts, QP failures, fallbacks, joint QPs) the same "
         f"with either solver: {same} of {len(rows)} scenes.** "
         + (f"Where they differ ({', '.join(r['scene'] for r in differ)}), a "
-           f"rounding-level change of the PIQP run alone (tighter tolerances or the "
-           f"nudge) changes its outcome in {len(sensitive)} of {len(differ)}. "
+           f"small change of the PIQP run alone (accurate PIQP or the nudge) changes "
+           f"its outcome in {len(sensitive)} of {len(differ)}. "
            if differ else "")
-        + f"In the {len(calm)} scenes where neither rounding-level change moves the "
+        + f"In the {len(calm)} scenes where neither small change moves the "
         f"outcome, the exact solver's outcome is the same in "
-        f"{sum(r['same'] for r in calm)}. **The exact run's trajectory is within the "
-        f"closed-loop amplification of its per-step difference in {within} of "
-        f"{len(rows)} scenes.**", "",
-        "| scene | steps PIQP / exact / tight / nudged | PIQP | exact | PIQP tight "
-        "| PIQP nudged | same outcome | gap exact [m] | gap tight [m] | gap nudged [m] "
-        "| gap perturbed [m] | within | du max | du p99 | du mean | replay failures "
-        "PIQP / exact |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"{sum(r['same'] for r in calm)}. **The exact run's gap from the PIQP run is "
+        f"within the perturbed run's in {within} of {len(rows)} scenes, and within the "
+        f"default PIQP run's own error (the larger of the perturbed and the accurate "
+        f"PIQP run's gap) in {within_own} of {len(rows)}.** The exact run is closer to "
+        f"the accurate PIQP run than to the default one in {closer} of {len(rows)}.", "",
+        "| scene | steps PIQP / exact / accurate / nudged | PIQP | exact | PIQP accurate "
+        "| PIQP nudged | same outcome | gap exact [m] | gap accurate [m] | gap nudged [m] "
+        "| gap perturbed [m] | within | within own | gap exact-accurate [m] | du max "
+        "| du p99 | du mean | replay failures PIQP / exact |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         st = r["steps"]
@@ -209,7 +233,9 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
             f"{_cell(r['tight'])} | {_cell(r['nudged'])} | "
             f"{'yes' if r['same'] else '**no**'} | {r['gap_exact']:.2e} | "
             f"{r['gap_tight']:.2e} | {r['gap_nudged']:.2e} | {r['gap_perturbed']:.2e} | "
-            f"{'yes' if r['within'] else '**no**'} | {r['du_max']:.1e} | "
+            f"{'yes' if r['within'] else '**no**'} | "
+            f"{'yes' if r['within_own'] else '**no**'} | {r['gap_exact_tight']:.2e} | "
+            f"{r['du_max']:.1e} | "
             f"{r['du_p99']:.1e} | {r['du_mean']:.1e} | {r['replay_failures'][0]} / "
             f"{r['replay_failures'][1]} |")
     path.write_text("\n".join(lines) + "\n")
@@ -233,8 +259,8 @@ def main(argv: list[str] | None = None) -> int:
     with cf.ProcessPoolExecutor(args.workers) as pool:
         for name, row in zip(names, pool.map(one, names)):
             rows[name] = row
-            print(f"{name}: same outcome {row['same']} (rounding-level {row['nudge_same']}), "
-                  f"gap {row['gap_exact']:.1e} m (tight {row['gap_tight']:.1e}, nudged "
+            print(f"{name}: same outcome {row['same']} (small changes {row['nudge_same']}), "
+                  f"gap {row['gap_exact']:.1e} m (accurate {row['gap_tight']:.1e}, nudged "
                   f"{row['gap_nudged']:.1e}, perturbed {row['gap_perturbed']:.1e}), du max "
                   f"{row['du_max']:.1e} u_max, {row['seconds']:.0f} s", file=sys.stderr, flush=True)
     write([rows[n] for n in names], args.out, sys.argv[1:] if argv is None else argv)
