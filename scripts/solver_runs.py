@@ -11,8 +11,9 @@ scene of ``scenes/`` and ``scenes/hard/`` (the large ones cut short,
 - two small changes of the PIQP run, to show what such a difference does
   in closed loop on its own: *accurate* PIQP, with the tolerances
   :data:`TIGHT` (the controller's PIQP stops at its default duality-gap
-  tolerance, 1e-8 absolute, which on these small objectives leaves answers
-  up to ~2e-5 u_max off the optimum), and every start nudged by
+  tolerance, 1e-8 absolute, which on these small objectives can leave an
+  answer more than 1e-5 u_max off the optimum: tests/test_piqp_accuracy.py),
+  and every start nudged by
   :data:`NUDGE` m (the pattern of ``scripts/shake.py``);
 - a same-snapshot replay (``scripts/replay_check.py``): PIQP drives, the
   exact solver's controller is evaluated on the identical state at every
