@@ -891,10 +891,16 @@ FIGURES: list[Figure] = [
     Figure("docs/scale.md", "its outcome in {} of those {}).", "results/solver_runs.md",
            (Match(r"changes its outcome in (\d+) of \d+"),
             Match(r"changes its outcome in \d+ of (\d+)"))),
-    Figure("docs/scale.md", "of the perturbed PIQP run in {} of {} scenes; in the rest the exact",
-           "results/solver_runs.md",
-           (Match(r"per-step difference in (\d+) of \d+"),
-            Match(r"per-step difference in \d+ of (\d+)"))),
+    Figure("docs/scale.md", "most the perturbed run's in {} of {} scenes, and at most the larger of the\n"
+           "perturbed and the accurate run's (the default PIQP run's own error,\n"
+           "amplified) in {} of {}; the exact run is closer to the accurate PIQP run\n"
+           "than to the default one in {} of {}.", "results/solver_runs.md",
+           (Match(r"within the perturbed run's in (\d+) of \d+"),
+            Match(r"within the perturbed run's in \d+ of (\d+)"),
+            Match(r"PIQP run's gap\) in (\d+) of \d+"),
+            Match(r"PIQP run's gap\) in \d+ of (\d+)"),
+            Match(r"than to the default one in (\d+) of \d+"),
+            Match(r"than to the default one in \d+ of (\d+)"))),
     Figure("docs/scale.md", "circle12's setup {} s cold with the exact solver,\nagainst {} s with PIQP",
            "results/compile_time.md",
            (Cell("setup, cold [s]", {"scene": "circle12 (exact solver)"}),
