@@ -67,15 +67,15 @@ OUTCOME = ("success", "collisions", "obstacle_collisions", "qp_failures", "fallb
 """metrics.json keys compared between the runs."""
 
 
-def scene_of(name: str, solver: str, eps: float = 0.0):
+def scene_of(name: str, solver: str):
+    """Scene ``name`` with ``params.qp_solver = solver``, cut short per :data:`TRUNCATE`."""
     import mjcbf
-    from shake import nudged
 
     scene = mjcbf.load_scene(ROOT / "scenes" / f"{name}.toml",
                              overrides=[f'params.qp_solver="{solver}"'])
     if name.split("/")[-1] in TRUNCATE:
         scene = dataclasses.replace(scene, duration=TRUNCATE[name.split("/")[-1]])
-    return nudged(scene, eps)
+    return scene
 
 
 def largest_gap(a: dict, b: dict) -> float:
@@ -90,30 +90,16 @@ def largest_gap(a: dict, b: dict) -> float:
 
 
 def one(name: str) -> dict:
-    """The four runs of scene ``name`` (module doc) and their row."""
+    """The runs and the replay of scene ``name`` (module doc) and their row."""
     import mjcbf
     from mjcbf.controllers import make_controller
-    from mjcbf.qp.solver import SolverPool
     from replay_check import replay_worlds
+    from shake import nudged
 
     t0 = time.perf_counter()
-    runs = {key: mjcbf.run(scene_of(name, solver, eps))
-            for key, solver, eps in (("piqp", "piqp", 0.0), ("exact", "exact", 0.0),
-                                     ("nudged", "piqp", NUDGE))}
-    real_new = SolverPool._new
-
-    def accurate(self):   # (this worker's pools only, for this run)
-        solver = real_new(self)
-        for key, value in TIGHT.items():
-            setattr(solver.settings, key, value)
-        return solver
-
-    SolverPool._new = accurate
-    try:
-        runs["tight"] = mjcbf.run(scene_of(name, "piqp"))
-    finally:
-        SolverPool._new = real_new
     piqp, exact = scene_of(name, "piqp"), scene_of(name, "exact")
+    runs = {"piqp": mjcbf.run(piqp), "exact": mjcbf.run(exact),
+            "nudged": mjcbf.run(nudged(piqp, NUDGE)), "tight": _accurate_run(piqp)}
     rep = replay_worlds(piqp, exact, lambda w: make_controller(piqp.method, w),
                         lambda w: make_controller(exact.method, w))
     u_max = float(runs["piqp"].world.param_array("u_max").max())
@@ -130,10 +116,31 @@ def one(name: str) -> dict:
            "du_mean": rep["mean"] / u_max, "replay_failures": rep["qp_failures"],
            "replay_steps": rep["steps"], "seconds": time.perf_counter() - t0}
     out["same"] = out["piqp"] == out["exact"]
-    out["nudge_same"] = out["piqp"] == out["nudged"] == out["tight"]
+    out["small_same"] = out["piqp"] == out["nudged"] == out["tight"]
     out["within"] = out["gap_exact"] <= out["gap_perturbed"]
     out["within_own"] = out["gap_exact"] <= max(out["gap_perturbed"], out["gap_tight"])
     return out
+
+
+def _accurate_run(scene):
+    """``mjcbf.run(scene)`` with PIQP's settings :data:`TIGHT` (this process's
+    solver pools, for this run only)."""
+    import mjcbf
+    from mjcbf.qp.solver import SolverPool
+
+    real_new = SolverPool._new
+
+    def accurate(self):
+        solver = real_new(self)
+        for key, value in TIGHT.items():
+            setattr(solver.settings, key, value)
+        return solver
+
+    SolverPool._new = accurate
+    try:
+        return mjcbf.run(scene)
+    finally:
+        SolverPool._new = real_new
 
 
 def _perturbed_run(scene, size: float):
@@ -168,8 +175,8 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
     within_own = sum(r["within_own"] for r in rows)
     closer = sum(r["gap_exact_tight"] < r["gap_exact"] for r in rows)
     differ = [r for r in rows if not r["same"]]
-    sensitive = [r for r in differ if not r["nudge_same"]]
-    calm = [r for r in rows if r["nudge_same"]]
+    sensitive = [r for r in differ if not r["small_same"]]
+    calm = [r for r in rows if r["small_same"]]
     keys = ("piqp", "exact", "tight", "nudged", "perturbed")
     sc = sum(r["piqp"]["success"] == r["exact"]["success"]
              and r["piqp"]["collisions"] == r["exact"]["collisions"]
@@ -260,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     with cf.ProcessPoolExecutor(args.workers) as pool:
         for name, row in zip(names, pool.map(one, names)):
             rows[name] = row
-            print(f"{name}: same outcome {row['same']} (small changes {row['nudge_same']}), "
+            print(f"{name}: same outcome {row['same']} (small changes {row['small_same']}), "
                   f"gap {row['gap_exact']:.1e} m (accurate {row['gap_tight']:.1e}, nudged "
                   f"{row['gap_nudged']:.1e}, perturbed {row['gap_perturbed']:.1e}), du max "
                   f"{row['du_max']:.1e} u_max, {row['seconds']:.0f} s", file=sys.stderr, flush=True)

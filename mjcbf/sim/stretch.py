@@ -298,8 +298,8 @@ class Stretch:
         if self._X_break is None or self.unstable:
             return
         res, ref = self.result(self.n)
-        whole.preset(self.controller, float(self._state(self.n - 1)[0]), res, ref,
-                     self._X_break, float(self.seconds[self.n]))
+        whole.preset(self.controller, self.time_before(self.n), res, ref, self._X_break,
+                     float(self.seconds[self.n]))
 
     def result(self, j: int) -> tuple[tuple, np.ndarray]:
         """Step ``j``'s ``(result, ref)`` as the kernel returned them."""

@@ -124,14 +124,19 @@ def relaxed_solve(pool: SolverPool, u_ref: np.ndarray, k_u: float,
 def _relaxed_exact(u_ref, k_u, soft, relaxed, inputs) -> np.ndarray | None:
     """The relaxed QP by the exact solver: its input (nu,) if certified
     optimal, else ``None``."""
-    f = np.ascontiguousarray
-    Gs = f(np.concatenate([soft[0], relaxed[0]]), dtype=float)
-    hs = f(np.concatenate([soft[1], relaxed[1]]), dtype=float)
-    ws = f(np.concatenate([soft[2], relaxed[2]]), dtype=float)
-    solve = solve_exact if u_ref.shape[0] == 2 else solve_exact3
-    status, u = solve(f(u_ref, dtype=float), float(k_u), Gs, hs, ws, f(inputs[0], dtype=float),
-                      f(inputs[1], dtype=float))[:2]
+    status, u = _exact_solve(u_ref, k_u, *(np.concatenate([a, b]) for a, b in zip(soft, relaxed)),
+                             *inputs)
     return u if status == 0 else None
+
+
+def _exact_solve(u_ref, k_u, Gs, hs, ws, A, b) -> tuple[int, np.ndarray]:
+    """:func:`~mjcbf.qp.exact.solve_exact` (2 inputs) or
+    :func:`~mjcbf.qp.exact3.solve_exact3` (3) on contiguous float arrays:
+    ``(status, u)``."""
+    f = np.ascontiguousarray
+    solve = solve_exact if u_ref.shape[0] == 2 else solve_exact3
+    return solve(f(u_ref, dtype=float), float(k_u), f(Gs, dtype=float), f(hs, dtype=float),
+                 f(ws, dtype=float), f(A, dtype=float), f(b, dtype=float))[:2]
 
 
 def certified_infeasible(u_ref: np.ndarray, blocks) -> bool:
@@ -142,10 +147,6 @@ def certified_infeasible(u_ref: np.ndarray, blocks) -> bool:
     nu = u_ref.shape[0]
     if nu not in (2, 3):
         return False
-    A = np.ascontiguousarray(np.concatenate([g for g, _ in blocks]), dtype=float)
-    b = np.ascontiguousarray(np.concatenate([h for _, h in blocks]), dtype=float)
-    solve = solve_exact if nu == 2 else solve_exact3
-    empty = np.empty((0, nu))
-    status = solve(np.ascontiguousarray(u_ref, dtype=float), 1.0, empty, _EMPTY, _EMPTY,
-                   A, b)[0]
-    return status == 1
+    A = np.concatenate([g for g, _ in blocks])
+    b = np.concatenate([h for _, h in blocks])
+    return _exact_solve(u_ref, 1.0, np.empty((0, nu)), _EMPTY, _EMPTY, A, b)[0] == 1
