@@ -172,6 +172,8 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "ctrl_mean": float(per.mean()), "ctrl_p95": float(np.percentile(per, 95)),
         "ctrl_cpu": float(np.mean(cpu) * 1e6 / max(ctrl.n_controlled, 1)),
         "qp_mean": float(np.mean(st.solve_seconds) * 1e6) if st.solve_seconds else 0.0,
+        # (the time inside PIQP's own update/solve calls: what no Python work can remove)
+        "piqp_calls": ctrl.pool.piqp_seconds * 1e6 / max(st.agent_steps, 1),
         "closed_form": getattr(ctrl, "closed_form_solves", 0) / max(st.agent_steps, 1),
         "piqp_share": st.qp_solves / max(st.agent_steps, 1),
         "pairs": getattr(ctrl, "pairs_considered", 0) / max(st.agent_steps, 1),
@@ -450,26 +452,37 @@ def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None) -> Non
         "by mean controller time (ORCA: by doStep time), the last column every run's "
         "mean.", "",
         "| N | scene | steps | ctrl mean [us/agent-step] | ctrl p95 | ctrl CPU mean | "
-        "PIQP [us/solve] | "
+        "PIQP [us/solve] | PIQP's calls [us/agent-step] | "
         "closed form | pairs/agent | mj_step [ms/step] | ContactMonitor [ms/step] | "
         "peak RSS [MB] | contacts | QP fail "
         "| ORCA doStep [us/agent-step] | CBF-VO / ORCA | ORCA collisions | ORCA not at goal "
         "| ORCA doStep CPU | CBF-VO / ORCA (CPU) | CBF-VO all at goal | ctrl mean, each run "
         "| World build [s] |",
-        "|" + "---|" * 23,
+        "|" + "---|" * 24,
     ]
     for n, name, c, o, rss, _ in rows:
         ratio = c["ctrl_mean"] / o["step_us"] if o["step_us"] > 0 else float("nan")
         lines.append(
             f"| {n} | {name} | {c['steps']} | {c['ctrl_mean']:.1f} | {c['ctrl_p95']:.1f} | "
             f"{c['ctrl_cpu']:.1f} | "
-            f"{c['qp_mean']:.1f} | {100 * c['closed_form']:.0f} % | {c['pairs']:.1f} | "
+            f"{c['qp_mean']:.1f} | {c['piqp_calls']:.1f} | {100 * c['closed_form']:.0f} % | "
+            f"{c['pairs']:.1f} | "
             f"{c['mj_ms']:.3f} | {c['monitor_ms']:.3f} | {rss:.0f} | {c['collisions']} | "
             f"{c['qp_failures']} | "
             f"{o['step_us']:.2f} | {ratio:.0f}x | {o['collisions']} | {o['not_at_goal']} | "
             f"{o['cpu_us']:.2f} | {c['ctrl_cpu'] / max(o['cpu_us'], 1e-9):.0f}x | {c['done']} | "
             + " / ".join(f"{x:.1f}" for x in c.get("ctrl_runs", [c["ctrl_mean"]]))
             + f" | {c['build_s']:.1f} |")
+    small = [(n, c) for n, _, c, _, _, _ in rows if n == min(r[0] for r in rows)]
+    for n, c in small:
+        lines += ["", f"*PIQP's calls*: the time inside PIQP's own `update` and `solve` "
+                      f"(`SolverPool.piqp_seconds`) per agent-step, of every agent-step, "
+                      f"solved by PIQP or not. At N = {n} they took {c['piqp_calls']:.1f} of "
+                      f"the controller's {c['ctrl_mean']:.1f} us per agent-step "
+                      f"({100 * c['piqp_calls'] / c['ctrl_mean']:.0f} %; the rest, "
+                      f"{c['ctrl_mean'] - c['piqp_calls']:.1f} us, is the compiled step and "
+                      f"the Python around PIQP): a controller that calls PIQP as often cannot "
+                      f"be faster than that on this machine."]
     lines += ["", "## The exact solver (`params.qp_solver = \"exact\"`) beside PIQP", "",
               "The same scenes with the compiled exact solver, run in the same process, "
               "interleaved with the PIQP and ORCA runs (median of the repeats by mean "

@@ -207,6 +207,21 @@ def table_values(res: Results, setting: str, method: str, col: str, ns=(2, 4, 8,
     return [float(TOKEN.findall(T(setting, n, method, col).find(res))[0]) for n in ns]
 
 
+def _sooner(r: Results) -> list[float]:
+    """results/solver_runs.md: of the scenes where the exact run leaves the
+    PIQP run sooner than the accurate run does, the largest lead [s] of each
+    (accurate minus exact over the distances), ascending."""
+    col_e = "exact leaves PIQP [s] (1e-06 / 0.0001 / 0.01 m)"
+    leads = []
+    for row in r.rows(has=(col_e, "leaves no sooner")):
+        if _plain(row["leaves no sooner"]) == "yes":
+            continue
+        t = [[math.inf if x == "never" else float(x) for x in row[c].split(" / ")]
+             for c in (col_e, "accurate leaves PIQP [s]")]
+        leads.append(max(a - e for e, a in zip(*t)))
+    return sorted(leads)
+
+
 def same(values) -> str:
     """The common value of ``values``, or a mismatch marker naming them all."""
     values = list(values)
@@ -901,6 +916,31 @@ FIGURES: list[Figure] = [
             Match(r"PIQP run's gap\) in \d+ of (\d+)"),
             Match(r"than to the default one in (\d+) of \d+"),
             Match(r"than to the default one in \d+ of (\d+)"))),
+    Figure("docs/scale.md", "does, at each of the three distances, in {} of {} scenes, at the same "
+           "recorded times in {}; at 1e-6 m alone, no sooner in {} of {}. Its", "results/solver_runs.md",
+           (Match(r"at each distance, in (\d+) of \d+"), Match(r"at each distance, in \d+ of (\d+)"),
+            Match(r"at the same recorded times in (\d+);"), Match(r"m alone in (\d+) /"),
+            Match(r"at each distance, in \d+ of (\d+)"))),
+    Figure("docs/scale.md", "is sooner, it is by at most {} s in {} of the {} scenes; "
+           "hard/mixed_cars_discs leaves 1 cm at {} s against the accurate run's {} s.",
+           "results/solver_runs.md",
+           (Calc(lambda r: f"{_sooner(r)[-2]:.2f}", "the second-largest of the sooner rows' "
+                 "largest lead (accurate minus exact leaving PIQP)"),
+            Calc(lambda r: str(len(_sooner(r)) - 1), "the sooner rows but the largest"),
+            Calc(lambda r: str(len(_sooner(r))), "rows where the exact run leaves sooner"),
+            Cell("exact leaves PIQP [s] (1e-06 / 0.0001 / 0.01 m)",
+                 {"scene": "hard/mixed_cars_discs"}, piece=(" / ", 2)),
+            Cell("accurate leaves PIQP [s]", {"scene": "hard/mixed_cars_discs"},
+                 piece=(" / ", 2)))),
+    Figure("docs/scale.md", "stays\nwith the accurate PIQP run at least as long as either stays with the "
+           "default\none in {} of {}. In circle12 the runs part from 1e-6 m at {} s to 1 cm at\n{} s:",
+           "results/solver_runs.md",
+           (Match(r"either stays with the default one in (\d+) of \d+"),
+            Match(r"either stays with the default one in \d+ of (\d+)"),
+            Cell("exact leaves PIQP [s] (1e-06 / 0.0001 / 0.01 m)", {"scene": "circle12"},
+                 piece=(" / ", 0)),
+            Cell("exact leaves PIQP [s] (1e-06 / 0.0001 / 0.01 m)", {"scene": "circle12"},
+                 piece=(" / ", 2)))),
     Figure("docs/scale.md", "circle12's setup {} s cold with the exact solver,\nagainst {} s with PIQP",
            "results/compile_time.md",
            (Cell("setup, cold [s]", {"scene": "circle12 (exact solver)"}),

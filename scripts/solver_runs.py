@@ -26,6 +26,13 @@ scene of ``scenes/`` and ``scenes/hard/`` (the large ones cut short,
   at most the larger of this run's and the accurate PIQP run's (the
   default PIQP run's own error, amplified).
 
+Where a run diverges, those largest gaps reach the scene's size whatever
+the cause, so the table also has when each run leaves another (the first
+time an agent is more than :data:`DEPART` apart): the exact run *leaves no
+sooner* where it leaves the PIQP run no earlier than the accurate PIQP run
+does, at each distance, and *stays with accurate* where it stays with the
+accurate PIQP run at least as long as either stays with the default one.
+
 One row per scene: success, contacts, QP failures, fallbacks (relaxed and
 braking) and joint QPs resolved of each run; the largest distance between
 an agent's positions in each other run and in the PIQP run,
@@ -44,6 +51,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import dataclasses
+import math
 import sys
 import time
 from pathlib import Path
@@ -62,6 +70,10 @@ TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "eps_duality_gap_abs": 1e-10,
          "eps_duality_gap_rel": 1e-11}
 """PIQP's settings in the accurate run (the controller's: 1e-8, 1e-9, and PIQP's
 default duality-gap tolerances 1e-8, 1e-9)."""
+DEPART = (1e-6, 1e-4, 1e-2)
+"""Distances [m] at which the time one run leaves another is taken (:func:`departure`)."""
+LEAVE = (("exact", "piqp"), ("tight", "piqp"), ("exact", "tight"))
+"""The pairs of runs whose departure times are taken."""
 OUTCOME = ("success", "collisions", "obstacle_collisions", "qp_failures", "fallback_relaxed",
            "fallback_brake", "joint_resolved")
 """metrics.json keys compared between the runs."""
@@ -89,6 +101,17 @@ def largest_gap(a: dict, b: dict) -> float:
     return float(d.max())
 
 
+def departure(a: dict, b: dict, d: float) -> float:
+    """The first time [s] both trajectories ``a`` and ``b`` recorded at which
+    an agent's positions in them are more than ``d`` [m] apart (``inf``:
+    never)."""
+    common, ia, ib = np.intersect1d(np.round(a["t"], 9), np.round(b["t"], 9),
+                                    return_indices=True)
+    g = np.linalg.norm(a["pos"][ia] - b["pos"][ib], axis=-1).reshape(len(common), -1).max(axis=1)
+    hit = np.flatnonzero(g > d)
+    return float(common[hit[0]]) if len(hit) else math.inf
+
+
 def one(name: str) -> dict:
     """The runs and the replay of scene ``name`` (module doc) and their row."""
     import mjcbf
@@ -112,6 +135,10 @@ def one(name: str) -> dict:
            "gap_exact_tight": largest_gap(runs["exact"].trajectory, runs["tight"].trajectory),
            "gap_perturbed": largest_gap(runs["piqp"].trajectory,
                                         runs["perturbed"].trajectory),
+           # (when each run leaves another: the gaps above saturate at the scene's
+           # size, the first time past a distance does not)
+           "leave": {pair: [departure(runs[pair[0]].trajectory, runs[pair[1]].trajectory, d)
+                            for d in DEPART] for pair in LEAVE},
            "du_max": rep["max"] / u_max, "du_p99": rep["p99"] / u_max,
            "du_mean": rep["mean"] / u_max, "replay_failures": rep["qp_failures"],
            "replay_steps": rep["steps"], "seconds": time.perf_counter() - t0}
@@ -119,6 +146,13 @@ def one(name: str) -> dict:
     out["small_same"] = out["piqp"] == out["nudged"] == out["tight"]
     out["within"] = out["gap_exact"] <= out["gap_perturbed"]
     out["within_own"] = out["gap_exact"] <= max(out["gap_perturbed"], out["gap_tight"])
+    lv = out["leave"]
+    # The exact run leaves the PIQP run no sooner than the accurate PIQP run
+    # does (at every distance of DEPART), and stays with the accurate run at
+    # least as long as either stays with the default one.
+    out["leaves_late"] = all(e >= t for e, t in zip(lv[("exact", "piqp")], lv[("tight", "piqp")]))
+    out["stays_accurate"] = all(et >= max(e, t) for et, e, t in zip(
+        lv[("exact", "tight")], lv[("exact", "piqp")], lv[("tight", "piqp")]))
     return out
 
 
@@ -163,6 +197,10 @@ def _perturbed_run(scene, size: float):
         CbfVoController._write = real
 
 
+def _times(ts: list[float]) -> str:
+    return " / ".join("never" if math.isinf(t) else f"{t:.2f}" for t in ts)
+
+
 def _cell(o: dict) -> str:
     s = "yes" if o["success"] else "no"
     return (f"{s}, {o['collisions']}+{o['obstacle_collisions']}, {o['qp_failures']}, "
@@ -184,6 +222,12 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
              for r in rows)
     contacts = sum(r[k]["collisions"] + r[k]["obstacle_collisions"] for r in rows for k in keys)
     same_fail = sum(r["replay_failures"][0] == r["replay_failures"][1] for r in rows)
+    late = sum(r["leaves_late"] for r in rows)
+    stays = sum(r["stays_accurate"] for r in rows)
+    tied = sum(r["leave"][("exact", "piqp")] == r["leave"][("tight", "piqp")] for r in rows)
+    dists = " / ".join(f"{d:g}" for d in DEPART)
+    per = " / ".join(str(sum(r["leave"][("exact", "piqp")][i] >= r["leave"][("tight", "piqp")][i]
+                             for r in rows)) for i in range(len(DEPART)))
     lines = [
         "# Whole runs of every shipped scene with either QP solver", "",
         f"Command: `{' '.join(['python scripts/solver_runs.py', *argv])}` "
@@ -227,11 +271,22 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
         f"default PIQP run's own error (the larger of the perturbed and the accurate "
         f"PIQP run's gap) in {within_own} of {len(rows)}.** The exact run is closer to "
         f"the accurate PIQP run than to the default one in {closer} of {len(rows)}.", "",
+        f"Those gaps are the largest over a run, and where a run diverges they reach the "
+        f"scene's size whatever the cause. *Leaves*: the first time an agent is more than "
+        f"{dists} m from its position in the other run (never: not in the run). **The "
+        f"exact run leaves the PIQP run no sooner than the accurate PIQP run does, at each "
+        f"distance, in {late} of {len(rows)} scenes** (at the same recorded times in {tied}; "
+        f"no sooner at {dists} m alone in {per}): "
+        f"its departure from PIQP is the one the default PIQP run's own error makes. **It "
+        f"stays with the accurate PIQP run at least as long as either stays with the "
+        f"default one in {stays} of {len(rows)}.**", "",
         "| scene | steps PIQP / exact / accurate / nudged | PIQP | exact | PIQP accurate "
         "| PIQP nudged | same outcome | gap exact [m] | gap accurate [m] | gap nudged [m] "
         "| gap perturbed [m] | within | within own | gap exact-accurate [m] | du max "
-        "| du p99 | du mean | replay failures PIQP / exact |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| du p99 | du mean | replay failures PIQP / exact "
+        f"| exact leaves PIQP [s] ({dists} m) | accurate leaves PIQP [s] | exact leaves "
+        "accurate [s] | leaves no sooner | stays with accurate |",
+        "|" + "---|" * 23,
     ]
     for r in rows:
         st = r["steps"]
@@ -245,7 +300,10 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
             f"{'yes' if r['within_own'] else '**no**'} | {r['gap_exact_tight']:.2e} | "
             f"{r['du_max']:.1e} | "
             f"{r['du_p99']:.1e} | {r['du_mean']:.1e} | {r['replay_failures'][0]} / "
-            f"{r['replay_failures'][1]} |")
+            f"{r['replay_failures'][1]} | "
+            + " | ".join(_times(r["leave"][pair]) for pair in LEAVE)
+            + f" | {'yes' if r['leaves_late'] else '**no**'} | "
+            f"{'yes' if r['stays_accurate'] else '**no**'} |")
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -270,7 +328,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: same outcome {row['same']} (small changes {row['small_same']}), "
                   f"gap {row['gap_exact']:.1e} m (accurate {row['gap_tight']:.1e}, nudged "
                   f"{row['gap_nudged']:.1e}, perturbed {row['gap_perturbed']:.1e}), du max "
-                  f"{row['du_max']:.1e} u_max, {row['seconds']:.0f} s", file=sys.stderr, flush=True)
+                  f"{row['du_max']:.1e} u_max, leaves PIQP no sooner than accurate PIQP "
+                  f"{row['leaves_late']}, {row['seconds']:.0f} s", file=sys.stderr, flush=True)
     write([rows[n] for n in names], args.out, sys.argv[1:] if argv is None else argv)
     print(f"wrote {args.out}", file=sys.stderr)
     return 0

@@ -68,6 +68,17 @@ def test_feasible_reference_is_returned_exactly():
     np.testing.assert_allclose(sol.x[:2], [0.2, -0.1], atol=1e-7)
 
 
+def test_the_pool_counts_the_time_inside_piqp_within_each_solves_seconds():
+    pool = SolverPool()
+    assert pool.piqp_seconds == 0.0
+    total = 0.0
+    for _ in range(5):
+        u_ref, soft, hard = random_problem(3, 2)
+        sol = pool.solve(build(u_ref, 1.0, [soft], [hard]))
+        total += sol.seconds
+    assert 0.0 < pool.piqp_seconds <= total
+
+
 def test_infeasible_problem_is_reported_not_raised():
     pool = SolverPool()
     hard = (np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([-1.0, -1.0]))  # u1<=-1, u1>=1

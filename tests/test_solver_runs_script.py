@@ -53,15 +53,31 @@ def test_the_gap_is_taken_at_common_times():
     assert np.isnan(sr.largest_gap(a, {"t": t + 1.0, "pos": a["pos"]}))
 
 
+def test_a_departure_is_the_first_common_time_past_the_distance():
+    sr = _script("solver_runs")
+    t = np.arange(6) * 0.05
+    a = {"t": t, "pos": np.zeros((6, 2, 2))}
+    b = {"t": t[1:], "pos": np.zeros((5, 2, 2))}
+    b["pos"][1, 0] = (1e-5, 0.0)   # (time 0.10: agent 0 past 1e-6 m)
+    b["pos"][3, 1] = (0.0, 0.02)   # (time 0.20: agent 1 past 1e-2 m)
+    assert [sr.departure(a, b, d) for d in (1e-6, 1e-4, 1e-2)] == [0.10, 0.20, 0.20]
+    assert sr.departure(a, b, 0.1) == np.inf and sr.departure(a, a, 0.0) == np.inf
+
+
 def test_one_scenes_row(tmp_path):
     sr = _script("solver_runs")
     row = sr.one("circle2")
     assert row["same"] and row["piqp"]["success"] and row["exact"]["collisions"] == 0
     assert set(row["steps"]) == {"piqp", "exact", "nudged", "tight", "perturbed"}
     assert row["gap_exact"] >= 0.0 and row["du_max"] >= row["du_mean"] >= 0.0
+    leave = row["leave"][("exact", "piqp")]
+    assert len(leave) == 3 and leave == sorted(leave)   # (farther: no sooner)
+    assert row["leaves_late"] == all(
+        e >= t for e, t in zip(leave, row["leave"][("tight", "piqp")]))
     out = tmp_path / "s.md"
     sr.write([row], out, ["--scenes", "circle2"])
     text = out.read_text()
     assert "Success and contacts the same with either solver: 1 of 1 scenes" in text
     assert "the same with either solver: 1 of 1 scenes." in text
     assert "| circle2 |" in text
+    assert "leaves the PIQP run no sooner than the accurate PIQP run does" in text

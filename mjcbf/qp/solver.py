@@ -39,6 +39,11 @@ class SolverPool:
     Args:
         eps_abs, eps_rel: PIQP's absolute and relative tolerances.
         max_iter: PIQP's iteration limit.
+
+    Attributes:
+        piqp_seconds: Wall time spent inside PIQP's own ``setup``/``update``
+            and ``solve`` calls, summed over the pool's solves, in [s] (a
+            solve's ``seconds`` also count the Python around them).
     """
 
     def __init__(self, eps_abs: float = 1e-8, eps_rel: float = 1e-9, max_iter: int = 200):
@@ -49,6 +54,7 @@ class SolverPool:
         self.eps_abs = eps_abs
         self.eps_rel = eps_rel
         self.max_iter = max_iter
+        self.piqp_seconds = 0.0
 
     def _new(self) -> piqp.DenseSolver:
         s = piqp.DenseSolver()
@@ -82,6 +88,7 @@ class SolverPool:
             # (identity is sameness only for arrays nobody can write to)
             same = held is not None and held[0] is lb and held[1] is ub \
                 and not (lb.flags.writeable or ub.flags.writeable)
+            t1 = time.perf_counter()
             if solver is None:
                 solver = self._new()
                 solver.setup(P, c, None, None, G, None, h, lb, ub)
@@ -92,8 +99,9 @@ class SolverPool:
                 solver.update(P=P, c=c, G=G, h_u=h)
             else:
                 solver.update(P=P, c=c, G=G, h_u=h, x_l=lb, x_u=ub)
-            self._bounds[key] = (lb, ub)
             status = solver.solve()
+            self.piqp_seconds += time.perf_counter() - t1
+            self._bounds[key] = (lb, ub)
         except (ValueError, RuntimeError) as exc:  # malformed data: never crash a run
             self._solvers.pop(key, None)
             self._bounds.pop(key, None)
