@@ -45,6 +45,7 @@ Timings depend on the machine and its load; the file records the CPU model.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import platform
 import resource
@@ -146,10 +147,12 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
     done = False
     failed = []   # (per step: an agent's exact QP failed, the fallback ran in Python)
     solves_at_capture = 0   # (the controller's own count, to check the capture against)
+    kernel_s = [0.0]   # (the compiled step's calls, summed [s])
     for _ in range(min(steps, scene.steps)):
         f0, s0, step = ctrl.stats.qp_failures, ctrl.stats.qp_solves, ctrl.stats.steps
         c0 = time.process_time()
-        ctrl(model, data)
+        with _timed_kernel(kernel_s):
+            ctrl(model, data)
         cpu.append(time.process_time() - c0)
         failed.append(ctrl.stats.qp_failures > f0)
         if capture and step in capture:
@@ -174,6 +177,7 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "qp_mean": float(np.mean(st.solve_seconds) * 1e6) if st.solve_seconds else 0.0,
         # (the time inside PIQP's own update/solve calls: what no Python work can remove)
         "piqp_calls": ctrl.pool.piqp_seconds * 1e6 / max(st.agent_steps, 1),
+        "kernel_calls": kernel_s[0] * 1e6 / max(st.agent_steps, 1),
         "closed_form": getattr(ctrl, "closed_form_solves", 0) / max(st.agent_steps, 1),
         "piqp_share": st.qp_solves / max(st.agent_steps, 1),
         "pairs": getattr(ctrl, "pairs_considered", 0) / max(st.agent_steps, 1),
@@ -185,6 +189,30 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
         "fail_steps": int(flags.sum()),
         "fail_share": float(secs[flags].sum() / secs.sum()) if secs.sum() > 0 else 0.0,
     }
+
+
+@contextlib.contextmanager
+def _timed_kernel(acc: list[float]):
+    """Within the block, every call of the controller's compiled step
+    (``mjcbf.controllers.cbfvo.kernel.step``, whole or fused mode) adds its
+    wall time [s] to ``acc[0]`` (a Python wrapper: well under a microsecond a
+    call)."""
+    from mjcbf.controllers.cbfvo import kernel
+
+    real = kernel.step
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        try:
+            return real(*args)
+        finally:
+            acc[0] += time.perf_counter() - t0
+
+    kernel.step = timed
+    try:
+        yield
+    finally:
+        kernel.step = real
 
 
 def run_stretched(scene, steps: int) -> dict:
@@ -452,20 +480,21 @@ def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None) -> Non
         "by mean controller time (ORCA: by doStep time), the last column every run's "
         "mean.", "",
         "| N | scene | steps | ctrl mean [us/agent-step] | ctrl p95 | ctrl CPU mean | "
-        "PIQP [us/solve] | PIQP's calls [us/agent-step] | "
+        "PIQP [us/solve] | PIQP's calls [us/agent-step] | compiled step's calls | "
         "closed form | pairs/agent | mj_step [ms/step] | ContactMonitor [ms/step] | "
         "peak RSS [MB] | contacts | QP fail "
         "| ORCA doStep [us/agent-step] | CBF-VO / ORCA | ORCA collisions | ORCA not at goal "
         "| ORCA doStep CPU | CBF-VO / ORCA (CPU) | CBF-VO all at goal | ctrl mean, each run "
         "| World build [s] |",
-        "|" + "---|" * 24,
+        "|" + "---|" * 25,
     ]
     for n, name, c, o, rss, _ in rows:
         ratio = c["ctrl_mean"] / o["step_us"] if o["step_us"] > 0 else float("nan")
         lines.append(
             f"| {n} | {name} | {c['steps']} | {c['ctrl_mean']:.1f} | {c['ctrl_p95']:.1f} | "
             f"{c['ctrl_cpu']:.1f} | "
-            f"{c['qp_mean']:.1f} | {c['piqp_calls']:.1f} | {100 * c['closed_form']:.0f} % | "
+            f"{c['qp_mean']:.1f} | {c['piqp_calls']:.1f} | {c['kernel_calls']:.1f} | "
+            f"{100 * c['closed_form']:.0f} % | "
             f"{c['pairs']:.1f} | "
             f"{c['mj_ms']:.3f} | {c['monitor_ms']:.3f} | {rss:.0f} | {c['collisions']} | "
             f"{c['qp_failures']} | "
@@ -475,14 +504,18 @@ def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None) -> Non
             + f" | {c['build_s']:.1f} |")
     small = [(n, c) for n, _, c, _, _, _ in rows if n == min(r[0] for r in rows)]
     for n, c in small:
+        both = c["piqp_calls"] + c["kernel_calls"]
         lines += ["", f"*PIQP's calls*: the time inside PIQP's own `update` and `solve` "
                       f"(`SolverPool.piqp_seconds`) per agent-step, of every agent-step, "
-                      f"solved by PIQP or not. At N = {n} they took {c['piqp_calls']:.1f} of "
-                      f"the controller's {c['ctrl_mean']:.1f} us per agent-step "
-                      f"({100 * c['piqp_calls'] / c['ctrl_mean']:.0f} %; the rest, "
-                      f"{c['ctrl_mean'] - c['piqp_calls']:.1f} us, is the compiled step and "
-                      f"the Python around PIQP): a controller that calls PIQP as often cannot "
-                      f"be faster than that on this machine."]
+                      f"solved by PIQP or not; *compiled step's calls*: the time of the calls "
+                      f"into the controller's compiled step (`kernel.step`, its dispatch "
+                      f"included). At N = {n} PIQP's calls took {c['piqp_calls']:.1f} of the "
+                      f"controller's {c['ctrl_mean']:.1f} us per agent-step and the compiled "
+                      f"step's {c['kernel_calls']:.1f}: together {both:.1f} us "
+                      f"({100 * both / c['ctrl_mean']:.0f} %), the rest, "
+                      f"{c['ctrl_mean'] - both:.1f} us, the Python around them. While it calls PIQP "
+                      f"as often and runs this compiled step, the controller cannot be faster "
+                      f"than their sum on this machine."]
     lines += ["", "## The exact solver (`params.qp_solver = \"exact\"`) beside PIQP", "",
               "The same scenes with the compiled exact solver, run in the same process, "
               "interleaved with the PIQP and ORCA runs (median of the repeats by mean "
