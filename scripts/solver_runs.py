@@ -104,9 +104,11 @@ def largest_gap(a: dict, b: dict) -> float:
 def departure(a: dict, b: dict, d: float) -> float:
     """The first time [s] both trajectories ``a`` and ``b`` recorded at which
     an agent's positions in them are more than ``d`` [m] apart (``inf``:
-    never)."""
+    never; NaN: no common time)."""
     common, ia, ib = np.intersect1d(np.round(a["t"], 9), np.round(b["t"], 9),
                                     return_indices=True)
+    if not len(common):
+        return math.nan
     g = np.linalg.norm(a["pos"][ia] - b["pos"][ib], axis=-1).reshape(len(common), -1).max(axis=1)
     hit = np.flatnonzero(g > d)
     return float(common[hit[0]]) if len(hit) else math.inf

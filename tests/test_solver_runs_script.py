@@ -62,6 +62,7 @@ def test_a_departure_is_the_first_common_time_past_the_distance():
     b["pos"][3, 1] = (0.0, 0.02)   # (time 0.20: agent 1 past 1e-2 m)
     assert [sr.departure(a, b, d) for d in (1e-6, 1e-4, 1e-2)] == [0.10, 0.20, 0.20]
     assert sr.departure(a, b, 0.1) == np.inf and sr.departure(a, a, 0.0) == np.inf
+    assert np.isnan(sr.departure(a, {"t": t + 1.0, "pos": a["pos"]}, 1e-6))
 
 
 def test_one_scenes_row(tmp_path):
