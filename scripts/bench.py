@@ -108,6 +108,14 @@ def obstacle_runs(names: list[str], steps: int, repeats: int) -> list[dict]:
     return out
 
 
+def median_run(runs: list[dict]) -> dict:
+    """The median of ``runs`` by mean controller time, with every run's mean
+    as its ``ctrl_runs``."""
+    med = sorted(runs, key=lambda x: x["ctrl_mean"])[len(runs) // 2]
+    med["ctrl_runs"] = [x["ctrl_mean"] for x in runs]
+    return med
+
+
 def solver_label(solver: str) -> str:
     return {"piqp": "PIQP", "exact": "exact", "stretch": "exact, stretches"}[solver]
 
@@ -394,11 +402,8 @@ def main() -> None:
             if n == 12:   # (circle12: the whole step, so compiled stretches in mjcbf.run)
                 stretch_runs.append(run_stretched(exact_scene, args.steps))
         if stretch_runs:
-            cs = sorted(stretch_runs, key=lambda x: x["ctrl_mean"])[len(stretch_runs) // 2]
-            cs["ctrl_runs"] = [x["ctrl_mean"] for x in stretch_runs]
-            stretched[n] = cs
-        ce = sorted(exact_runs, key=lambda x: x["ctrl_mean"])[len(exact_runs) // 2]
-        ce["ctrl_runs"] = [x["ctrl_mean"] for x in exact_runs]
+            stretched[n] = median_run(stretch_runs)
+        ce = median_run(exact_runs)
         rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         means = [c["ctrl_mean"] for c, _ in runs]
         c = sorted(runs, key=lambda co: co[0]["ctrl_mean"])[len(runs) // 2][0]

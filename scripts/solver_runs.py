@@ -4,7 +4,7 @@ Issue 17 (point 2) asks that runs with PIQP (the default) and with the exact
 solver (``params.qp_solver = "exact"``) have the same outcomes, and
 trajectories equal to PIQP's within the closed-loop amplification. For every
 scene of ``scenes/`` and ``scenes/hard/`` (the large ones cut short,
-:data:`TRUNCATE`) this script makes four runs:
+``scripts/stretch_check.py``'s :data:`TRUNCATE`) this script makes four runs:
 
 - the scene with PIQP and with the exact solver (``mjcbf.run``; contacts are
   MuJoCo's, on the true geometry);
@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import dataclasses
 import math
 import sys
 import time
@@ -61,9 +60,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from stretch_check import TRUNCATE, scene_of, shipped  # noqa: E402  (the same scenes)
 
-TRUNCATE = {"circle100": 10.0, "crossing1000": 3.0}
-"""Simulated seconds of the scenes cut short (their full PIQP runs take minutes)."""
 NUDGE = 1e-9
 """The start displacement of the nudged PIQP run, in [m]."""
 TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "eps_duality_gap_abs": 1e-10,
@@ -79,37 +77,28 @@ OUTCOME = ("success", "collisions", "obstacle_collisions", "qp_failures", "fallb
 """metrics.json keys compared between the runs."""
 
 
-def scene_of(name: str, solver: str):
-    """Scene ``name`` with ``params.qp_solver = solver``, cut short per :data:`TRUNCATE`."""
-    import mjcbf
-
-    scene = mjcbf.load_scene(ROOT / "scenes" / f"{name}.toml",
-                             overrides=[f'params.qp_solver="{solver}"'])
-    if name.split("/")[-1] in TRUNCATE:
-        scene = dataclasses.replace(scene, duration=TRUNCATE[name.split("/")[-1]])
-    return scene
+def _apart(a: dict, b: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The times [s] both trajectories ``a`` and ``b`` recorded, and at each
+    the largest distance [m] between one agent's positions in them."""
+    common, ia, ib = np.intersect1d(np.round(a["t"], 9), np.round(b["t"], 9),
+                                    return_indices=True)
+    return common, np.linalg.norm(a["pos"][ia] - b["pos"][ib], axis=-1).max(axis=1, initial=0.0)
 
 
 def largest_gap(a: dict, b: dict) -> float:
     """The largest distance [m] between one agent's recorded positions in the
     trajectories ``a`` and ``b`` at the times both recorded."""
-    common, ia, ib = np.intersect1d(np.round(a["t"], 9), np.round(b["t"], 9),
-                                    return_indices=True)
-    if not len(common):
-        return float("nan")
-    d = np.linalg.norm(a["pos"][ia] - b["pos"][ib], axis=-1)
-    return float(d.max())
+    common, g = _apart(a, b)
+    return float(g.max()) if len(common) else float("nan")
 
 
 def departure(a: dict, b: dict, d: float) -> float:
     """The first time [s] both trajectories ``a`` and ``b`` recorded at which
     an agent's positions in them are more than ``d`` [m] apart (``inf``:
     never; NaN: no common time)."""
-    common, ia, ib = np.intersect1d(np.round(a["t"], 9), np.round(b["t"], 9),
-                                    return_indices=True)
+    common, g = _apart(a, b)
     if not len(common):
         return math.nan
-    g = np.linalg.norm(a["pos"][ia] - b["pos"][ib], axis=-1).reshape(len(common), -1).max(axis=1)
     hit = np.flatnonzero(g > d)
     return float(common[hit[0]]) if len(hit) else math.inf
 
@@ -310,8 +299,6 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from stretch_check import shipped
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", default=None,
                     help="scene names under scenes/ (default: every shipped scene)")

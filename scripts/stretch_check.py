@@ -81,15 +81,23 @@ def shipped() -> list[str]:
                   + list((ROOT / "scenes" / "hard").glob("*.toml")))
 
 
-def check(name: str) -> dict:
-    """Both runs of scene ``name`` with the exact solver, and what differs."""
+def scene_of(name: str, solver: str = "exact"):
+    """Shipped scene ``name`` (:func:`shipped`) with ``params.qp_solver =
+    solver``, cut short per :data:`TRUNCATE` (also scripts/solver_runs.py's)."""
     from mjcbf.scenefile import load_scene
-    from mjcbf.sim.loop import run
 
     scene = load_scene(ROOT / "scenes" / f"{name}.toml",
-                       overrides=['params.qp_solver="exact"'])
+                       overrides=[f'params.qp_solver="{solver}"'])
     if Path(name).name in TRUNCATE:
         scene = dataclasses.replace(scene, duration=TRUNCATE[Path(name).name])
+    return scene
+
+
+def check(name: str) -> dict:
+    """Both runs of scene ``name`` with the exact solver, and what differs."""
+    from mjcbf.sim.loop import run
+
+    scene = scene_of(name)
     slow = run(scene, stretches=False)
     fast = run(scene)
     return {"scene": name, "steps": fast.controller.stats.steps,
