@@ -93,12 +93,14 @@ class SolverPool:
                 solver = self._new()
                 solver.setup(P, c, None, None, G, None, h, lb, ub)
                 self._solvers[key] = solver
+            # (Positional: keywords cost ~1 us more a call; the order is
+            # update's, P, c, A, b, G, h_l, h_u, x_l, x_u.)
             elif G is None:
-                solver.update(P=P, c=c, x_l=lb, x_u=ub)
+                solver.update(P, c, None, None, None, None, None, lb, ub)
             elif same:   # (the same answers to the bit, ~2 us less per solve)
-                solver.update(P=P, c=c, G=G, h_u=h)
+                solver.update(P, c, None, None, G, None, h)
             else:
-                solver.update(P=P, c=c, G=G, h_u=h, x_l=lb, x_u=ub)
+                solver.update(P, c, None, None, G, None, h, lb, ub)
             status = solver.solve()
             self.piqp_seconds += time.perf_counter() - t1
             self._bounds[key] = (lb, ub)

@@ -323,15 +323,24 @@ class CbfVoController(Controller):
     def _solve_rest(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):
         """PIQP (then the fallback if it fails) for every agent ``answer``
         (k,) leaves at -1; ``U`` and ``answer`` are updated in place."""
-        todo = np.nonzero(answer < 0)[0].tolist()
+        todo = (answer < 0).nonzero()[0].tolist()
         if not todo:
             return
         # Row offsets of the four blocks, looked up once for every solve.
         offs = (soft._offsets(), hard._offsets(), speed._offsets(), inputs._offsets())
-        for n in todo:
-            ranges = tuple(x for off in offs for x in (off[n], off[n + 1]))
-            U[n], answer[n] = self._solve(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                          speed, inputs, ranges)
+        E2 = _EMPTY2 if veh.nu == 2 else np.zeros((0, veh.nu))
+        vo_hard = self.config.vo_hard
+
+        def problem(n: int) -> tuple:
+            v0, v1, c0, c1, s0, s1, i0, i1 = (x for off in offs for x in (off[n], off[n + 1]))
+            P, c, G, h = agent_arrays(U_ref[n], float(self.k_u[idx[n]]), vo_hard,
+                                      soft.G, soft.h, soft.w, v0, v1, E2, _EMPTY, _EMPTY,
+                                      hard.G, hard.h, c0, c1, E2, _EMPTY, speed.G, speed.h, s0,
+                                      s1, inputs.G, inputs.h, i0, i1)
+            return P, c, G, h, 0 if vo_hard else v1 - v0
+
+        self._solve_qps(veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
+                        todo, problem)
 
     def _exact(self, veh, X_all, rows, idx, U_ref, U, answer, hard, soft, speed, inputs):
         """The compiled exact solver for every agent no shortcut answered
@@ -357,29 +366,28 @@ class CbfVoController(Controller):
             U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                          speed, inputs, True)
 
-    def _solve(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs, ranges):
-        """One agent's exact QP with PIQP; the fallback if it fails. ``ranges``:
-        its row ranges in ``soft``, ``hard``, ``speed``, ``inputs`` (8 ints)."""
-        E2 = _EMPTY2 if veh.nu == 2 else np.zeros((0, veh.nu))
-        v0, v1, c0, c1, s0, s1, i0, i1 = ranges
-        P, c, G, h = agent_arrays(u_ref, float(self.k_u[i]), self.config.vo_hard,
-                                  soft.G, soft.h, soft.w, v0, v1, E2, _EMPTY, _EMPTY,
-                                  hard.G, hard.h, c0, c1, E2, _EMPTY, speed.G, speed.h, s0, s1,
-                                  inputs.G, inputs.h, i0, i1)
-        return self._solve_qp(veh, X_all, row, i, u_ref, n, (hard, soft, speed, inputs),
-                              (P, c, G, h, 0 if self.config.vo_hard else v1 - v0))
-
-    def _solve_qp(self, veh, X_all, row, i, u_ref, n, blocks, arrays):
-        """PIQP on one agent's ``arrays = (P, c, G, h, m slacks)``; if it fails, the
-        fallback on the group's hard, soft, speed and input-set ``blocks``."""
+    def _solve_qps(self, veh, X_all, rows, idx, U_ref, U, answer, blocks, todo, problem):
+        """PIQP on each agent ``n`` of ``todo`` (local indices, in turn), on its
+        arrays ``problem(n) = (P, c, G, h, m slacks)``; where it fails, the
+        fallback on the group's hard, soft, speed and input-set ``blocks``.
+        ``U`` (k, nu) and ``answer`` (k,) are updated in place."""
+        # (One loop for the fused and unfused steps, its lookups made once: the
+        # Python around a solve was a third of its time at N = 12.)
         st = self.stats
-        x, ok, _, seconds = self.pool.solve_arrays(*arrays[:4],
-                                                   *qp.variable_bounds(veh.nu, arrays[4]))
-        st.qp_solves += 1
-        st.solve_seconds.append(seconds)
-        if ok:
-            return x[:veh.nu], 2
-        return self._fail(veh, X_all, row, i, u_ref, n, *blocks)
+        solve = self.pool.solve_arrays
+        times = st.solve_seconds
+        bounds = qp.variable_bounds
+        nu = veh.nu
+        for n in todo:
+            P, c, G, h, m = problem(n)
+            x, ok, _, seconds = solve(P, c, G, h, *bounds(nu, m))
+            st.qp_solves += 1
+            times.append(seconds)
+            if ok:
+                U[n] = x[:nu]
+                answer[n] = 2
+            else:
+                U[n], answer[n] = self._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, *blocks)
 
     def _fail(self, veh, X_all, row, i, u_ref, n, hard, soft, speed, inputs,
               certified: bool = False):

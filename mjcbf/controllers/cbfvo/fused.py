@@ -338,7 +338,7 @@ def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
     # Agents left to Python, in the unfused order: the certified
     # infeasible ones' fallback, then PIQP for the rest.
     status = ib[k:2 * k]
-    for n in np.nonzero(status == 1)[0].tolist():
+    for n in (status == 1).nonzero()[0].tolist():
         U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
                                      speed, inputs, True)
     _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
@@ -383,8 +383,9 @@ def count(ctrl, closed: int, exact: int, viols: int, pairs: int, queries: int) -
 def _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, blocks, qb, qi) -> None:
     """PIQP (then the fallback if it fails) for every agent ``answer`` (k,)
     leaves at -1, on the problems the compiled step packed (the arrays the
-    controller's ``_solve`` builds, so the same solves); ``U`` and ``answer``
+    controller's unfused step builds, so the same solves); ``U`` and ``answer``
     are updated in place."""
-    for n in np.nonzero(answer < 0)[0].tolist():
-        U[n], answer[n] = ctrl._solve_qp(veh, X_all, rows[n], idx[n], U_ref[n], n, blocks,
-                                         packed.packed_problem(qb, qi, n))
+    todo = (answer < 0).nonzero()[0].tolist()
+    if todo:
+        ctrl._solve_qps(veh, X_all, rows, idx, U_ref, U, answer, blocks, todo,
+                        functools.partial(packed.packed_problem, qb, qi))
