@@ -21,23 +21,26 @@ Obstacle scenes (``--obstacles``, default doorway, corridor, pillars: boxes
 and capsules) run beside circle12 in the same process, each scene and solver
 ``--repeats`` times interleaved; the median controller time per agent-step
 and its ratio to circle12's with the same solver are printed and written in
-their own section.
+their own section; so do 3-D scenes (``--three-d``, default sphere16) and car
+scenes (``--cars``, default cars8 and ackermann8), each in a section of its own.
 
 Also: one block-diagonal sparse PIQP problem per step versus the per-agent
 dense solves, on the QPs of a few captured steps (``--block-steps``).
 
 ``--against REV`` runs only a comparison with another git revision instead
 (nothing is written): circle12 (full episode) and crossing1000 (``--against-steps``
-steps) in subprocesses importing this tree or a temporary worktree of REV,
+steps), or the scenes ``--against-scenes`` names, in subprocesses importing this tree or a temporary worktree of REV,
 alternating, and the ratio of the median controller times
 (``scripts/compare_revisions.py``).
 
 Usage::
 
     python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 3]
-                            [--obstacles doorway corridor pillars] [--out results/bench.md]
+                            [--obstacles doorway corridor pillars] [--three-d sphere16]
+                            [--cars cars8 ackermann8] [--out results/bench.md]
     python scripts/bench.py --against REV [--current REV] [--against-repeats 5]
                             [--against-steps 200] [--against-set KEY=VALUE] [--max-ratio 1.05]
+                            [--against-scenes circle12 crossing1000]
 
 Timings depend on the machine and its load; the file records the CPU model.
 """
@@ -357,6 +360,9 @@ def main() -> None:
     ap.add_argument("--three-d", nargs="*", default=["sphere16"],
                     help="3-D scenes timed beside circle12 (both solvers; ORCA is planar "
                          "only); none to skip")
+    ap.add_argument("--cars", nargs="*", default=["cars8", "ackermann8"],
+                    help="car scenes timed beside circle12 (both solvers; no compiled "
+                         "stretches: those are the double integrator's)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
     cmp = ap.add_argument_group("comparison with another revision (replaces the benchmark)")
     cmp.add_argument("--against", metavar="REV",
@@ -372,6 +378,10 @@ def main() -> None:
     cmp.add_argument("--against-set", action="append", default=[], metavar="KEY=VALUE",
                      help="scene override of both timed scenes in both trees (repeatable), "
                           "e.g. params.qp_solver=\"exact\"")
+    cmp.add_argument("--against-scenes", nargs="+", metavar="SCENE",
+                     default=["circle12", "crossing1000"],
+                     help="the timed scenes (stems under scenes/; crossing1000 runs "
+                          "--against-steps steps, the others whole)")
     cmp.add_argument("--max-ratio", type=float, default=1.05,
                      help="exit status 1 if a ratio (current / REV) is above this")
     args = ap.parse_args()
@@ -381,7 +391,8 @@ def main() -> None:
 
         try:
             ok = compare(args.against, args.current, args.against_repeats, args.against_steps,
-                         args.max_ratio, overrides=tuple(args.against_set))
+                         args.max_ratio, overrides=tuple(args.against_set),
+                         scenes=tuple(args.against_scenes))
         except KeyboardInterrupt:
             sys.exit("bench.py: interrupted (temporary worktrees removed)")
         except RuntimeError as exc:
@@ -426,12 +437,21 @@ def main() -> None:
         if cap and not block["steps"]:
             print(f"block-QP comparison skipped: {block['why']}", file=sys.stderr)
     # (One interleaved series for both sections, so circle12's runs are shared.)
-    extra = list(args.obstacles or []) + list(args.three_d or [])
+    extra = list(args.obstacles or []) + list(args.three_d or []) + list(args.cars or [])
     timed = obstacle_runs(extra, args.steps, args.repeats) if extra else []
     in_3d = set(args.three_d or []) - {"circle12"}
-    three_d = [r for r in timed if r["scene"] in in_3d or r["scene"] == "circle12"]
-    obstacles = [r for r in timed if r["scene"] not in in_3d]
-    write_md(args, rows, block, obstacles, three_d, stretched)
+    cars = set(args.cars or []) - {"circle12"}
+
+    def part(names: set[str]) -> list[dict]:
+        return [r for r in timed if r["scene"] in names or r["scene"] == "circle12"]
+
+    write_md(args, rows, block, part(set(timed_names(timed)) - in_3d - cars), part(in_3d),
+             stretched, part(cars))
+
+
+def timed_names(timed: list[dict]) -> list[str]:
+    """The scenes of :func:`obstacle_runs`' rows, in order."""
+    return list(dict.fromkeys(r["scene"] for r in timed))
 
 
 def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes beside circle12",
@@ -462,7 +482,7 @@ def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes besid
     return lines
 
 
-def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None) -> None:
+def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None, cars=()) -> None:
     import mujoco
 
     cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
@@ -571,6 +591,12 @@ def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None) -> Non
         lines += obstacle_md(args, three_d, "3-D scenes beside circle12",
                              "3-D scenes (double integrators in space; ORCA, which "
                              "RVO2 implements in the plane, has no 3-D run here)")
+    if any(r["scene"] != "circle12" for r in cars):
+        lines += obstacle_md(args, cars, "Car scenes beside circle12",
+                             "car scenes (the kinematic bicycle and the wheeled car, whose "
+                             "vehicle laws run as compiled kernels called from Python, "
+                             "`mjcbf/vehicles/car_laws.py`; no compiled stretches, which are "
+                             "the double integrator's: that row is `mjcbf.run`'s loop)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)

@@ -119,21 +119,31 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
 
-def _scene_jobs(steps: int) -> dict[str, list[str]]:
-    """Overrides of the timed runs: circle12 whole, crossing1000 for ``steps`` steps."""
+def _scene_jobs(steps: int, scenes: tuple[str, ...] = SCENES) -> dict[str, list[str]]:
+    """Overrides of the timed runs: crossing1000 for ``steps`` steps, every
+    other scene whole."""
     doc = tomllib.loads((ROOT / "scenes" / "crossing1000.toml").read_text())
-    return {"circle12": [], "crossing1000": [f"duration={steps * doc['timestep']!r}"]}
+    return {s: [f"duration={steps * doc['timestep']!r}"] if s == "crossing1000" else []
+            for s in scenes}
 
 
-def _changed_inputs(rev: str) -> list[str]:
+def _warm(scenes: tuple[str, ...]) -> list[tuple[str, list[str]]]:
+    """:data:`WARM`, and half a second of each other timed scene (its vehicle's
+    kernels: neither compiling nor loading them is timed)."""
+    stems = {stem for stem, _ in WARM}
+    return WARM + [(s, ["duration=0.5"]) for s in scenes if s not in stems]
+
+
+def _changed_inputs(rev: str, scenes: tuple[str, ...] = SCENES) -> list[str]:
     """Scene and model files that differ between ``rev`` and the working tree."""
-    paths = [f"scenes/{s}.toml" for s in SCENES] + ["models"]
+    paths = [f"scenes/{s}.toml" for s in scenes] + ["models"]
     out = _git("diff", "--name-only", rev, "--", *paths, check=False).stdout
     return out.split()
 
 
 def compare(against: str, current: str | None = None, repeats: int = 5, steps: int = 200,
-            max_ratio: float = 1.05, log=print, overrides: tuple[str, ...] = ()) -> bool:
+            max_ratio: float = 1.05, log=print, overrides: tuple[str, ...] = (),
+            scenes: tuple[str, ...] = SCENES) -> bool:
     """Time both trees, alternating; print per-run times and the median ratios.
 
     Args:
@@ -142,15 +152,17 @@ def compare(against: str, current: str | None = None, repeats: int = 5, steps: i
         repeats: Timed runs per scene and tree (at least 3).
         steps: Control steps of the crossing1000 runs.
         max_ratio: The acceptance bound printed with each ratio.
-        overrides: ``--set`` assignments added to both timed scenes of both
+        overrides: ``--set`` assignments added to every timed scene of both
             trees (e.g. ``params.qp_solver="exact"``).
+        scenes: The timed scenes (file stems under ``scenes/``).
 
     Returns:
         Whether every ratio (median controller time, current / against) is at
         most ``max_ratio``.
     """
     repeats = max(repeats, 3)
-    jobs = {k: v + list(overrides) for k, v in _scene_jobs(steps).items()}
+    jobs = {k: v + list(overrides) for k, v in _scene_jobs(steps, scenes).items()}
+    warm = _warm(scenes)
     with contextlib.ExitStack() as stack:
         old = stack.enter_context(worktree(against))
         new = ROOT if current is None else stack.enter_context(worktree(current))
@@ -158,21 +170,21 @@ def compare(against: str, current: str | None = None, repeats: int = 5, steps: i
         names = {"against": describe(against), "current": describe(current)}
         log(f"current: {names['current']}, mjcbf from {new}/mjcbf")
         log(f"against: {names['against']}, mjcbf from {old}/mjcbf (temporary worktree)")
-        changed = _changed_inputs(against) if current is None else []
+        changed = _changed_inputs(against, scenes) if current is None else []
         if changed:
             log(f"note: inputs differ between the trees: {', '.join(changed)} "
                 "(each tree reads its own)")
         log(f"{os.cpu_count()} logical cores; load average {_load()} at start")
         t0 = time.perf_counter()
         for tree in trees.values():  # compiles into each tree's numba cache
-            run_probe(tree, {"warm": WARM, "scenes_dir": str(tree / "scenes"), "scene": None})
+            run_probe(tree, {"warm": warm, "scenes_dir": str(tree / "scenes"), "scene": None})
         log(f"warm-up of both trees: {time.perf_counter() - t0:.0f} s")
         runs: dict[str, dict[str, list[dict]]] = {s: {"against": [], "current": []}
-                                                  for s in SCENES}
+                                                  for s in scenes}
         for r in range(repeats):
-            for scene in SCENES:
+            for scene in scenes:
                 for side, tree in trees.items():
-                    job = {"warm": WARM, "scenes_dir": str(tree / "scenes"), "scene": scene,
+                    job = {"warm": warm, "scenes_dir": str(tree / "scenes"), "scene": scene,
                            "overrides": jobs[scene]}
                     runs[scene][side].append(run_probe(tree, job))
             print(f"  repeat {r + 1}/{repeats} done, load average {_load()}", file=sys.stderr,
@@ -188,7 +200,7 @@ def _report(runs, against: str, max_ratio: float, log) -> bool:
         f"in order; ratio = median(current) / median({against})")
     for scene, sides in runs.items():
         n = sides["current"][0]["steps"]
-        what = "full episode" if scene == "circle12" else "N = 1000, first"
+        what = "N = 1000, first" if scene == "crossing1000" else "full episode"
         log(f"{scene} ({what} {n} steps):")
         med = {}
         for side in ("against", "current"):

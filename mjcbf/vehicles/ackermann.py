@@ -44,6 +44,7 @@ from dm_control import mjcf
 
 from ..params import Params
 from ..spec import AgentSpec
+from . import car_laws
 from .base import InputRows, Vehicle
 from .bicycle import BicycleCar, car_params, heading_of
 
@@ -100,6 +101,9 @@ class AckermannCar(BicycleCar):
         gear = 0.5 * self.r_wheel * (total + spin_inertia / self.r_wheel ** 2)
         for act in (self.a_rl, self.a_rr):
             model.actuator_gear[act, 0] = gear
+        i64 = car_laws.i64
+        self._state_io = tuple(i64(x) for x in (self.qx, self.qy, self.qrot, self.dx, self.dy))
+        self._ctrl_io = tuple(i64(x) for x in (self.a_fl, self.a_fr, self.a_rl, self.a_rr))
 
     @classmethod
     def default_params(cls) -> Params:
@@ -169,17 +173,9 @@ class AckermannCar(BicycleCar):
         self.write_ctrl(data, np.zeros((self.k, 2)), np.arange(self.k))
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
-        q = data.qpos[self.qrot[:, None] + np.arange(4)[None, :]]    # (k, 4)
-        w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-        # Yaw of the chassis (z-y-x Euler angles); the slides are world-aligned,
-        # so their velocities are the rear-axle point's world velocity.
-        th = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        X = np.empty((self.k, 4))
-        X[:, 0] = data.qpos[self.qx]
-        X[:, 1] = data.qpos[self.qy]
-        X[:, 2] = th
-        X[:, 3] = data.qvel[self.dx] * np.cos(th) + data.qvel[self.dy] * np.sin(th)
-        return X
+        """``(x, y, yaw, forward speed)`` (k, 4) of the chassis
+        (:func:`mjcbf.vehicles.car_laws.wheeled_state`)."""
+        return car_laws.wheeled_state(data.qpos, data.qvel, *self._state_io)
 
     def input_rows(self, X: np.ndarray, dt: float) -> InputRows:
         # A car rolling back slightly (v < 0) may still be asked for a >= 0.
@@ -193,25 +189,18 @@ class AckermannCar(BicycleCar):
                         ) -> tuple[np.ndarray, np.ndarray]:
         """Front-left and front-right wheel angles (k',) each, in [rad], for
         ``tan(phi)`` (k',) of the group's agents ``rows`` (k',)."""
-        L, w2 = self.L[rows], self.half_track[rows]
-        # |tan_phi| < L / w2 (= 2 at the design geometry) keeps both
-        # denominators positive; clip near the singularity to the joint range.
-        left = np.arctan(L * tan_phi / np.maximum(L - w2 * tan_phi, 1e-6))
-        right = np.arctan(L * tan_phi / np.maximum(L + w2 * tan_phi, 1e-6))
-        return (np.clip(left, -MAX_WHEEL_ANGLE, MAX_WHEEL_ANGLE),
-                np.clip(right, -MAX_WHEEL_ANGLE, MAX_WHEEL_ANGLE))
+        f = car_laws.f64
+        out = car_laws.wheel_angles(f(tan_phi), f(self.L[rows]), f(self.half_track[rows]),
+                                    MAX_WHEEL_ANGLE)
+        return out[0], out[1]
 
     def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
         """``U`` (k', 2) = ``(tan phi, a)`` becomes the two front-wheel angles
         and the rear motors' torque (see the module docstring)."""
-        sel = np.asarray(rows)
-        tan_phi = np.clip(U[:, 0], -self.steer_max[sel], self.steer_max[sel])
-        a = np.clip(U[:, 1], -self.u_max[sel], self.u_max[sel])
-        left, right = self.steering_angles(tan_phi, sel)
-        data.ctrl[self.a_fl[sel]] = left
-        data.ctrl[self.a_fr[sel]] = right
-        data.ctrl[self.a_rl[sel]] = a
-        data.ctrl[self.a_rr[sel]] = a
+        f = car_laws.f64
+        car_laws.wheeled_ctrl(data.ctrl, car_laws.i64(rows), f(U), *self._ctrl_io,
+                              f(self.steer_max), f(self.u_max), f(self.L), f(self.half_track),
+                              MAX_WHEEL_ANGLE)
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         """Straight wheels, full braking torque while rolling forward."""

@@ -57,6 +57,7 @@ from dm_control import mjcf
 
 from ..params import CarModel, CarReference, Limits, Params, Task
 from ..spec import AgentSpec
+from . import car_laws
 from .base import InputRows, PointDynamics, Vehicle, params_array
 
 MASS = 1.0
@@ -64,6 +65,14 @@ MASS = 1.0
 are dead-beat; it only scales the contact impulses)."""
 IZZ = 0.1
 """Yaw inertia of the body, in [kg m^2]."""
+_NO_PREV = np.empty(0)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only C-contiguous copy of ``a`` (a vehicle's shared constant)."""
+    a = np.array(a, dtype=np.float64, order="C")
+    a.flags.writeable = False
+    return a
 
 
 def car_params() -> Params:
@@ -100,17 +109,15 @@ def step_average_velocity(theta: np.ndarray, v: np.ndarray, tan_phi: np.ndarray,
 
     Returns:
         ``(vx, vy, omega)`` (k,) each: ``(p(t+dt) - p(t)) / dt`` (Simpson's
-        rule) and the exact ``(theta(t+dt) - theta(t)) / dt``.
+        rule on ``v(s) (cos theta(s), sin theta(s))`` at ``s = 0, dt/2, dt``)
+        and the exact ``(theta(t+dt) - theta(t)) / dt``
+        (:func:`mjcbf.vehicles.car_laws.step_average`).
     """
-    kappa = tan_phi / wheelbase
-    s = np.array([0.0, 0.5 * dt, dt])[:, None]                      # (3, 1)
-    th_s = theta[None] + kappa[None] * (v[None] * s + 0.5 * a[None] * s * s)
-    v_s = v[None] + a[None] * s
-    w = np.array([1.0, 4.0, 1.0])[:, None] / 6.0
-    vx = np.sum(w * v_s * np.cos(th_s), axis=0)
-    vy = np.sum(w * v_s * np.sin(th_s), axis=0)
-    omega = kappa * (v + 0.5 * a * dt)
-    return vx, vy, omega
+    f = car_laws.f64
+    theta = f(theta)
+    L = f(np.broadcast_to(wheelbase, theta.shape))
+    out = car_laws.step_average(theta, f(v), f(tan_phi), f(a), L, float(dt))
+    return out[0], out[1], out[2]
 
 
 class BicycleCar(Vehicle):
@@ -139,6 +146,9 @@ class BicycleCar(Vehicle):
         self.a_speed = self.actuator("speed")
         self.act_speed = model.actuator_actadr[self.a_speed]
         self.dt = float(model.opt.timestep)
+        i64 = car_laws.i64
+        self._io = tuple(i64(x) for x in (self.qth, self.act_speed, self.a_speed, self.a_vx,
+                                          self.a_vy, self.a_wz))
         # Dead-beat velocity servos for this world's time step (see module doc).
         body = model.jnt_bodyid[self._ids(mujoco.mjtObj.mjOBJ_JOINT, "x")]
         for act, gain in ((self.a_vx, model.body_mass[body]), (self.a_vy, model.body_mass[body]),
@@ -158,6 +168,18 @@ class BicycleCar(Vehicle):
         self.p_speed = params_array(self.params, "p_speed")
         self.d_speed = params_array(self.params, "d_speed")
         self._prev_dist: np.ndarray | None = None
+        f = car_laws.f64
+        self._law_params = tuple(f(x) for x in (self.steer_max, self.u_max, self.p_steer,
+                                                self.v_pref, self.p_speed, self.d_speed))
+        # The input set's constants (the parameters do not change after this).
+        box = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        self._G_in = _frozen(np.broadcast_to(box, (self.k, 4, 2)))
+        self._h_in = _frozen(np.stack([self.steer_max, self.steer_max, self.u_max, self.u_max],
+                                      axis=1))
+        self._G_spd: dict[float, np.ndarray] = {}
+        signs = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
+        scale = np.stack([self.steer_max, self.u_max], axis=1)
+        self._verts = _frozen(signs[None, :, :] * scale[:, None, :])
 
     @classmethod
     def default_params(cls) -> Params:
@@ -207,18 +229,13 @@ class BicycleCar(Vehicle):
         return X
 
     def point_dynamics(self, X: np.ndarray) -> PointDynamics:
+        """``p`` (k, 2), ``v = v (cos, sin)``, drift 0 and
+        ``B = [[-(v^2/L) sin, cos], [(v^2/L) cos, sin]]`` (the module
+        docstring; compiled: :func:`mjcbf.vehicles.car_laws.point_dynamics`)."""
         self._check_group(X)
-        k = X.shape[0]
-        th, v = X[:, 2], X[:, 3]
-        c, s = np.cos(th), np.sin(th)
-        lat = v * v / self.L
-        B = np.empty((k, 2, 2))
-        B[:, 0, 0] = -lat * s
-        B[:, 1, 0] = lat * c
-        B[:, 0, 1] = c
-        B[:, 1, 1] = s
-        V = np.stack([v * c, v * s], axis=1)
-        return PointDynamics(X[:, 0:2].copy(), V, np.zeros((k, 2)), B)
+        f = car_laws.f64
+        p, V, B = car_laws.point_dynamics(f(X), f(self.L))
+        return PointDynamics(p, V, np.zeros((X.shape[0], 2)), B)
 
     def with_velocity_noise(self, X: np.ndarray, dv: np.ndarray) -> np.ndarray:
         """Heading and speed of the velocity ``w = v (cos, sin) + dv``.
@@ -250,22 +267,24 @@ class BicycleCar(Vehicle):
     # -- inputs ---------------------------------------------------------------------
 
     def input_rows(self, X: np.ndarray, dt: float) -> InputRows:
+        """The steering and acceleration box, and ``0 <= v + a dt <= v_max``
+        on the next-step speed (the box and the speed rows' normals are
+        shared read-only arrays)."""
         self._check_group(X)
-        k = X.shape[0]
-        steer, umax, vmax = self.steer_max, self.u_max, self.v_max
-        box = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-        G_in = np.broadcast_to(box, (k, 4, 2))
-        h_in = np.stack([steer, steer, umax, umax], axis=1)
-        # 0 <= v + a dt <= v_max on the next-step speed.
-        G_spd = np.broadcast_to(np.array([[0.0, dt], [0.0, -dt]]), (k, 2, 2))
-        h_spd = np.stack([vmax - X[:, 3], X[:, 3]], axis=1)
-        return InputRows(G_in, h_in, G_spd, h_spd)
+        G_spd = self._G_spd.get(dt)
+        if G_spd is None:
+            G_spd = self._G_spd[dt] = _frozen(
+                np.broadcast_to(np.array([[0.0, dt], [0.0, -dt]]), (self.k, 2, 2)))
+        v = X[:, 3]
+        h_spd = np.empty((X.shape[0], 2))
+        h_spd[:, 0] = self.v_max - v
+        h_spd[:, 1] = v
+        return InputRows(self._G_in, self._h_in, G_spd, h_spd)
 
     def input_vertices(self, X: np.ndarray) -> np.ndarray:
+        """The box's corners (k, 4, 2) (shared, read-only)."""
         self._check_group(X)
-        signs = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
-        scale = np.stack([self.steer_max, self.u_max], axis=1)
-        return signs[None, :, :] * scale[:, None, :]
+        return self._verts
 
     def reference(self, X: np.ndarray, goals: np.ndarray, dt: float) -> np.ndarray:
         """The authors' car law (reference notes, section 4), made explicit.
@@ -281,23 +300,13 @@ class BicycleCar(Vehicle):
           ``v_pref / (1 + d_speed)``. The first step has no D kick.
         """
         self._check_group(X)
-        steer, umax = self.steer_max, self.u_max
-        err = goals - X[:, 0:2]
-        dist = np.linalg.norm(err, axis=1)
-        goal_dir = np.arctan2(err[:, 1], err[:, 0])
-        angle = np.angle(np.exp(1j * (goal_dir - X[:, 2])))          # in (-pi, pi]
-        behind = np.abs(angle) >= 0.5 * np.pi - 1e-9
-        safe = np.where(behind, 0.0, angle)
-        full_lock = np.where(angle >= 0.0, steer, -steer)
-        tan_ref = np.where(behind, full_lock, self.p_steer * np.tan(safe))
-        tan_ref = np.where(dist > 1e-9, tan_ref, 0.0)
-        tan_ref = np.clip(tan_ref, -steer, steer)
-        prev = dist if self._prev_dist is None or self._prev_dist.shape != dist.shape \
-            else self._prev_dist
-        self._prev_dist = dist.copy()
-        v_t = np.minimum(self.v_pref, self.p_speed * dist)
-        a_ref = (v_t - X[:, 3]) + self.d_speed * (dist - prev) / dt
-        return np.stack([tan_ref, np.clip(a_ref, -umax, umax)], axis=1)
+        f = car_laws.f64
+        prev = self._prev_dist
+        has_prev = prev is not None and prev.shape == (X.shape[0],)
+        U, dist = car_laws.reference(f(X), f(goals), f(prev) if has_prev else _NO_PREV,
+                                     has_prev, *self._law_params, float(dt))
+        self._prev_dist = dist
+        return U
 
     def brake(self, X: np.ndarray) -> np.ndarray:
         """Straight wheels, strongest deceleration that stops at ``v = 0``."""
@@ -308,18 +317,9 @@ class BicycleCar(Vehicle):
     def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
         """``U`` (k', 2) = ``(tan phi, a)`` becomes the speed actuator's ``a`` and
         the step-average velocity commands of the pose servos."""
-        sel = np.asarray(rows)
-        th = data.qpos[self.qth[sel]]
-        v = data.act[self.act_speed[sel]]
-        # The acceleration MuJoCo will apply once act is clamped to [0, v_max].
-        a = np.clip(U[:, 1], -self.u_max[sel], self.u_max[sel])
-        a = np.clip(a, -v / self.dt, (self.v_max[sel] - v) / self.dt)
-        tan_phi = np.clip(U[:, 0], -self.steer_max[sel], self.steer_max[sel])
-        vx, vy, w = step_average_velocity(th, v, tan_phi, a, self.L[sel], self.dt)
-        data.ctrl[self.a_speed[sel]] = a
-        data.ctrl[self.a_vx[sel]] = vx
-        data.ctrl[self.a_vy[sel]] = vy
-        data.ctrl[self.a_wz[sel]] = w
+        f = car_laws.f64
+        car_laws.write_ctrl(data.qpos, data.act, data.ctrl, car_laws.i64(rows), f(U), *self._io,
+                            f(self.u_max), f(self.v_max), f(self.steer_max), f(self.L), self.dt)
 
 
 def scale_visual(root: mjcf.RootElement, radius: float, z: float,
