@@ -872,6 +872,12 @@ FIGURES: list[Figure] = [
            (Calc(lambda r: r.cell("steps with a failed QP (their share of the controller time)",
                                   {"scene": "doorway", "solver": "exact"}).split("(")[1].split()[0],
                  "doorway's exact-solver share of controller time in steps with a failed QP"),)),
+    Figure("docs/vehicles.md", "With them cars8 takes {} us per agent-step with PIQP and {} with "
+                               "the exact solver, ackermann8 {} and {} (`results/bench.md`; "
+                               "circle12 {} and {} in the same process)", "results/bench.md",
+           tuple(Cell("ctrl mean [us/agent-step]", {"scene": sc, "solver": so},
+                      section="## Car scenes beside circle12")
+                 for sc in ("cars8", "ackermann8", "circle12") for so in ("PIQP", "exact"))),
     # docs/scale.md: results/overhead.md
     *(Figure("docs/scale.md", f"| {row} | {{}} | {{}} | {{}} | {{}} |", "results/overhead.md",
              tuple(Cell(col, {"scene": sc}) for sc in ("circle12", "doorway", "corridor",
