@@ -45,7 +45,7 @@ from dm_control import mjcf
 from ..params import Params
 from ..spec import AgentSpec
 from . import car_laws
-from .base import InputRows, Vehicle
+from .base import InputRows, Vehicle, as_f64, as_i64
 from .bicycle import BicycleCar, car_params, heading_of
 
 DESIGN_RADIUS = 1.0
@@ -101,7 +101,7 @@ class AckermannCar(BicycleCar):
         gear = 0.5 * self.r_wheel * (total + spin_inertia / self.r_wheel ** 2)
         for act in (self.a_rl, self.a_rr):
             model.actuator_gear[act, 0] = gear
-        i64 = car_laws.i64
+        i64 = as_i64
         self._state_io = tuple(i64(x) for x in (self.qx, self.qy, self.qrot, self.dx, self.dy))
         self._ctrl_io = tuple(i64(x) for x in (self.a_fl, self.a_fr, self.a_rl, self.a_rr))
 
@@ -189,7 +189,7 @@ class AckermannCar(BicycleCar):
                         ) -> tuple[np.ndarray, np.ndarray]:
         """Front-left and front-right wheel angles (k',) each, in [rad], for
         ``tan(phi)`` (k',) of the group's agents ``rows`` (k',)."""
-        f = car_laws.f64
+        f = as_f64
         out = car_laws.wheel_angles(f(tan_phi), f(self.L[rows]), f(self.half_track[rows]),
                                     MAX_WHEEL_ANGLE)
         return out[0], out[1]
@@ -197,8 +197,8 @@ class AckermannCar(BicycleCar):
     def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
         """``U`` (k', 2) = ``(tan phi, a)`` becomes the two front-wheel angles
         and the rear motors' torque (see the module docstring)."""
-        f = car_laws.f64
-        car_laws.wheeled_ctrl(data.ctrl, car_laws.i64(rows), f(U), *self._ctrl_io,
+        f = as_f64
+        car_laws.wheeled_ctrl(data.ctrl, as_i64(rows), f(U), *self._ctrl_io,
                               f(self.steer_max), f(self.u_max), f(self.L), f(self.half_track),
                               MAX_WHEEL_ANGLE)
 

@@ -69,6 +69,19 @@ def params_array(params: Sequence[Params], name: str) -> np.ndarray:
     return np.array([getattr(p, name) for p in params])
 
 
+def as_f64(x) -> np.ndarray:
+    """``x`` as a vehicle's compiled kernels take it: C-contiguous, writable
+    float64 (a copy only where it is not; numba compiles a read-only or
+    non-contiguous array type separately)."""
+    a = np.ascontiguousarray(x, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
+
+
+def as_i64(x) -> np.ndarray:
+    """``x`` as C-contiguous int64 (indices for a compiled kernel)."""
+    return np.ascontiguousarray(x, dtype=np.int64)
+
+
 class PointDynamics(NamedTuple):
     """Dynamics of each agent's reference point: ``dv/dt = a + B u``.
 

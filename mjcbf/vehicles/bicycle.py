@@ -58,7 +58,7 @@ from dm_control import mjcf
 from ..params import CarModel, CarReference, Limits, Params, Task
 from ..spec import AgentSpec
 from . import car_laws
-from .base import InputRows, PointDynamics, Vehicle, params_array
+from .base import InputRows, PointDynamics, Vehicle, as_f64, as_i64, params_array
 
 MASS = 1.0
 """Mass of a bicycle car body, in [kg] (irrelevant to its motion: the servos
@@ -113,7 +113,7 @@ def step_average_velocity(theta: np.ndarray, v: np.ndarray, tan_phi: np.ndarray,
         and the exact ``(theta(t+dt) - theta(t)) / dt``
         (:func:`mjcbf.vehicles.car_laws.step_average`).
     """
-    f = car_laws.f64
+    f = as_f64
     theta = f(theta)
     L = f(np.broadcast_to(wheelbase, theta.shape))
     out = car_laws.step_average(theta, f(v), f(tan_phi), f(a), L, float(dt))
@@ -146,7 +146,7 @@ class BicycleCar(Vehicle):
         self.a_speed = self.actuator("speed")
         self.act_speed = model.actuator_actadr[self.a_speed]
         self.dt = float(model.opt.timestep)
-        i64 = car_laws.i64
+        i64 = as_i64
         self._io = tuple(i64(x) for x in (self.qth, self.act_speed, self.a_speed, self.a_vx,
                                           self.a_vy, self.a_wz))
         # Dead-beat velocity servos for this world's time step (see module doc).
@@ -168,7 +168,7 @@ class BicycleCar(Vehicle):
         self.p_speed = params_array(self.params, "p_speed")
         self.d_speed = params_array(self.params, "d_speed")
         self._prev_dist: np.ndarray | None = None
-        f = car_laws.f64
+        f = as_f64
         self._law_params = tuple(f(x) for x in (self.steer_max, self.u_max, self.p_steer,
                                                 self.v_pref, self.p_speed, self.d_speed))
         # The input set's constants (the parameters do not change after this).
@@ -233,7 +233,7 @@ class BicycleCar(Vehicle):
         ``B = [[-(v^2/L) sin, cos], [(v^2/L) cos, sin]]`` (the module
         docstring; compiled: :func:`mjcbf.vehicles.car_laws.point_dynamics`)."""
         self._check_group(X)
-        f = car_laws.f64
+        f = as_f64
         p, V, B = car_laws.point_dynamics(f(X), f(self.L))
         return PointDynamics(p, V, np.zeros((X.shape[0], 2)), B)
 
@@ -300,7 +300,7 @@ class BicycleCar(Vehicle):
           ``v_pref / (1 + d_speed)``. The first step has no D kick.
         """
         self._check_group(X)
-        f = car_laws.f64
+        f = as_f64
         prev = self._prev_dist
         has_prev = prev is not None and prev.shape == (X.shape[0],)
         U, dist = car_laws.reference(f(X), f(goals), f(prev) if has_prev else _NO_PREV,
@@ -317,8 +317,8 @@ class BicycleCar(Vehicle):
     def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
         """``U`` (k', 2) = ``(tan phi, a)`` becomes the speed actuator's ``a`` and
         the step-average velocity commands of the pose servos."""
-        f = car_laws.f64
-        car_laws.write_ctrl(data.qpos, data.act, data.ctrl, car_laws.i64(rows), f(U), *self._io,
+        f = as_f64
+        car_laws.write_ctrl(data.qpos, data.act, data.ctrl, as_i64(rows), f(U), *self._io,
                             f(self.u_max), f(self.v_max), f(self.steer_max), f(self.L), self.dt)
 
 

@@ -209,14 +209,3 @@ def wheeled_ctrl(ctrl, sel, U, a_fl, a_fr, a_rl, a_rr, steer_max, u_max, L, half
         ctrl[a_fl[n]], ctrl[a_fr[n]] = _wheel_angles(tan_phi, L[n], half_track[n], max_angle)
         ctrl[a_rl[n]] = acc
         ctrl[a_rr[n]] = acc
-
-def f64(x) -> np.ndarray:
-    """``x`` as the kernels take it: C-contiguous, writable float64 (a copy
-    only where it is not; numba compiles read-only arrays separately)."""
-    a = np.ascontiguousarray(x, dtype=np.float64)
-    return a if a.flags.writeable else a.copy()
-
-
-def i64(x) -> np.ndarray:
-    """``x`` as C-contiguous int64 (indices)."""
-    return np.ascontiguousarray(x, dtype=np.int64)

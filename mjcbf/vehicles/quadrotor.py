@@ -49,7 +49,8 @@ from dm_control import mjcf
 from ..errors import ParameterError
 from ..params import Params
 from ..spec import AgentSpec
-from .base import Vehicle, params_array
+from . import quad_laws
+from .base import Vehicle, as_f64, as_i64, params_array
 from .double_integrator_3d import DoubleIntegrator3D
 
 G = 9.81
@@ -75,19 +76,9 @@ OMEGA_RP, OMEGA_YAW, ZETA = 20.0, 6.0, 0.9
 
 
 def rotations(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (k, 3, 3) of unit quaternions ``(w, x, y, z)`` (k, 4)."""
-    w, x, y, z = (quat[:, i] for i in range(4))
-    R = np.empty((len(quat), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
+    """Rotation matrices (k, 3, 3) of unit quaternions ``(w, x, y, z)`` (k, 4)
+    (:func:`mjcbf.vehicles.quad_laws.rotations`)."""
+    return quad_laws.rotations(as_f64(quat))
 
 
 def mixer() -> np.ndarray:
@@ -101,6 +92,7 @@ def mixer() -> np.ndarray:
 
 
 MIX_INV = np.linalg.inv(mixer())
+_INERTIA = as_f64(INERTIA)
 
 
 def achievable_accel(tilt_max: float, u_max: float = math.inf) -> float:
@@ -149,6 +141,7 @@ class Quadrotor(DoubleIntegrator3D):
         k = self.k
         self.kR = INERTIA * np.array([OMEGA_RP, OMEGA_RP, OMEGA_YAW]) ** 2
         self.kW = INERTIA * 2 * ZETA * np.array([OMEGA_RP, OMEGA_RP, OMEGA_YAW])
+        self._qrot, self._drot = as_i64(self.qrot), as_i64(self.drot)
         self.z_start = np.zeros(k)
         self.airborne = np.zeros(k, dtype=bool)
         self._reset_stats()
@@ -219,26 +212,11 @@ class Quadrotor(DoubleIntegrator3D):
                  ) -> tuple[np.ndarray, np.ndarray]:
         """Rotor thrusts (k', 4) in [N] tracking accelerations ``U`` (k', 3),
         and the rotation matrices (k', 3, 3) they were computed from."""
-        R = rotations(data.qpos[self.qrot[rows]])
-        W = data.qvel[self.drot[rows]]
-        F = MASS * (np.asarray(U, dtype=float) + np.array([0.0, 0.0, G]))
-        F[:, 2] = np.maximum(F[:, 2], 0.1 * MASS * G)
-        horiz = np.linalg.norm(F[:, :2], axis=1)
-        cap = F[:, 2] * self.tan_ctrl
-        scale = np.where(horiz > cap, cap / np.maximum(horiz, 1e-12), 1.0)
-        F[:, :2] *= scale[:, None]
-        b3 = F / np.linalg.norm(F, axis=1, keepdims=True)
-        b2 = np.cross(b3, np.array([1.0, 0.0, 0.0]))
-        b2 /= np.linalg.norm(b2, axis=1, keepdims=True)
-        b1 = np.cross(b2, b3)
-        Rd = np.stack([b1, b2, b3], axis=2)
-        E = np.einsum("kji,kjl->kil", Rd, R)              # Rd^T R
-        S = 0.5 * (E - np.transpose(E, (0, 2, 1)))
-        eR = np.stack([S[:, 2, 1], S[:, 0, 2], S[:, 1, 0]], axis=1)
-        M = -self.kR * eR - self.kW * W + np.cross(W, INERTIA * W)
-        T = np.einsum("kj,kj->k", F, R[:, :, 2])
-        f = np.concatenate([T[:, None], M], axis=1) @ MIX_INV.T
-        return f, R
+        # (compiled: the numpy form's operations, quad_laws; the mixer's product is numpy's)
+        TM, R = quad_laws.attitude(data.qpos, data.qvel, self._qrot, self._drot, as_i64(rows),
+                                   as_f64(U), self.tan_ctrl, as_f64(self.kR), as_f64(self.kW),
+                                   _INERTIA, MASS, G)
+        return TM @ MIX_INV.T, R
 
     def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
         """Rotor thrusts from the commanded accelerations ``U`` (k', 3) in
