@@ -21,7 +21,7 @@ Obstacle scenes (``--obstacles``, default doorway, corridor, pillars: boxes
 and capsules) run beside circle12 in the same process, each scene and solver
 ``--repeats`` times interleaved; the median controller time per agent-step
 and its ratio to circle12's with the same solver are printed and written in
-their own section; so do 3-D scenes (``--three-d``, default sphere16) and car
+their own section; so do 3-D scenes (``--three-d``, default sphere16 and quad16) and car
 scenes (``--cars``, default cars8 and ackermann8), each in a section of its own.
 
 Also: one block-diagonal sparse PIQP problem per step versus the per-agent
@@ -36,7 +36,7 @@ alternating, and the ratio of the median controller times
 Usage::
 
     python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 3]
-                            [--obstacles doorway corridor pillars] [--three-d sphere16]
+                            [--obstacles doorway corridor pillars] [--three-d sphere16 quad16]
                             [--cars cars8 ackermann8] [--out results/bench.md]
     python scripts/bench.py --against REV [--current REV] [--against-repeats 5]
                             [--against-steps 200] [--against-set KEY=VALUE] [--max-ratio 1.05]
@@ -357,7 +357,7 @@ def main() -> None:
                     help="runs per N (CBF-VO and ORCA); the median run is reported")
     ap.add_argument("--obstacles", nargs="*", default=["doorway", "corridor", "pillars"],
                     help="scenes timed beside circle12 (both solvers); none to skip")
-    ap.add_argument("--three-d", nargs="*", default=["sphere16"],
+    ap.add_argument("--three-d", nargs="*", default=["sphere16", "quad16"],
                     help="3-D scenes timed beside circle12 (both solvers; ORCA is planar "
                          "only); none to skip")
     ap.add_argument("--cars", nargs="*", default=["cars8", "ackermann8"],
@@ -589,8 +589,10 @@ def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None, cars=(
         lines += obstacle_md(args, obstacles)
     if any(r["scene"] != "circle12" for r in three_d):
         lines += obstacle_md(args, three_d, "3-D scenes beside circle12",
-                             "3-D scenes (double integrators in space; ORCA, which "
-                             "RVO2 implements in the plane, has no 3-D run here)")
+                             "3-D scenes (double integrators in space, and quadrotors, "
+                             "whose attitude controller runs after CBF-VO in `write_ctrl`, "
+                             "within the controller time; ORCA, which RVO2 implements in "
+                             "the plane, has no 3-D run here)")
     if any(r["scene"] != "circle12" for r in cars):
         lines += obstacle_md(args, cars, "Car scenes beside circle12",
                              "car scenes (the kinematic bicycle and the wheeled car, whose "
