@@ -79,3 +79,57 @@ def test_attitude_bitwise():
     assert same_bits(R, R_np)
     assert same_bits(TM @ MIX_INV.T, f_np)
     assert same_bits(quad_laws.rotations(quat), np_rotations(quat))
+
+
+def np_flight_stats(qvel, dq, rows, U, R, saturated, floor_all, time, dt, S):
+    """Quadrotor._update_stats before the kernel, on the dict ``S`` of its arrays."""
+    v = qvel[dq[rows]]
+    floor = floor_all[rows]
+    ok = (np.abs(time - S["t_prev"][rows] - dt) < 1e-9) & S["airborne"][rows] \
+        & ~floor & ~S["on_floor"][rows]
+    err = np.zeros(0)
+    if ok.any():
+        err = np.linalg.norm((v[ok] - S["v_prev"][rows][ok]) / dt - S["u_prev"][rows][ok], axis=1)
+        idx = rows[ok]
+        S["track_sum"][idx] += err
+        S["track_n"][idx] += 1
+        S["track_max"][idx] = np.maximum(S["track_max"][idx], err)
+    tilt = np.degrees(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
+    S["tilt_max"][rows] = np.maximum(S["tilt_max"][rows], tilt)
+    S["crashes"][rows] += floor & ~S["on_floor"][rows] & S["airborne"][rows]
+    S["thrust_sat"][rows] += saturated
+    S["on_floor"][rows] = floor
+    S["u_prev"][rows] = U
+    S["v_prev"][rows] = v
+    S["t_prev"][rows] = time
+    return err
+
+
+def test_flight_stats_bitwise_over_steps():
+    k, dt = 20, 0.01
+    dq = 3 + np.arange(3 * k).reshape(k, 3)
+    S = {"airborne": RNG.random(k) < 0.7, "on_floor": RNG.random(k) < 0.2,
+         "t_prev": np.full(k, -np.inf), "u_prev": np.full((k, 3), np.nan),
+         "v_prev": np.zeros((k, 3)), "track_sum": np.zeros(k),
+         "track_n": np.zeros(k, dtype=np.int64), "track_max": np.zeros(k),
+         "tilt_max": np.zeros(k), "crashes": np.zeros(k, dtype=np.int64),
+         "thrust_sat": np.zeros(k, dtype=np.int64)}
+    T = {key: a.copy() for key, a in S.items()}
+    for step in range(6):
+        time = step * dt
+        qvel = RNG.normal(size=3 + 3 * k)
+        rows = np.sort(RNG.permutation(k)[: k - 3 * (step % 2)])
+        U = RNG.normal(0, 3, (len(rows), 3))
+        R = RNG.uniform(-1.2, 1.2, (len(rows), 3, 3))        # R22 past +-1: the clip
+        sat = RNG.random(len(rows)) < 0.3
+        floor = RNG.random(k) < 0.3
+        got = quad_laws.flight_stats(qvel, dq, rows, U, R, sat, floor, time, dt, T["airborne"],
+                                     T["on_floor"], T["t_prev"], T["u_prev"], T["v_prev"],
+                                     T["track_sum"], T["track_n"], T["track_max"],
+                                     T["tilt_max"], T["crashes"], T["thrust_sat"])
+        want = np_flight_stats(qvel, dq, rows, U, R, sat, floor, time, dt, S)
+        assert same_bits(got, want)
+        for key in S:
+            assert np.array_equal(np.asarray(T[key]).view(np.uint8),
+                                  np.asarray(S[key]).view(np.uint8)), key
+    assert S["track_n"].sum() > 0 and S["crashes"].sum() > 0

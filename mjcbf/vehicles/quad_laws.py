@@ -8,8 +8,9 @@ form, including how numpy sums: a norm adds the squares left to right,
 ``einsum`` starts its sums from 0 (``((0 + t0) + t1) + t2``, which keeps
 the sign of a zero as numpy does), ``cross`` is ``a1 b2 - a2 b1`` etc.
 The last product with the inverse mixer stays numpy's (BLAS) in the
-caller. ``tests/test_quad_laws.py`` checks it against the numpy form to the
-bit; the quadrotor scenes' digests are unchanged.
+caller. :func:`flight_stats` does the per-step statistics of
+``write_ctrl`` the same way. ``tests/test_quad_laws.py`` checks both against
+the numpy forms to the bit; the quadrotor scenes' digests are unchanged.
 """
 
 from __future__ import annotations
@@ -122,3 +123,53 @@ def attitude(qpos, qvel, qrot, drot, rows, U, tan_ctrl, kR, kW, inertia, mass, g
         TM[m, 2] = (-kR[1] * eR1 - kW[1] * W[1]) + (W[2] * J0 - W[0] * J2)
         TM[m, 3] = (-kR[2] * eR2 - kW[2] * W[2]) + (W[0] * J1 - W[1] * J0)
     return TM, R_all
+
+
+@numba.njit(cache=True)
+def flight_stats(qvel, dq, rows, U, R, saturated, floor, time, dt, airborne, on_floor, t_prev,
+                 u_prev, v_prev, track_sum, track_n, track_max, tilt_max, crashes, thrust_sat):
+    """:meth:`~mjcbf.vehicles.quadrotor.Quadrotor.write_ctrl`'s statistics of
+    the agents ``rows`` (k',) after commands ``U`` (k', 3) [m/s^2] with
+    rotations ``R`` (k', 3, 3): in flight, the error between the last
+    command and the acceleration achieved since (``|(v - v_prev) / dt -
+    u_prev|``, the squares added left to right), the tilt
+    ``degrees(arccos(clip(R22, -1, 1)))``, floor-contact onsets after take-off
+    and rotor saturations (``saturated`` (k',), ``floor`` (k,) masks). The
+    per-agent arrays (k,) are updated in place; returns the errors (in
+    ``rows``' order, of the agents where one was measured)."""
+    kk = rows.shape[0]
+    errs = np.empty(kk)
+    m_err = 0
+    for m in range(kk):
+        n = rows[m]
+        v0, v1, v2 = qvel[dq[n, 0]], qvel[dq[n, 1]], qvel[dq[n, 2]]
+        fl = floor[n]
+        if abs(time - t_prev[n] - dt) < 1e-9 and airborne[n] and not fl and not on_floor[n]:
+            e0 = (v0 - v_prev[n, 0]) / dt - u_prev[n, 0]
+            e1 = (v1 - v_prev[n, 1]) / dt - u_prev[n, 1]
+            e2 = (v2 - v_prev[n, 2]) / dt - u_prev[n, 2]
+            err = math.sqrt((e0 * e0 + e1 * e1) + e2 * e2)
+            track_sum[n] += err
+            track_n[n] += 1
+            if err != err or err > track_max[n]:        # maximum(track_max, err)
+                track_max[n] = err
+            errs[m_err] = err
+            m_err += 1
+        c = R[m, 2, 2]                                  # clip(R22, -1, 1), NaN kept
+        if c < -1.0:
+            c = -1.0
+        elif c > 1.0:
+            c = 1.0
+        tilt = math.acos(c) * (180.0 / math.pi)         # degrees(arccos(...))
+        if tilt != tilt or tilt > tilt_max[n]:          # maximum(tilt_max, tilt)
+            tilt_max[n] = tilt
+        if fl and not on_floor[n] and airborne[n]:
+            crashes[n] += 1
+        if saturated[m]:
+            thrust_sat[n] += 1
+        on_floor[n] = fl
+        for c3 in range(3):
+            u_prev[n, c3] = U[m, c3]
+        v_prev[n, 0], v_prev[n, 1], v_prev[n, 2] = v0, v1, v2
+        t_prev[n] = time
+    return errs[:m_err]

@@ -141,7 +141,7 @@ class Quadrotor(DoubleIntegrator3D):
         k = self.k
         self.kR = INERTIA * np.array([OMEGA_RP, OMEGA_RP, OMEGA_YAW]) ** 2
         self.kW = INERTIA * 2 * ZETA * np.array([OMEGA_RP, OMEGA_RP, OMEGA_YAW])
-        self._qrot, self._drot = as_i64(self.qrot), as_i64(self.drot)
+        self._qrot, self._drot, self._dq = as_i64(self.qrot), as_i64(self.drot), as_i64(self.dq)
         self.z_start = np.zeros(k)
         self.airborne = np.zeros(k, dtype=bool)
         self._reset_stats()
@@ -230,30 +230,18 @@ class Quadrotor(DoubleIntegrator3D):
 
     def _update_stats(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray,
                       R: np.ndarray, saturated: np.ndarray) -> None:
+        """Tracking error in flight (the achieved acceleration over the last
+        step against its command; the floor's reaction is not the rotors'
+        doing), tilt, crashes and saturations (:func:`.quad_laws.flight_stats`)."""
         st = self.stats
-        v = data.qvel[self.dq[rows]]
-        dt = float(self.model.opt.timestep)
-        floor = self._floor_contacts(data)[rows]
-        # Achieved acceleration over the last step, compared with its command,
-        # in flight only (the floor's reaction is not the rotors' doing).
-        ok = (np.abs(data.time - self._t_prev[rows] - dt) < 1e-9) & self.airborne[rows] \
-            & ~floor & ~self._on_floor[rows]
-        if ok.any():
-            err = np.linalg.norm((v[ok] - self._v_prev[rows][ok]) / dt
-                                 - self._u_prev[rows][ok], axis=1)
-            idx = rows[ok]
-            st["track_sum"][idx] += err
-            st["track_n"][idx] += 1
-            st["track_max"][idx] = np.maximum(st["track_max"][idx], err)
+        err = quad_laws.flight_stats(
+            data.qvel, self._dq, rows, as_f64(U), R, np.ascontiguousarray(saturated, dtype=np.bool_),
+            self._floor_contacts(data), float(data.time), float(self.model.opt.timestep),
+            self.airborne, self._on_floor, self._t_prev, self._u_prev, self._v_prev,
+            st["track_sum"], st["track_n"], st["track_max"], st["tilt_max_deg"], st["crashes"],
+            st["thrust_saturated"])
+        if err.shape[0]:
             self.track_errors.append(err)
-        tilt = np.degrees(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
-        st["tilt_max_deg"][rows] = np.maximum(st["tilt_max_deg"][rows], tilt)
-        st["crashes"][rows] += floor & ~self._on_floor[rows] & self.airborne[rows]
-        st["thrust_saturated"][rows] += saturated
-        self._on_floor[rows] = floor
-        self._u_prev[rows] = U
-        self._v_prev[rows] = v
-        self._t_prev[rows] = data.time
 
     def _floor_contacts(self, data: mujoco.MjData) -> np.ndarray:
         """Mask (k,) of agents whose frame touches the floor."""
