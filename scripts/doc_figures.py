@@ -878,6 +878,11 @@ FIGURES: list[Figure] = [
            tuple(Cell("ctrl mean [us/agent-step]", {"scene": sc, "solver": so},
                       section="## Car scenes beside circle12")
                  for sc in ("cars8", "ackermann8", "circle12") for so in ("PIQP", "exact"))),
+    Figure("docs/vehicles.md", "in the same process), and quad16 {} and {} (its section's "
+                               "circle12: {} and {}).", "results/bench.md",
+           tuple(Cell("ctrl mean [us/agent-step]", {"scene": sc, "solver": so},
+                      section="## 3-D scenes beside circle12")
+                 for sc in ("quad16", "circle12") for so in ("PIQP", "exact"))),
     # docs/scale.md: results/overhead.md
     *(Figure("docs/scale.md", f"| {row} | {{}} | {{}} | {{}} | {{}} |", "results/overhead.md",
              tuple(Cell(col, {"scene": sc}) for sc in ("circle12", "doorway", "corridor",
