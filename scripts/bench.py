@@ -436,26 +436,31 @@ def main() -> None:
               f"mj_step {c['mj_ms']:.2f} ms, rss {rss_mb:.0f} MB", file=sys.stderr, flush=True)
         if cap and not block["steps"]:
             print(f"block-QP comparison skipped: {block['why']}", file=sys.stderr)
-    # (One interleaved series for both sections, so circle12's runs are shared.)
-    extra = list(args.obstacles or []) + list(args.three_d or []) + list(args.cars or [])
+    # (One interleaved series for every section, so circle12's runs are shared.)
+    names = {key: [n for n in (getattr(args, key) or []) if n != "circle12"]
+             for key, _, _ in SECTIONS}
+    extra = [n for key in names for n in names[key]]
     timed = obstacle_runs(extra, args.steps, args.repeats) if extra else []
-    in_3d = set(args.three_d or []) - {"circle12"}
-    cars = set(args.cars or []) - {"circle12"}
-
-    def part(names: set[str]) -> list[dict]:
-        return [r for r in timed if r["scene"] in names or r["scene"] == "circle12"]
-
-    write_md(args, rows, block, part(set(timed_names(timed)) - in_3d - cars), part(in_3d),
-             stretched, part(cars))
+    sections = [(title, what, [r for r in timed if r["scene"] in names[key] + ["circle12"]])
+                for key, title, what in SECTIONS]
+    write_md(args, rows, block, sections, stretched)
 
 
-def timed_names(timed: list[dict]) -> list[str]:
-    """The scenes of :func:`obstacle_runs`' rows, in order."""
-    return list(dict.fromkeys(r["scene"] for r in timed))
+SECTIONS = (
+    ("obstacles", "Obstacle scenes beside circle12", "scenes with boxes and capsules"),
+    ("three_d", "3-D scenes beside circle12",
+     "3-D scenes (double integrators in space, and quadrotors, whose attitude controller "
+     "runs after CBF-VO in `write_ctrl`, within the controller time; ORCA, which RVO2 "
+     "implements in the plane, has no 3-D run here)"),
+    ("cars", "Car scenes beside circle12",
+     "car scenes (the kinematic bicycle and the wheeled car, whose vehicle laws run as "
+     "compiled kernels called from Python, `mjcbf/vehicles/car_laws.py`; no compiled "
+     "stretches, which are the double integrator's: that row is `mjcbf.run`'s loop)"))
+"""The sections of scenes timed beside circle12: ``(args attribute, title,
+what the scenes are)``."""
 
 
-def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes beside circle12",
-                what: str = "scenes with boxes and capsules") -> list[str]:
+def obstacle_md(args, obstacles: list[dict], title: str, what: str) -> list[str]:
     lines = ["", f"## {title}", "",
              (f"Controller time per agent-step of {what} and of "
               f"circle12, each with both solvers, run {args.repeats} times interleaved in this "
@@ -482,7 +487,7 @@ def obstacle_md(args, obstacles: list[dict], title: str = "Obstacle scenes besid
     return lines
 
 
-def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None, cars=()) -> None:
+def write_md(args, rows, block, sections=(), stretched=None) -> None:
     import mujoco
 
     cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
@@ -585,20 +590,9 @@ def write_md(args, rows, block, obstacles=(), three_d=(), stretched=None, cars=(
                   f"| mean over {block['steps']} steps | {block['dense_ms']:.2f} | "
                   f"{block['sparse_ms']:.2f} | {block['max_dx']:.1e} |", "",
                   "The controller keeps the faster of the two (see docs/scale.md)."]
-    if any(r["scene"] != "circle12" for r in obstacles):
-        lines += obstacle_md(args, obstacles)
-    if any(r["scene"] != "circle12" for r in three_d):
-        lines += obstacle_md(args, three_d, "3-D scenes beside circle12",
-                             "3-D scenes (double integrators in space, and quadrotors, "
-                             "whose attitude controller runs after CBF-VO in `write_ctrl`, "
-                             "within the controller time; ORCA, which RVO2 implements in "
-                             "the plane, has no 3-D run here)")
-    if any(r["scene"] != "circle12" for r in cars):
-        lines += obstacle_md(args, cars, "Car scenes beside circle12",
-                             "car scenes (the kinematic bicycle and the wheeled car, whose "
-                             "vehicle laws run as compiled kernels called from Python, "
-                             "`mjcbf/vehicles/car_laws.py`; no compiled stretches, which are "
-                             "the double integrator's: that row is `mjcbf.run`'s loop)")
+    for title, what, timed in sections:
+        if any(r["scene"] != "circle12" for r in timed):
+            lines += obstacle_md(args, timed, title, what)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)

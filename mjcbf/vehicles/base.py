@@ -82,6 +82,14 @@ def as_i64(x) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=np.int64)
 
 
+def frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` as a vehicle's shared constant: C-contiguous (a copy where it is
+    not, e.g. a broadcast view), then read-only."""
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
 class PointDynamics(NamedTuple):
     """Dynamics of each agent's reference point: ``dv/dt = a + B u``.
 

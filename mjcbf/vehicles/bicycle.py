@@ -58,7 +58,7 @@ from dm_control import mjcf
 from ..params import CarModel, CarReference, Limits, Params, Task
 from ..spec import AgentSpec
 from . import car_laws
-from .base import InputRows, PointDynamics, Vehicle, as_f64, as_i64, params_array
+from .base import InputRows, PointDynamics, Vehicle, as_f64, as_i64, frozen, params_array
 
 MASS = 1.0
 """Mass of a bicycle car body, in [kg] (irrelevant to its motion: the servos
@@ -66,13 +66,6 @@ are dead-beat; it only scales the contact impulses)."""
 IZZ = 0.1
 """Yaw inertia of the body, in [kg m^2]."""
 _NO_PREV = np.empty(0)
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    """A read-only C-contiguous copy of ``a`` (a vehicle's shared constant)."""
-    a = np.array(a, dtype=np.float64, order="C")
-    a.flags.writeable = False
-    return a
 
 
 def car_params() -> Params:
@@ -173,13 +166,13 @@ class BicycleCar(Vehicle):
                                                 self.v_pref, self.p_speed, self.d_speed))
         # The input set's constants (the parameters do not change after this).
         box = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-        self._G_in = _frozen(np.broadcast_to(box, (self.k, 4, 2)))
-        self._h_in = _frozen(np.stack([self.steer_max, self.steer_max, self.u_max, self.u_max],
+        self._G_in = frozen(np.broadcast_to(box, (self.k, 4, 2)))
+        self._h_in = frozen(np.stack([self.steer_max, self.steer_max, self.u_max, self.u_max],
                                       axis=1))
         self._G_spd: dict[float, np.ndarray] = {}
         signs = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
         scale = np.stack([self.steer_max, self.u_max], axis=1)
-        self._verts = _frozen(signs[None, :, :] * scale[:, None, :])
+        self._verts = frozen(signs[None, :, :] * scale[:, None, :])
 
     @classmethod
     def default_params(cls) -> Params:
@@ -273,7 +266,7 @@ class BicycleCar(Vehicle):
         self._check_group(X)
         G_spd = self._G_spd.get(dt)
         if G_spd is None:
-            G_spd = self._G_spd[dt] = _frozen(
+            G_spd = self._G_spd[dt] = frozen(
                 np.broadcast_to(np.array([[0.0, dt], [0.0, -dt]]), (self.k, 2, 2)))
         v = X[:, 3]
         h_spd = np.empty((X.shape[0], 2))

@@ -19,7 +19,7 @@ from dm_control import mjcf
 from ..fma import speed_offsets
 from ..params import Limits, Params, PdReference, Task
 from ..spec import AgentSpec
-from .base import InputRows, PointDynamics, Vehicle, params_array, polygon_rows
+from .base import InputRows, PointDynamics, Vehicle, frozen, params_array, polygon_rows
 
 MASS = 1.0
 """Mass of a disc agent, in [kg]."""
@@ -61,13 +61,6 @@ def _clip(x, bound):
     if x > bound:
         return bound
     return x
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    """A read-only contiguous copy of ``a``."""
-    a = np.ascontiguousarray(a)
-    a.flags.writeable = False
-    return a
 
 
 def pair_slice(first: np.ndarray, second: np.ndarray) -> slice | None:
@@ -160,14 +153,14 @@ class DoubleIntegrator(Vehicle):
         # State-independent arrays, built once (read-only: callers select rows,
         # which copies). They cost more to rebuild every step than to use.
         k = self.k
-        self._B = _frozen(np.broadcast_to(np.eye(2), (k, 2, 2)))
-        self._a = _frozen(np.zeros((k, 2)))
-        self._G_in = _frozen(np.broadcast_to(normals, (k, n_sides, 2)))
-        self._h_in = _frozen(self.u_max[:, None] * unit_b[None, :])
-        self._verts = _frozen(self.u_max[:, None, None] * self._vertices[None, :, :])
+        self._B = frozen(np.broadcast_to(np.eye(2), (k, 2, 2)))
+        self._a = frozen(np.zeros((k, 2)))
+        self._G_in = frozen(np.broadcast_to(normals, (k, n_sides, 2)))
+        self._h_in = frozen(self.u_max[:, None] * unit_b[None, :])
+        self._verts = frozen(self.u_max[:, None, None] * self._vertices[None, :, :])
         self._G_spd: dict[float, np.ndarray] = {}  # per time step
         # v_max cos(pi/r) per row (k, r): the state-independent part of h_spd.
-        self._h_spd0 = _frozen(self.v_max[:, None] * unit_b[None, :])
+        self._h_spd0 = frozen(self.v_max[:, None] * unit_b[None, :])
         # (2 k,) slices of qpos, qvel, ctrl where the addresses allow (read_state
         # and write_ctrl then copy one slice instead of four fancy indexings).
         self._qpos_xy = pair_slice(self.qx, self.qy)
@@ -252,7 +245,7 @@ class DoubleIntegrator(Vehicle):
         self._check_group(X)
         G_spd = self._G_spd.get(dt)
         if G_spd is None:
-            G_spd = self._G_spd[dt] = _frozen(np.broadcast_to(self._normals * dt,
+            G_spd = self._G_spd[dt] = frozen(np.broadcast_to(self._normals * dt,
                                                               self._G_in.shape))
         # Speed limit on the next-step velocity: n . (v + u dt) <= v_max cos(pi/r).
         # (The dot products rounded as mjcbf.fma says, as the compiled whole step.)

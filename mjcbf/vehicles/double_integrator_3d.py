@@ -30,7 +30,7 @@ from dm_control import mjcf
 
 from ..params import Limits, Params, PdReference, Task
 from ..spec import AgentSpec
-from .base import InputRows, PointDynamics, Vehicle, params_array
+from .base import InputRows, PointDynamics, Vehicle, frozen, params_array
 from .double_integrator import pd_law, pd_reference
 
 MASS = 1.0
@@ -80,12 +80,6 @@ UNIT_CAPACITY = float(geodesic_polyhedron()[2].min())
 """Braking capacity of the unit input polyhedron (0.934 for frequency 2)."""
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a)
-    a.flags.writeable = False
-    return a
-
-
 class DoubleIntegrator3D(Vehicle):
     """Double integrators in space (see the module docstring)."""
 
@@ -119,11 +113,11 @@ class DoubleIntegrator3D(Vehicle):
         self._unit_b = offsets                       # (r,)
         self._prev_err: np.ndarray | None = None
         k = self.k
-        self._B = _frozen(np.broadcast_to(np.eye(3), (k, 3, 3)))
-        self._a = _frozen(np.zeros((k, 3)))
-        self._G_in = _frozen(np.broadcast_to(normals, (k,) + normals.shape))
-        self._h_in = _frozen(self.u_max[:, None] * offsets[None, :])
-        self._verts = _frozen(self.u_max[:, None, None] * verts[None, :, :])
+        self._B = frozen(np.broadcast_to(np.eye(3), (k, 3, 3)))
+        self._a = frozen(np.zeros((k, 3)))
+        self._G_in = frozen(np.broadcast_to(normals, (k,) + normals.shape))
+        self._h_in = frozen(self.u_max[:, None] * offsets[None, :])
+        self._verts = frozen(self.u_max[:, None, None] * verts[None, :, :])
         self._G_spd: dict[float, np.ndarray] = {}
         one, z = np.ones(1), np.zeros((1, 3))   # (compile or load the PD kernel now)
         pd_law(np.zeros((1, 6)), z, z, one, one, one, one, 1.0)
@@ -166,7 +160,7 @@ class DoubleIntegrator3D(Vehicle):
         self._check_group(X)
         G_spd = self._G_spd.get(dt)
         if G_spd is None:
-            G_spd = self._G_spd[dt] = _frozen(np.broadcast_to(self._normals * dt,
+            G_spd = self._G_spd[dt] = frozen(np.broadcast_to(self._normals * dt,
                                                               self._G_in.shape))
         # Speed polyhedron on the next-step velocity: n . (v + u dt) <= v_max b.
         h_spd = self.v_max[:, None] * self._unit_b[None, :] - X[:, 3:6] @ self._normals.T

@@ -234,9 +234,10 @@ class Quadrotor(DoubleIntegrator3D):
         step against its command; the floor's reaction is not the rotors'
         doing), tilt, crashes and saturations (:func:`.quad_laws.flight_stats`)."""
         st = self.stats
+        sat = np.ascontiguousarray(saturated, dtype=np.bool_)
         err = quad_laws.flight_stats(
-            data.qvel, self._dq, rows, as_f64(U), R, np.ascontiguousarray(saturated, dtype=np.bool_),
-            self._floor_contacts(data), float(data.time), float(self.model.opt.timestep),
+            data.qvel, self._dq, rows, as_f64(U), R, sat, self._floor_contacts(data),
+            float(data.time), float(self.model.opt.timestep),
             self.airborne, self._on_floor, self._t_prev, self._u_prev, self._v_prev,
             st["track_sum"], st["track_n"], st["track_max"], st["tilt_max_deg"], st["crashes"],
             st["thrust_saturated"])
