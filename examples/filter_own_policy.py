@@ -83,21 +83,23 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10, help="number of seeds (0..N-1)")
     ap.add_argument("--scene", default="scenes/circle12.toml")
-    ap.add_argument("--method", default="cbfvo", help="cbfvo, cbf or hvo")
+    ap.add_argument("--method", nargs="+", default=["cbfvo"],
+                    help="one or more of cbfvo, cbf, hvo (a row each)")
     args = ap.parse_args(argv)
     base = mjcbf.load_scene(args.scene)
-    rows: dict[bool, list[dict]] = {False: [], True: []}
+    configs = [None, *args.method]   # (None: without the filter)
+    rows: dict[str | None, list[dict]] = {c: [] for c in configs}
     for seed in range(args.seeds):
         scene = mjcbf.load_scene(args.scene, seed=seed)  # the formation's noise follows the seed
-        for use in (False, True):
-            rows[use].append(episode(scene, use, args.method))
+        for method in configs:
+            rows[method].append(episode(scene, method is not None, method or "cbfvo"))
     print(f"| {base.name}, greedy nominal, {args.seeds} seeds | contacts (total) | "
           f"runs with contacts | success | mean correction [m/s^2] | fallbacks / agent-steps | "
           f"QP failures (solved jointly) | mean episode time [s] |")
     print("|---|---|---|---|---|---|---|---|")
-    for use in (False, True):
-        r = rows[use]
-        label = f"with {args.method} filter" if use else "without filter"
+    for method in configs:
+        r, use = rows[method], method is not None
+        label = f"with {method} filter" if use else "without filter"
         correction = f"{np.mean([x['correction'] for x in r]):.3f}" if use else "-"
         fallbacks = _fallbacks(r) if use else "-"
         failures = (f"{sum(x['failures'] for x in r)} ({sum(x['joint'] for x in r)})"

@@ -35,8 +35,9 @@ ACTIVE_TOL = 1e-7
 """A hard row counts as active at ``U`` when ``G u >= h - ACTIVE_TOL``."""
 
 ANSWERS = ("nominal", "slack-eliminated minimiser", "PIQP", "relaxed fallback",
-           "brake fallback")
-"""Meaning of :attr:`FilterDiagnostics.answer` codes 0..4."""
+           "brake fallback", "exact solver", "joint QP", "joint relaxed QP")
+"""Meaning of :attr:`FilterDiagnostics.answer` codes 0..7 (``ANSWERS[code]``;
+the codes of :class:`mjcbf.controllers.cbfvo.step.GroupStep`)."""
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,10 @@ class FilterDiagnostics:
 
     Attributes:
         answer: (n_c,) int64: 0 nominal kept, 1 slack-eliminated minimiser,
-            2 PIQP, 3 relaxed fallback, 4 brake fallback (:data:`ANSWERS`).
+            2 PIQP, 3 relaxed fallback, 4 brake fallback, 5 the exact solver
+            (``params.qp_solver = "exact"``), 6 a joint QP with the agent's
+            controlled neighbours, 7 that cluster's relaxed QP
+            (:data:`ANSWERS`).
         correction: (n_c,) ``|U - nominal|`` (Euclidean, input units).
         slack: (n_c,) sum of the VO slacks ``max(0, G u - h)`` at ``U`` over
             the agent's soft rows (pairwise and static), in the rows' units.
@@ -96,6 +100,9 @@ class FilterController(CbfVoController):
     def observe(self, data):
         if self.given is None:
             states, P, V = super().observe(data)
+            # (a NaN state would give NaN commands or a normal-looking answer)
+            _finite(P, "data: positions", self.world)
+            _finite(V, "data: velocities", self.world)
         else:
             states, P, V = self.given
             for f in self.observation_filters:
@@ -125,6 +132,9 @@ class SafetyFilter:
     """
 
     def __init__(self, world: World, method: str | CbfVoConfig = "cbfvo"):
+        if not isinstance(world, World):
+            raise MjcbfError(f"world: expected an mjcbf.World (mjcbf.World(scene) or "
+                             f"mjcbf.attach(model)), got {type(world).__name__}")
         if isinstance(method, CbfVoConfig):
             config = method
         else:
@@ -199,6 +209,7 @@ class SafetyFilter:
         for name, a in (("positions", P), ("velocities", V)):
             if a.shape != (w.n, 2):
                 raise MjcbfError(f"{name}: expected shape ({w.n}, 2), got {a.shape}")
+            _finite(a, name, w)
         states = [np.concatenate([P[g.index], V[g.index]], axis=1) for g in w.groups]
         return self._run(w.data, nominal, (states, P.copy(), V.copy()))
 
@@ -222,10 +233,11 @@ class SafetyFilter:
     def _run(self, data, nominal, given, diagnostics: bool = True
              ) -> tuple[np.ndarray, FilterDiagnostics | None]:
         nominal = self._check(nominal, "nominal")
+        _check_data(self.world, data)
         c = self.controller
         st = c.stats
-        before = (st.qp_failures, st.fallback_relaxed + st.fallback_brake, st.infeasible_stop,
-                  st.joint_resolved)
+        before = (st.qp_failures, st.fallback_relaxed + st.fallback_brake,
+                  len(st.infeasible_agents), st.joint_resolved)
         c.nominal = []
         for g, rows, pos in zip(self.world.groups, self._ctrl_rows, self._order):
             full = np.zeros((len(g.index), g.vehicle.nu))
@@ -271,7 +283,7 @@ class SafetyFilter:
             answer=answer, correction=np.linalg.norm(U - nominal, axis=1), slack=slack,
             active_hard=active, min_h_c=min_h, qp_failures=st.qp_failures - before[0],
             fallbacks=st.fallback_relaxed + st.fallback_brake - before[1],
-            infeasible=bool(st.infeasible_stop and not before[2]),
+            infeasible=len(st.infeasible_agents) > before[2],
             joint_resolved=st.joint_resolved - before[3])
 
     def _min_h(self, idx: np.ndarray) -> np.ndarray:
@@ -307,6 +319,27 @@ class SafetyFilter:
                                                   delta, c.u_max[i], con.kappa)
                     out[n] = min(out[n], float(h.min()))
         return out
+
+
+def _finite(a: np.ndarray, name: str, world: World | None = None) -> None:
+    """Raise if ``a`` (N, d) has a non-finite entry, naming the first agent."""
+    if not np.isfinite(a).all():
+        n = int(np.nonzero(~np.isfinite(a).all(axis=1))[0][0])
+        who = f"row {n}"
+        if world is not None:
+            name_n = world.scene.agents[n].name
+            who = f"agent {name_n or f'agent_{n}'!r}"
+        raise MjcbfError(f"{name}: must be finite ({who} is not)")
+
+
+def _check_data(world: World, data) -> None:
+    """Raise unless ``data`` is an ``MjData`` of ``world``'s model (by sizes)."""
+    m = world.model
+    for field, n in (("qpos", m.nq), ("qvel", m.nv), ("ctrl", m.nu)):
+        got = getattr(data, field, None)
+        if got is None or got.shape != (n,):
+            raise MjcbfError(f"data: not an MjData of this world's model ({field} has "
+                             f"{None if got is None else got.shape[0]} entries, the model {n})")
 
 
 __all__ = ["ACTIVE_TOL", "ANSWERS", "FilterController", "FilterDiagnostics", "SafetyFilter"]

@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from .errors import ParameterError
+from .errors import MjcbfError, ParameterError
 from .mjcf_append import append_only
 from .resolve import agent_params, resolve_params, scene_dim  # noqa: F401 (also mjcbf.world's)
 from .scene_xml import scene_xml
@@ -43,6 +43,14 @@ def agent_color(i: int, n: int) -> tuple[float, float, float, float]:
     hue = 0.08 + 0.8 * (i / max(n, 1))
     r, g, b = colorsys.hsv_to_rgb(hue, 0.75, 0.9)
     return (r, g, b, 1.0)
+
+
+def require_scene(scene) -> None:
+    """Raise unless ``scene`` is a :class:`~mjcbf.spec.Scene` (not yet a path or name)."""
+    if not isinstance(scene, Scene):
+        hint = " (load it with mjcbf.load_scene first)" \
+            if isinstance(scene, (str, bytes, dict)) or hasattr(scene, "__fspath__") else ""
+        raise MjcbfError(f"scene: expected an mjcbf.Scene, got {type(scene).__name__}{hint}")
 
 
 def scene_extent(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -186,6 +194,7 @@ class World:
     dim: int = 2  # a subclass that builds its own state (mjcbf.byom) stays planar
 
     def __init__(self, scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN):
+        require_scene(scene)
         self.scene = scene
         self.params = resolve_params(scene)
         self._param_arrays: dict[str, np.ndarray] = {}

@@ -682,19 +682,20 @@ FIGURES: list[Figure] = [
            tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": "without filter"})
                  for col in ("contacts (total)", "runs with contacts", "success",
                              "mean episode time [s]"))),
-    Figure("docs/api.md", "| with cbfvo filter | {} | {} | {} | {} | {} / {} | {} ({}) | {} |",
-           "results/filter_greedy.md",
-           tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"})
-                 for col in ("contacts (total)", "runs with contacts", "success",
-                             "mean correction [m/s^2]"))
-           + tuple(Cell("fallbacks / agent-steps",
-                        {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"},
-                        piece=(" / ", k)) for k in (0, 1))
-           + tuple(Cell("QP failures (solved jointly)",
-                        {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"}, part=k)
-                   for k in (0, 1))
-           + (Cell("mean episode time [s]",
-                   {"circle12, greedy nominal, 10 seeds": "with cbfvo filter"}),)),
+    *[Figure("docs/api.md", f"| with {m} filter | {{}} | {{}} | {{}} | {{}} | {{}} / {{}} "
+             "| {} ({}) | {} |", "results/filter_greedy.md",
+             tuple(Cell(col, {"circle12, greedy nominal, 10 seeds": f"with {m} filter"})
+                   for col in ("contacts (total)", "runs with contacts", "success",
+                               "mean correction [m/s^2]"))
+             + tuple(Cell("fallbacks / agent-steps",
+                          {"circle12, greedy nominal, 10 seeds": f"with {m} filter"},
+                          piece=(" / ", k)) for k in (0, 1))
+             + tuple(Cell("QP failures (solved jointly)",
+                          {"circle12, greedy nominal, 10 seeds": f"with {m} filter"}, part=k)
+                     for k in (0, 1))
+             + (Cell("mean episode time [s]",
+                     {"circle12, greedy nominal, 10 seeds": f"with {m} filter"}),))
+      for m in ("cbfvo", "cbf", "hvo")],
     *[Figure("docs/deadlock.md", f"| {c} | {s} | {{}} | {{}} | {{}} | {{}} | {{}} |",
              "results/deadlock.md",
              (Cell("success", w), Cell("contacts (runs)", w, part=0),

@@ -125,10 +125,10 @@ for s in "${STEPS[@]}"; do
             --out results/hard_rvo.md ;;
     filter)     # results/filter_greedy.md (~30 s)
         step "$s"
-        python examples/filter_own_policy.py --seeds 10 | grep "^|" | headed \
-            results/filter_greedy.md \
-            "A greedy nominal policy on circle12, with and without the CBF-VO filter" \
-            "python examples/filter_own_policy.py --seeds 10" ;;
+        python examples/filter_own_policy.py --seeds 10 --method cbfvo cbf hvo | grep "^|" \
+            | headed results/filter_greedy.md \
+            "A greedy nominal policy on circle12, with and without the CBF-VO family's filters" \
+            "python examples/filter_own_policy.py --seeds 10 --method cbfvo cbf hvo" ;;
     chatter)    # results/chatter.md (~20 s)
         step "$s"
         python scripts/chatter.py ;;

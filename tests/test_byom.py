@@ -197,6 +197,8 @@ def test_attach_from_a_path_and_reset(tmp_path):
     (('ctrlrange="-2.5 2.5"', 'ctrlrange="-0.5 0.5"'), "cannot reach u_max = 1 m/s\\^2"),
     (('<motor name="bot0y" joint="bot0y"', '<motor name="bot0y" joint="bot0x"'),
      "expected one actuator on joint 'bot0x', found 2"),
+    (('<motor name="bot0x" joint="bot0x" gear="0.8"', '<motor name="bot0x" joint="bot0x" gear="0"'),
+     "'bot0x': gain x gear is 0: cannot drive body 'bot0' along world x"),
 ])
 def test_user_errors_are_one_line(edit, message):
     xml = model_xml()
@@ -217,3 +219,5 @@ def test_missing_file_and_bad_goals(tmp_path):
     model = mujoco.MjModel.from_xml_string(model_xml())
     with pytest.raises(MjcbfError, match=r"goals: expected shape \(8, 2\), got \(3, 2\)"):
         mjcbf.attach(model, agents="bot*", goals=np.zeros((3, 2)))
+    with pytest.raises(MjcbfError, match=r"radius: expected one value or 8 .one per agent"):
+        mjcbf.attach(model, agents="bot*", radius=[0.3] * 3)

@@ -282,3 +282,52 @@ def test_api_doc_snippets_run(section, capsys):
     for code in blocks:
         exec(compile(code, f"docs/api.md {section}", "exec"), {})
     assert capsys.readouterr().out
+
+
+def test_bad_arguments_and_actions_are_one_line_errors():
+    from mjcbf.errors import MjcbfError
+
+    for kw, message in ((dict(contact_penalty="10"), "contact_penalty: must be a finite number"),
+                        (dict(action_penalty=float("nan")), "action_penalty: must be a finite"),
+                        (dict(sensing_radius=-1.0), "sensing_radius: must be a number > 0"),
+                        (dict(sensing_radius=float("nan")), "sensing_radius: must be a number"),
+                        (dict(method="bogus", safety_filter=False), "method: unknown method")):
+        with pytest.raises(MjcbfError, match=message) as err:
+            parallel_env(**SMALL, **kw)
+        assert "\n" not in str(err.value)
+    env = parallel_env(**SMALL)
+    for seed in (-1, 1.5, True):
+        with pytest.raises(MjcbfError, match="seed: must be a non-negative integer"):
+            env.reset(seed=seed)
+    env.reset(seed=0)
+    a = env.possible_agents[0]
+    with pytest.raises(MjcbfError, match=rf"actions\['{a}'\]: expected 2 values, got shape \(3,\)"):
+        env.step({a: np.zeros(3)})
+    with pytest.raises(MjcbfError, match="actions: expected a dict of agent name -> action"):
+        env.step([np.zeros(2)] * 4)
+    gym_env = SwapEnv(**SMALL)
+    gym_env.reset(seed=0)
+    with pytest.raises(MjcbfError, match=r"action: expected 8 values \(4 agents x 2\), got"):
+        gym_env.step(np.zeros(7))
+    with pytest.raises(MjcbfError, match="seed: must be a non-negative integer"):
+        gym_env.reset(seed=-2)
+
+
+def test_gymnasium_at_goal_is_the_parallel_envs_and_seeding_ignores_np_random():
+    """``info["at_goal"]`` is within tolerance now in both environments (an
+    agent that starts on its goal is at it at the reset); reading
+    ``env.np_random`` before the first reset does not change its seed."""
+    doc = head_on()
+    doc["agents"][0]["goal"] = list(doc["agents"][0]["position"])
+    pz, gym_env = parallel_env(scene=doc), SwapEnv(scene=doc)
+    _, infos = pz.reset()
+    _, info = gym_env.reset()
+    assert [infos[a]["at_goal"] for a in pz.agents] == info["at_goal"].tolist() == [True, False]
+    assert info["reached"].tolist() == [False, False]
+    zero = np.zeros(4, np.float32)
+    _, _, _, _, info = gym_env.step(zero)
+    _, _, _, _, infos = pz.step({a: zero[:2] for a in pz.agents})
+    assert info["at_goal"].tolist() == [infos[a]["at_goal"] for a in pz.possible_agents]
+    plain, touched = SwapEnv(**SMALL), SwapEnv(**SMALL)
+    touched.np_random.integers(10)
+    assert np.array_equal(plain.reset()[0], touched.reset()[0])

@@ -186,9 +186,53 @@ def test_user_errors_are_one_line():
         f.filter(world.data, np.full((12, 2), np.nan))
     with pytest.raises(MjcbfError, match=r"positions: expected shape \(12, 2\)"):
         f.filter_arrays(np.zeros((3, 2)), np.zeros((12, 2)), np.zeros((12, 2)))
+    P = world.read(world.data)[1].copy()
+    P[3] = np.nan
+    with pytest.raises(MjcbfError, match="positions: must be finite .agent 'agent_3' is not"):
+        f.filter_arrays(P, np.zeros((12, 2)), np.zeros((12, 2)))
+    data = mujoco.MjData(world.model)
+    data.qvel[:] = np.inf
+    with pytest.raises(MjcbfError, match="data: velocities: must be finite .agent 'agent_0'"):
+        f.filter(data, np.zeros((12, 2)))
+    other = mjcbf.World(_load("circle4"))
+    with pytest.raises(MjcbfError, match="data: not an MjData of this world's model"):
+        f.filter(other.data, np.zeros((12, 2)))
+    with pytest.raises(MjcbfError, match="world: expected an mjcbf.World"):
+        SafetyFilter(_load("circle4"))
     cars = mjcbf.World(_load("cars4"))
     with pytest.raises(MjcbfError, match="filter_arrays: needs double-integrator agents"):
         SafetyFilter(cars).filter_arrays(np.zeros((4, 2)), np.zeros((4, 2)), np.zeros((4, 2)))
+
+
+def test_answer_codes_are_named_and_infeasible_is_per_call():
+    """Every answer code has a name (the exact solver's 5 included), and
+    ``infeasible`` reports each call with an infeasible hVO QP, not only the
+    first of the filter's life."""
+    world = mjcbf.World(_load("circle12", 'params.qp_solver="exact"'))
+    f = SafetyFilter(world)
+    seen = set()
+    for _ in range(40):
+        U, diag = f.filter(world.data, f.reference(world.data))
+        seen |= set(diag.answer.tolist())
+        f.apply(world.data, U)
+        mujoco.mj_step(world.model, world.data)
+    assert 5 in seen and all(ANSWERS[a] for a in seen) and len(ANSWERS) == 8
+    world = mjcbf.World(_load("circle12"))
+    f = SafetyFilter(world, "hvo")
+    c, data = world.controlled, world.data
+    u_max, v_max = world.param_array("u_max")[c], world.param_array("v_max")[c]
+    grew, flagged = [], []
+    for k in range(12):
+        _, P, V = world.read(data)
+        n_inf = len(f.controller.stats.infeasible_agents)
+        U, diag = f.filter(data, greedy(P[c], V[c], world.goal[c], u_max, v_max))
+        if len(f.controller.stats.infeasible_agents) > n_inf:
+            grew.append(k)
+        if diag.infeasible:
+            flagged.append(k)
+        f.apply(data, U)
+        mujoco.mj_step(world.model, data)
+    assert len(grew) >= 2 and flagged == grew
 
 
 def test_public_api():

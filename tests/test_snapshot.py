@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -71,3 +73,28 @@ def test_a_three_argument_hook_is_still_called():
     steps = []
     res = run(scene, on_step=lambda world, data, step: steps.append(step))
     assert steps == list(range(1, res.metrics["steps"] + 1))
+
+
+@pytest.mark.parametrize("name", ["circle4", "cars4"])
+def test_a_world_run_twice_starts_from_the_scene_each_time(name):
+    """``run(scene, world=w)`` a second time is ``run(scene)``: the world is
+    reset and the vehicles forget the last run's reference-law memory."""
+    scene = load_scene(f"scenes/{name}.toml", overrides=["duration=2.0"])
+    fresh = run(scene).trajectory
+    world = World(scene)
+    for _ in range(2):
+        again = run(scene, world=world).trajectory
+        for key in ("pos", "vel", "ctrl"):
+            np.testing.assert_array_equal(fresh[key], again[key])
+
+
+def test_run_refuses_a_world_of_another_scene_and_a_path():
+    from mjcbf.errors import MjcbfError
+
+    scene = load_scene("scenes/circle4.toml", overrides=["duration=1.0"])
+    with pytest.raises(MjcbfError, match="world: has 12 agents, the scene 'circle4' 4"):
+        run(scene, world=World(load_scene("scenes/circle12.toml")))
+    with pytest.raises(MjcbfError, match=r"scene: expected an mjcbf.Scene, got str \(load it"):
+        run("scenes/circle4.toml")
+    with pytest.raises(MjcbfError, match="scene: expected an mjcbf.Scene, got PosixPath"):
+        World(Path("scenes/circle4.toml"))

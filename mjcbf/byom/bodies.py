@@ -70,6 +70,10 @@ def bind(model, data, b: int, acts, M: np.ndarray, u_max: float) -> Binding:
         for c, a in enumerate(ids):
             gain = motor_gain(model, a, f"actuators: {model.actuator(a).name!r}")
             gear = float(model.actuator_gear[a, c if free else 0])
+            if gain * gear == 0.0 or not np.isfinite(gain * gear):
+                label = repr(model.actuator(a).name) if model.actuator(a).name else f"#{a}"
+                raise MjcbfError(f"actuators: {label}: gain x gear is {gain * gear:g}: cannot "
+                                 f"drive body {name!r} along world {'xy'[c]}")
             ctrl[c] = model.actuator_ctrladr[a]
             scale[c] = mass[c] / (gain * gear)
             if model.actuator_ctrllimited[a]:

@@ -51,8 +51,12 @@ def radii(model, data, bindings: Sequence[Binding], radius) -> np.ndarray:
     bounding circle about its origin."""
     n = len(bindings)
     if radius is not None:
-        r = np.broadcast_to(np.asarray(radius, dtype=float), (n,)).copy()
-        if not np.all(r > 0):
+        r = np.asarray(radius, dtype=float)
+        if r.shape not in ((), (n,)):
+            raise MjcbfError(f"radius: expected one value or {n} (one per agent), "
+                             f"got shape {r.shape}")
+        r = np.broadcast_to(r, (n,)).copy()
+        if not np.all(r > 0) or not np.all(np.isfinite(r)):
             raise MjcbfError(f"radius: must be > 0, got {radius!r}")
         return r
     out = np.empty(n)

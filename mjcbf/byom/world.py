@@ -93,6 +93,7 @@ class PlanarBodies(DoubleIntegrator):
         vel = np.array([s.velocity for s in specs])
         data.qpos[self.qx], data.qpos[self.qy] = pos[:, 0], pos[:, 1]
         data.qvel[self.dx], data.qvel[self.dy] = vel[:, 0], vel[:, 1]
+        self._prev_err = None
 
     def write_ctrl(self, data: mujoco.MjData, U: np.ndarray, rows: np.ndarray) -> None:
         """Accelerations ``U`` (k', 2) in [m/s^2]: ``ctrl`` of actuated bodies,

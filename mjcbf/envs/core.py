@@ -43,6 +43,7 @@ from typing import Any, Mapping, Sequence
 import mujoco
 import numpy as np
 
+from ..controllers import METHODS
 from ..errors import MjcbfError
 from ..scenefile import load_scene
 from ..sim.contacts import ContactMonitor
@@ -70,6 +71,14 @@ class RewardWeights:
     progress: float = 1.0
     contact: float = 10.0
     action: float = 0.01
+
+    def __post_init__(self):
+        for field, arg in (("progress", "progress_weight"), ("contact", "contact_penalty"),
+                           ("action", "action_penalty")):
+            v = getattr(self, field)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(v):
+                raise MjcbfError(f"{arg}: must be a finite number, got {v!r}")
 
 
 @dataclass
@@ -139,6 +148,15 @@ class EnvCore:
             raise MjcbfError(f"max_neighbours: must be an integer >= 0, got {max_neighbours!r}")
         if int(max_obstacles) != max_obstacles or max_obstacles < 0:
             raise MjcbfError(f"max_obstacles: must be an integer >= 0, got {max_obstacles!r}")
+        radius = sensing_radius
+        if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer,
+                                                                np.floating)) \
+                or not radius > 0:
+            raise MjcbfError(f"sensing_radius: must be a number > 0 (inf: every agent), "
+                             f"got {sensing_radius!r}")
+        if not isinstance(method, str):
+            raise MjcbfError(f"method: expected a method name, got {type(method).__name__}")
+        METHODS.get(method)   # (an unknown name fails here, with or without the filter)
         self._source, self._overrides, self._fixed = resolve_scene(scene, agents, overrides)
         self.safety_filter = bool(safety_filter)
         self.method = method

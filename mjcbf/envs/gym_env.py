@@ -29,9 +29,10 @@ except ImportError as exc:  # pragma: no cover - the envs extra is missing
     raise ImportError(f"mjcbf.envs.gym_env needs gymnasium ({exc}); "
                       f"pip install 'mjcbf[envs]'") from exc
 
+from ..errors import MjcbfError
 from ..spec import Scene
 from .core import make_core
-from .scenes import DEFAULT_SCENE, SEED_RANGE
+from .scenes import DEFAULT_SCENE, SEED_RANGE, check_seed
 
 
 class SwapEnv(gymnasium.Env):
@@ -76,6 +77,7 @@ class SwapEnv(gymnasium.Env):
                                                  core.action_high.ravel().astype(np.float32),
                                                  dtype=np.float32)
         self._renderer = None
+        self._reset_once = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -83,7 +85,11 @@ class SwapEnv(gymnasium.Env):
         ``self.np_random``; without one, the first reset uses the scene's own
         seed and later ones draw a seed from ``self.np_random``. ``options``
         is accepted and unused."""
-        first = self._np_random is None
+        # (not self._np_random: reading env.np_random before the first reset makes one)
+        first = not self._reset_once
+        self._reset_once = True
+        if seed is not None:
+            check_seed(seed)
         if seed is None and first:
             super().reset(seed=self.core.scene.seed)
             scene_seed = None
@@ -94,31 +100,41 @@ class SwapEnv(gymnasium.Env):
         obs, contact = self.core.reset(scene_seed)
         if self._renderer is not None:
             self._renderer.restart()
-        n = self.core.n_controlled
-        info = self._info(contact, self.core.distance.copy(), np.zeros(n, dtype=bool),
-                          np.zeros(n) if self.core.filter is not None else None, False)
+        core = self.core
+        n = core.n_controlled
+        info = self._info(contact, core.distance.copy(), core.distance <= core.tolerance,
+                          core.done.copy(), np.zeros(n) if core.filter is not None else None,
+                          False)
         return obs.ravel(), info
 
     def step(self, action: np.ndarray):
         core = self.core
-        A = np.asarray(action, dtype=float).reshape(core.n_controlled, core.nu)
-        out = core.step(A)
+        A = np.asarray(action, dtype=float)
+        if A.size != core.n_controlled * core.nu:
+            raise MjcbfError(f"action: expected {core.n_controlled * core.nu} values "
+                             f"({core.n_controlled} agents x {core.nu}), got shape {A.shape}")
+        out = core.step(A.reshape(core.n_controlled, core.nu))
         if self._renderer is not None:
             self._renderer.record()
         terminated = bool(np.all(out.terminated))
         truncated = bool(out.truncated) and not terminated
-        info = self._info(out.contact, out.distance, out.terminated, out.correction,
-                          out.diverged)
+        info = self._info(out.contact, out.distance, out.distance <= core.tolerance,
+                          out.terminated, out.correction, out.diverged)
         return out.obs.ravel(), float(out.reward.sum()), terminated, truncated, info
 
     def _info(self, contact: np.ndarray, distance: np.ndarray, at_goal: np.ndarray,
-              correction: np.ndarray | None, diverged: bool) -> dict[str, Any]:
-        """``contact``, ``distance`` [m], ``at_goal`` (n,) arrays per agent,
-        ``collisions`` (contact onsets so far), ``filter_correction`` (n,)
-        with the filter, ``diverged`` when MuJoCo found the state unstable."""
+              reached: np.ndarray, correction: np.ndarray | None, diverged: bool
+              ) -> dict[str, Any]:
+        """``contact``, ``distance`` [m], ``at_goal`` (within the goal
+        tolerance now, as the PettingZoo environment's), ``reached`` (at the
+        goal now or before: the episode terminates when every agent has)
+        (n,) arrays per agent, ``collisions`` (contact onsets so far),
+        ``filter_correction`` (n,) with the filter, ``diverged`` when MuJoCo
+        found the state unstable."""
         info: dict[str, Any] = {"contact": np.asarray(contact, dtype=bool).copy(),
                                 "distance": np.asarray(distance, dtype=float).copy(),
                                 "at_goal": np.asarray(at_goal, dtype=bool).copy(),
+                                "reached": np.asarray(reached, dtype=bool).copy(),
                                 "collisions": int(self.core.collisions)}
         if correction is not None:
             info["filter_correction"] = np.asarray(correction, dtype=float).copy()

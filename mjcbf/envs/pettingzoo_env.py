@@ -30,6 +30,7 @@ except ImportError as exc:  # pragma: no cover - the envs extra is missing
     raise ImportError(f"mjcbf.envs needs pettingzoo and gymnasium ({exc}); "
                       f"pip install 'mjcbf[envs]'") from exc
 
+from ..errors import MjcbfError
 from ..spec import Scene
 from .core import make_core
 from .scenes import DEFAULT_SCENE, next_scene_seed
@@ -111,12 +112,19 @@ class SwapParallelEnv(ParallelEnv):
         if not self.agents:
             return {}, {}, {}, {}, {}
         core = self.core
+        if not isinstance(actions, Mapping):
+            raise MjcbfError(f"actions: expected a dict of agent name -> action, got "
+                             f"{type(actions).__name__}")
         A = np.zeros((core.n_controlled, core.nu))
         for name, act in actions.items():
             i = self._slot.get(name)
             if i is None:
                 raise ValueError(f"actions: unknown agent {name!r}")
-            A[i] = np.asarray(act, dtype=float).reshape(core.nu)
+            a = np.asarray(act, dtype=float)
+            if a.size != core.nu:
+                raise MjcbfError(f"actions[{name!r}]: expected {core.nu} values, got shape "
+                                 f"{a.shape}")
+            A[i] = a.reshape(core.nu)
         out = core.step(A)
         if self._renderer is not None:
             self._renderer.record()

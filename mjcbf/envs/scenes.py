@@ -8,6 +8,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ..errors import MjcbfError
 from ..scenefile import find_scene, scene_source
 from ..spec import Scene
 
@@ -16,6 +17,12 @@ DEFAULT_SCENE = "scenes/circle12.toml"
 
 SEED_RANGE = 2 ** 31 - 1
 """Scene seeds drawn at a reset without a seed are in [0, SEED_RANGE)."""
+
+
+def check_seed(seed) -> None:
+    """Raise unless ``seed`` is a non-negative integer (a reset's ``seed``)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise MjcbfError(f"seed: must be a non-negative integer, got {seed!r}")
 
 
 def next_scene_seed(rng: np.random.Generator | None, seed: int | None, default_seed: int
@@ -28,6 +35,7 @@ def next_scene_seed(rng: np.random.Generator | None, seed: int | None, default_s
     generator. So an environment is reproducible without any seed too.
     """
     if seed is not None:
+        check_seed(seed)
         return np.random.default_rng(seed), int(seed)
     if rng is None:
         return np.random.default_rng(default_seed), None
@@ -68,5 +76,5 @@ def scene_structure(scene: Scene) -> tuple:
             scene.name)
 
 
-__all__ = ["DEFAULT_SCENE", "SEED_RANGE", "next_scene_seed", "resolve_scene",
+__all__ = ["DEFAULT_SCENE", "SEED_RANGE", "check_seed", "next_scene_seed", "resolve_scene",
            "scene_structure"]

@@ -29,7 +29,8 @@ from ..controllers import Controller, make_controller
 from ..spec import Scene
 from ..state import Snapshot
 from ..tables.record import RECORD_DTYPES
-from ..world import World
+from ..errors import MjcbfError
+from ..world import World, require_scene
 from . import deadlock, perturbation, stretch
 from .contacts import ContactMonitor
 from .metrics import RunRecord, compute_metrics
@@ -78,7 +79,10 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
             (``snapshot``: the state after the step, as the recorder and the
             next control step see it); a hook that takes three arguments is
             called as ``on_step(world, data, step)``.
-        world: A world built from ``scene`` already (else one is built).
+        world: A world built from ``scene`` already (else one is built). A
+            :class:`~mjcbf.world.World` that has been stepped (``data.time``
+            not 0) is reset to the scene's start first, so a run always
+            begins there; a world of another agent count is refused.
         stretches: Run the steps in compiled stretches where the run allows
             it (:mod:`.stretch`: the same results; ``False`` steps in Python).
 
@@ -86,7 +90,15 @@ def run(scene: Scene, *, use_callback: bool = False, progress: bool = False,
         A :class:`RunResult`. Ctrl-C ends the run early with outcome
         ``interrupted`` (the result is still complete up to that step).
     """
-    world = world if world is not None else World(scene)
+    require_scene(scene)
+    if world is None:
+        world = World(scene)
+    else:
+        if world.n != len(scene.agents):
+            raise MjcbfError(f"world: has {world.n} agents, the scene {scene.name!r} "
+                             f"{len(scene.agents)}; pass a world built from this scene")
+        if world.data.time != 0.0 and type(world).reset is World.reset:
+            world.reset()   # (a second run of one world: from the start, as run(scene))
     model, data = world.model, world.data
     controller = make_controller(scene.method, world)
     deadlock.install(controller, scene)  # [deadlock]: rotates u_ref of stalled agents

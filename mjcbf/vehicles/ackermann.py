@@ -171,6 +171,7 @@ class AckermannCar(BicycleCar):
             for dof in self.spin:
                 data.qvel[dof[n]] = v0 / self.r_wheel[n]
         self.write_ctrl(data, np.zeros((self.k, 2)), np.arange(self.k))
+        self._prev_dist = None
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
         """``(x, y, yaw, forward speed)`` (k, 4) of the chassis

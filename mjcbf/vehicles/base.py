@@ -263,7 +263,9 @@ class Vehicle(abc.ABC):
 
     @abc.abstractmethod
     def set_initial_state(self, data: mujoco.MjData, specs: Sequence[AgentSpec]) -> None:
-        """Write the agents' start positions, headings and velocities into ``data``."""
+        """Write the agents' start positions, headings and velocities into
+        ``data``, and forget what the vehicle remembers of earlier steps (a
+        reference law's previous error): the start of an episode."""
 
     @abc.abstractmethod
     def read_state(self, data: mujoco.MjData) -> np.ndarray:

@@ -210,6 +210,7 @@ class BicycleCar(Vehicle):
         data.qvel[self.dy] = v0 * np.sin(th)
         data.qvel[self.dth] = 0.0
         data.act[self.act_speed] = v0
+        self._prev_dist = None
         # A passive car has no controller: zero input holds its speed and heading.
         self.write_ctrl(data, np.zeros((self.k, 2)), np.arange(self.k))
 

@@ -195,6 +195,7 @@ class DoubleIntegrator(Vehicle):
         data.qpos[self.qy] = pos[:, 1]
         data.qvel[self.dx] = vel[:, 0]
         data.qvel[self.dy] = vel[:, 1]
+        self._prev_err = None
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
         X = np.empty((self.k, 4))

@@ -139,6 +139,7 @@ class DoubleIntegrator3D(Vehicle):
     def set_initial_state(self, data: mujoco.MjData, specs: Sequence[AgentSpec]) -> None:
         data.qpos[self.q] = np.array([s.position for s in specs], dtype=float)
         data.qvel[self.dq] = np.array([s.velocity for s in specs], dtype=float)
+        self._prev_err = None
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
         X = np.empty((self.k, 6))
