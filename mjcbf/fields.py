@@ -4,6 +4,7 @@ finiteness checks, so every malformed field ends in one line naming it."""
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Iterable, Mapping, Sequence
 
 from .errors import SceneError
@@ -69,7 +70,7 @@ class Fields:
                 raise self.error(key, "is required")
             return default
         value = self.table[key]
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
             else:
@@ -91,7 +92,7 @@ class Fields:
             raise self.error(key, f"must be a list of two numbers [x, y], got {kind_of(value)}")
         out = []
         for c in value:
-            if isinstance(c, bool) or not isinstance(c, (int, float)):
+            if isinstance(c, bool) or not isinstance(c, numbers.Real):
                 raise self.error(key, f"must be a list of two numbers, got an element {kind_of(c)}")
             if not math.isfinite(c):
                 raise self.error(key, f"must be finite, got {c}")

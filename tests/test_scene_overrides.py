@@ -48,3 +48,14 @@ def test_read_document_reads_toml_and_json(tmp_path):
     assert read_document(tmp_path / "s.json") == {"name": "b"}
     with pytest.raises(SceneError, match="is a directory"):
         read_document(tmp_path)
+
+
+def test_numpy_integers_are_integers_and_a_string_is_not_a_list_of_overrides():
+    import numpy as np
+
+    from mjcbf.errors import SceneError
+
+    doc = {"name": "c", "formation": {"kind": "circle", "agents": np.int64(4), "radius": 5.0}}
+    assert len(load_scene(doc).agents) == 4
+    with pytest.raises(SceneError, match=r"overrides: expected a list of 'key=value' strings"):
+        load_scene(doc, overrides="duration=3")

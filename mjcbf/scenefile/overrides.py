@@ -43,6 +43,9 @@ def apply_overrides(doc: Mapping[str, Any], assignments: Sequence[str]) -> dict[
     read as a TOML value (``3``, ``0.5``, ``true``, ``[1, 2]``), else kept as a
     string. Returns a new document.
     """
+    if isinstance(assignments, str):
+        raise SceneError("overrides", f"expected a list of 'key=value' strings, got the string "
+                         f"{assignments!r} (write [{assignments!r}])")
     out = copy.deepcopy(dict(doc))
     for item in assignments:
         if "=" not in item:
