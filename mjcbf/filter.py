@@ -222,6 +222,8 @@ class SafetyFilter:
                 g.vehicle.write_ctrl(data, U[pos], rows)
 
     def _check(self, U: np.ndarray, name: str) -> np.ndarray:
+        if np.iscomplexobj(U):
+            raise MjcbfError(f"{name}: must be real, got complex values")
         U = np.asarray(U, dtype=float)
         if U.shape != (self.n_controlled, self.nu):
             raise MjcbfError(f"{name}: expected shape ({self.n_controlled}, {self.nu}), "

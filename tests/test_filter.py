@@ -184,6 +184,8 @@ def test_user_errors_are_one_line():
         f.filter(world.data, np.zeros((11, 2)))
     with pytest.raises(MjcbfError, match="nominal: must be finite"):
         f.filter(world.data, np.full((12, 2), np.nan))
+    with pytest.raises(MjcbfError, match="nominal: must be real, got complex values"):
+        f.filter(world.data, np.zeros((12, 2)) + 1j)
     with pytest.raises(MjcbfError, match=r"positions: expected shape \(12, 2\)"):
         f.filter_arrays(np.zeros((3, 2)), np.zeros((12, 2)), np.zeros((12, 2)))
     P = world.read(world.data)[1].copy()
