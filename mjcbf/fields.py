@@ -137,6 +137,8 @@ class Fields:
 
 
 def kind_of(value: Any) -> str:
+    if value is None:
+        return "nothing (null)"
     if isinstance(value, bool):
         return f"a boolean ({str(value).lower()})"
     if isinstance(value, (int, float)):

@@ -245,7 +245,7 @@ class Limits(_Section):
             the braking deceleration assumed by the braking CBF.
         input_sides: Number of sides of the regular polygon inscribed in the
             input disc |u| <= u_max (and in the speed disc |v| <= v_max) that
-            the QP uses as linear rows.
+            the QP uses as linear rows (4 to 1024: within 5e-6 u_max of it).
     """
 
     owner: ClassVar[str] = "every vehicle's input and speed rows"
@@ -256,9 +256,9 @@ class Limits(_Section):
     input_sides: int = 16
 
     def _extra_checks(self) -> None:
-        if int(self.input_sides) != self.input_sides or self.input_sides < 4:
-            raise ParameterError(
-                f"params.input_sides: must be an integer >= 4, got {self.input_sides!r}")
+        if int(self.input_sides) != self.input_sides or not 4 <= self.input_sides <= 1024:
+            raise ParameterError(f"params.input_sides: must be an integer in [4, 1024], "
+                                 f"got {self.input_sides!r}")
 
 
 @dataclass(frozen=True)

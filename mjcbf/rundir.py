@@ -127,12 +127,29 @@ def check_run_dir(out: str | Path, flag: str = "--out") -> Path:
                 raise MjcbfError(f"{flag}: {out} holds files mjcbf did not write "
                                  f"({', '.join(foreign[:3])}{more}); move them or choose "
                                  f"another path")
+        if os.path.ismount(out):   # (a run directory replaces it: a mount point cannot go)
+            raise MjcbfError(f"{flag}: {out} is a mount point; give a directory inside it")
     probe = out.resolve().parent
-    while not probe.exists():
+    while not probe.exists() and not probe.is_symlink():
         probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK):
-        raise MjcbfError(f"{flag}: cannot create {out} (no write permission in {probe})")
+    if not probe.is_dir():
+        raise MjcbfError(f"{flag}: cannot create {out} ({probe} is not a directory)")
+    try:  # a real probe: os.access says yes to root even where mkdir fails (/proc, /sys)
+        os.rmdir(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".probe", dir=probe))
+    except OSError as exc:
+        raise MjcbfError(f"{flag}: cannot create {out} ({exc.strerror or exc} in {probe})")
     return out
+
+
+def marker_meta(path: str | Path) -> dict[str, Any]:
+    """What the marker of run directory ``path`` records besides its files
+    (``{}``: no marker, or none recorded)."""
+    try:
+        doc = json.loads((Path(path) / MARKER).read_text())
+    except (OSError, ValueError):
+        return {}
+    return dict(doc.get("meta", {})) if isinstance(doc, dict) and \
+        isinstance(doc.get("meta"), dict) else {}
 
 
 def check_output_file(path: str | Path, flag: str, suffixes: tuple[str, ...],
@@ -155,7 +172,8 @@ def check_output_file(path: str | Path, flag: str, suffixes: tuple[str, ...],
         os.unlink(probe)
     except OSError as exc:
         raise error(f"{flag}: cannot write {p} ({exc.strerror or exc} in {parent})")
-    if p.exists() and not os.access(p, os.W_OK):
+    # (the mode bits too: os.access says yes to root)
+    if p.exists() and (not os.access(p, os.W_OK) or not p.stat().st_mode & 0o222):
         raise error(f"{flag}: cannot overwrite {p} (file is read-only)")
     if p.exists() and not overwrite:
         raise error(f"{flag}: {p} exists; pass --overwrite to replace it")
@@ -201,13 +219,15 @@ def json_default(value: Any) -> Any:
 
 
 def write_run_dir(out: str | Path, files: Mapping[str, Callable[[Path], None]], *,
-                  version: str = "") -> Path:
+                  version: str = "", meta: Mapping[str, Any] | None = None) -> Path:
     """Write a run directory whole or not at all.
 
     Args:
         out: The run directory (checked with :func:`check_run_dir`).
         files: File name -> writer called with the path to write.
         version: mjcbf's version, recorded in the marker.
+        meta: JSON-able facts recorded in the marker (:func:`marker_meta`),
+            e.g. the scene file the run came from.
 
     Returns:
         ``out``.
@@ -221,7 +241,10 @@ def write_run_dir(out: str | Path, files: Mapping[str, Callable[[Path], None]], 
             if Path(name).name != name or name == MARKER:
                 raise MjcbfError(f"run file: bad name {name!r}")
             writer(tmp / name)
-        (tmp / MARKER).write_text(json.dumps({"mjcbf": version, "files": sorted(files)}) + "\n")
+        doc = {"mjcbf": version, "files": sorted(files)}
+        if meta:
+            doc["meta"] = dict(meta)
+        (tmp / MARKER).write_text(json.dumps(doc) + "\n")
         if out.exists():
             check_run_dir(out)  # again, just before replacing: nothing foreign arrived
             if any(out.iterdir()):
@@ -266,3 +289,34 @@ def read_trajectory(run_dir: str | Path, required: tuple[str, ...],
         raise
     except Exception as exc:
         raise error(f"RUN_DIR: {traj} cannot be read ({exc.__class__.__name__}: {exc})")
+
+
+def check_trajectory(arrays: Mapping[str, np.ndarray], where: str | Path,
+                     error: type[MjcbfError] = MjcbfError) -> None:
+    """Fail (one line naming the array) unless the arrays of a
+    ``trajectory.npz`` that are present have the shapes a run writes: ``t``
+    (T,), ``pos``/``vel`` (T, N, d) with d 2 or 3, ``qpos`` (T, nq),
+    ``contact`` (T, N), ``radius``/``passive`` (N,), ``goal`` (N, d), all
+    numeric and ``t``, ``pos``, ``goal``, ``radius`` finite."""
+    def arr(key: str) -> np.ndarray:
+        a = np.asarray(arrays[key])
+        if a.dtype.kind not in "biuf":
+            raise error(f"RUN_DIR: {where}: {key} must be numeric, got dtype {a.dtype}")
+        return a
+
+    pos = arr("pos")
+    if pos.ndim != 3 or pos.shape[2] not in (2, 3) or pos.shape[0] == 0:
+        raise error(f"RUN_DIR: {where}: pos must be (T, N, 2) or (T, N, 3), got {pos.shape}")
+    T, N, d = pos.shape
+    want = {"t": (T,), "pos": (T, N, d), "vel": (T, N, d), "contact": (T, N), "radius": (N,),
+            "passive": (N,), "goal": (N, d)}
+    for key, shape in want.items():
+        if key in arrays and arr(key).shape != shape:
+            raise error(f"RUN_DIR: {where}: {key} must have shape {shape} (pos is {pos.shape}), "
+                        f"got {arr(key).shape}")
+    if "qpos" in arrays and (arr("qpos").ndim != 2 or len(arrays["qpos"]) != T):
+        raise error(f"RUN_DIR: {where}: qpos must be (T, nq) with T = {T}, got "
+                    f"{np.shape(arrays['qpos'])}")
+    for key in ("t", "pos", "goal", "radius"):
+        if key in arrays and not np.isfinite(arr(key)).all():
+            raise error(f"RUN_DIR: {where}: {key} has non-finite values")

@@ -126,7 +126,7 @@ def test_a_malformed_trajectory_is_one_line(tmp_path):
         load_run(d)
     np.savez(d / "trajectory.npz", t=np.zeros(2), pos=np.zeros((2, 3, 3)),
              radius=np.ones(3), goal=np.zeros((3, 2)))
-    with pytest.raises(MjcbfError, match=r"goal must be \(3, 3\)"):
+    with pytest.raises(MjcbfError, match=r"goal must have shape \(3, 3\)"):
         load_run(d)
 
 

@@ -31,7 +31,7 @@ def test_a_view_carries_the_values_and_validates_alone():
     view = p.section(CarModel)
     assert view == CarModel(steer_max=p.steer_max, wheelbase=2.5)
     assert p.section(CbfVoGains).alpha_c == 4.0 and isinstance(p.alpha_c, float)
-    with pytest.raises(ParameterError, match=r"^params\.input_sides: must be an integer >= 4"):
+    with pytest.raises(ParameterError, match=r"^params\.input_sides: must be an integer in \[4, 1024\]"):
         Limits(input_sides=3)
     with pytest.raises(ParameterError, match=r"^params\.v_pref: must be <= v_max"):
         Params(v_pref=3.0, v_max=2.0)

@@ -26,11 +26,11 @@ def test_bad_size(size, expected, tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("fps", ["0", "-5", "nan", "inf"])
+@pytest.mark.parametrize("fps", ["0", "-5", "nan", "inf", "1e-9"])
 def test_bad_fps(fps, tmp_path, capsys):
     code = main(["run", "circle", "--agents", "2", "--out", str(tmp_path / "o"),
                  "--video", str(tmp_path / "v.mp4"), "--fps", fps, "--quiet"])
-    one_line_error(capsys, code, "--fps: must be in (0, 1000]")
+    one_line_error(capsys, code, "--fps: must be in [0.1, 1000]")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -39,7 +39,10 @@ def test_cli_sweep_writes_tables_and_reuses(tmp_path, capsys):
     args = _args(tmp_path, "--table", str(tmp_path / "t.md"), "--csv", str(tmp_path / "t.csv"))
     assert main(args) == 0
     assert "| 2 | vo (VO) | 1 |" in (tmp_path / "t.md").read_text()
-    assert main(args) == 0
+    capsys.readouterr()
+    assert main(args) == 2   # (the tables exist: not replaced without --overwrite)
+    _one_line_error(capsys, "--table: ", "exists; pass --overwrite to replace it")
+    assert main([*args, "--overwrite"]) == 0
     out = capsys.readouterr()
     assert "0 runs simulated, 1 reused" in out.out and "\r" not in out.err
 

@@ -32,8 +32,9 @@ def _configure_run(p: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ..errors import MjcbfError
-    from ..rundir import check_run_dir, default_run_dir
-    from ..sim import run, write_run
+    from ..rundir import check_run_dir, default_run_dir, marker_meta
+    from ..sim import run
+    from ..sim.output import scene_source
 
     if args.video is None:  # video options without a video would be silently ignored
         for flag, value in (("--size", args.size), ("--fps", args.fps),
@@ -50,6 +51,18 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or default_run_dir(scene.name, scene.method, scene.seed, agents=args.agents,
                                       overrides=args.overrides)
     check_run_dir(out)
+    if args.out is None:
+        # (the default name says the scene's name, not its file: another file of
+        # the same name would replace that run)
+        theirs = marker_meta(out).get("scene_source")
+        if theirs is not None and theirs != scene_source(scene):
+            raise MjcbfError(f"--out: {out} holds a run of another scene file ({theirs}) with "
+                             f"the same name; pass --out to choose a directory")
+    if job is not None:
+        video = Path(args.video).resolve()
+        if video == Path(out).resolve() or Path(out).resolve() in video.parents:
+            raise MjcbfError(f"--video: {args.video} is inside the run directory {out}; "
+                             f"write it elsewhere")
     if not args.quiet:
         from ..qp import kernels_cached
         from ..vehicles import get_vehicle
@@ -60,11 +73,11 @@ def _run(args: argparse.Namespace) -> int:
                   "cached for later runs)", file=sys.stderr, flush=True)
     if job is None:
         result = run(scene, use_callback=args.callback, progress=not args.quiet)
-        write_run(result, scene, out)
+        out = _write(result, scene, out)
     else:
         try:  # the mp4 is moved into place only after the run directory is written
             result = job.run(scene, use_callback=args.callback, progress=not args.quiet)
-            write_run(result, scene, out)
+            out = _write(result, scene, out)
             stats = job.commit()
         finally:
             job.abort()
@@ -83,6 +96,22 @@ def _run(args: argparse.Namespace) -> int:
               f" {_n(m['obstacle_collisions'], 'agent-obstacle contact')}", file=sys.stderr)
         return 1
     return 0
+
+
+def _write(result, scene, out):
+    """Write the run directory at ``out``; an interrupted run does not replace
+    a run already there (a finished one would be lost): it goes to
+    ``<out>-interrupted`` instead. Returns the directory written."""
+    from ..rundir import read_marker
+    from ..sim import write_run
+
+    out = Path(out)
+    if result.metrics["outcome"] == "interrupted" and read_marker(out):
+        kept, out = out, out.with_name(out.name + "-interrupted")
+        print(f"mjcbf: interrupted: the run already in {kept} is kept; this one goes to "
+              f"{out}", file=sys.stderr)
+    write_run(result, scene, out)
+    return out
 
 
 def passed(m: dict) -> bool:

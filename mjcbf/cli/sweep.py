@@ -67,6 +67,8 @@ def configure_sweep(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="rerun cached runs")
     p.add_argument("--table", type=Path, default=None, help="write the markdown table here")
     p.add_argument("--csv", type=Path, default=None, help="write the CSV table here")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace existing files at --table and --csv")
     p.add_argument("--quiet", action="store_true",
                    help="no progress report, no table on stdout")
 
@@ -107,11 +109,25 @@ def select_methods(text: str | None) -> list[str]:
 
 
 def _write(path: Path, flag: str, write) -> None:
+    """Write ``path`` whole or not at all: into a temporary file beside it,
+    moved in place when written."""
+    import os
+    import tempfile
+
+    from ..rundir import publish
+
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        write(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+        os.close(fd)
+        write(Path(tmp))
+        publish(tmp, path)
     except OSError as exc:
         raise MjcbfError(f"{flag}: cannot write {path} ({exc.strerror or exc})") from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def handle_sweep(args: argparse.Namespace) -> int:
@@ -134,6 +150,17 @@ def handle_sweep(args: argparse.Namespace) -> int:
     for path, flag in ((args.table, "--table"), (args.csv, "--csv")):
         if path is not None:
             check_output_path(path, flag)
+            if path.exists() and not args.overwrite:
+                raise MjcbfError(f"{flag}: {path} exists; pass --overwrite to replace it")
+    if args.table is not None and args.csv is not None \
+            and args.table.resolve() == args.csv.resolve():
+        raise MjcbfError(f"--csv: the same file as --table ({args.table})")
+    if args.tag is not None:
+        from ..rundir import safe_name
+
+        if safe_name(args.tag) != args.tag:
+            raise MjcbfError(f"--tag: must be one name of letters, digits, '.', '_', '+' "
+                             f"and '-' (no '/', no leading '.'), got {args.tag!r}")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     specs = grid(methods, args.agents, seeds, scene=args.scene, overrides=args.overrides,
                  tag=args.tag)

@@ -53,6 +53,6 @@ def check_output_path(path: str | Path, flag: str) -> Path:
     if not probe.is_dir():
         raise MjcbfError(f"{flag}: cannot write {path} ({probe} is not a directory)")
     _probe_write(probe, path.name, flag, f"write {path}")
-    if path.exists() and not os.access(path, os.W_OK):
+    if path.exists() and (not os.access(path, os.W_OK) or not path.stat().st_mode & 0o222):
         raise MjcbfError(f"{flag}: cannot overwrite {path} (file is read-only)")
     return path

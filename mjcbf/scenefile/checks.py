@@ -24,9 +24,36 @@ def check_names(agents: Sequence[AgentSpec], source: str) -> None:
         seen[a.name] = i
 
 
+MAX_COORDINATE = 1.0e6
+"""Largest |coordinate| of a start, goal or obstacle centre [m] (beyond it
+MuJoCo's single-step arithmetic loses the agents' size)."""
+
+
+def check_extent(agents: Sequence[AgentSpec], obstacles: Sequence[ObstacleSpec],
+                 source: str) -> None:
+    """Reject coordinates beyond :data:`MAX_COORDINATE` and a scene whose
+    agents mix planar and 3-D positions (before the overlap grid sees them)."""
+    for kind, items, keys in (("agents", agents, ("position", "goal")),
+                              ("obstacles", obstacles, ("position",))):
+        for i, item in enumerate(items):
+            for key in keys:
+                v = getattr(item, key)
+                if max(abs(float(c)) for c in v) > MAX_COORDINATE:
+                    raise SceneError(f"{kind}[{i}].{key}",
+                                     f"must be within +-{MAX_COORDINATE:g} m, got {list(v)}",
+                                     source)
+    dims = {len(a.position) for a in agents}
+    if len(dims) > 1:
+        first = {d: next(i for i, a in enumerate(agents) if len(a.position) == d) for d in dims}
+        raise SceneError("agents", "one scene moves in one dimension; agents "
+                         + " and ".join(f"{i} has {d} coordinates"
+                                        for d, i in sorted(first.items())), source)
+
+
 def check_overlaps(agents: Sequence[AgentSpec], obstacles: Sequence[ObstacleSpec],
                    source: str) -> None:
     """Reject starts where true geometries overlap (agent-agent, agent-disc)."""
+    check_extent(agents, obstacles, source)
     if len(agents) >= 2:
         pos = np.array([a.position for a in agents])
         rad = np.array([a.radius for a in agents])

@@ -44,6 +44,9 @@ from ..tables import TABLES
 from .checks import check_names, check_overlaps
 from .overrides import apply_overrides, read_document
 
+MAX_STEPS = 1.0e7
+"""Most simulation steps a scene may ask for (``duration / timestep``)."""
+
 _TOP_KEYS = {"name", "dynamics", "method", "timestep", "duration", "seed", "stop_at_goal",
              "formation", "agents", "obstacles", "params", "description"}
 
@@ -65,6 +68,9 @@ def load_scene(source: str | Path | Mapping[str, Any], *, overrides: Sequence[st
         doc, origin = dict(source), "<scene>"
     else:
         doc, origin = read_document(source), str(source)
+        if not isinstance(doc, Mapping):
+            raise SceneError("scene", f"must be a table (a JSON object), got {_kind(doc)}",
+                             origin)
     if overrides:
         doc = apply_overrides(doc, overrides)
     if seed is not None:
@@ -96,6 +102,9 @@ def _parse(doc: Mapping[str, Any], source: str) -> Scene:
     if duration < timestep:
         raise top.error("duration", f"must be at least one timestep ({timestep:g}), got "
                                     f"{duration:g}")
+    if duration / timestep > MAX_STEPS:
+        raise top.error("timestep", f"{timestep:g} s makes {duration / timestep:.3g} steps of the "
+                                    f"{duration:g} s duration; at most {MAX_STEPS:.0e}")
     seed = top.integer("seed", 0, minimum=0, maximum=2**32 - 1)
     stop_at_goal = top.boolean("stop_at_goal", True)
     rng = np.random.default_rng(seed)

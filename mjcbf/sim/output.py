@@ -36,4 +36,12 @@ def write_run(result: RunResult, scene: Scene, out: str | Path,
         "scene.json": lambda p: p.write_text(dump(doc)),
     }
     files.update(extra_files or {})
-    return write_run_dir(out, files, version=__version__)
+    return write_run_dir(out, files, version=__version__,
+                         meta={"scene_source": scene_source(scene)})
+
+
+def scene_source(scene: Scene) -> str:
+    """The scene's file as an absolute path (else its ``source`` text): what
+    tells two runs of different scene files with the same name apart."""
+    src = Path(scene.source)
+    return str(src.resolve()) if src.is_file() else str(scene.source)

@@ -31,7 +31,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import MjcbfError
-from ..rundir import check_output_file, publish, read_trajectory
+from ..rundir import check_output_file, check_trajectory, publish, read_trajectory
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -73,14 +73,9 @@ def load_run(run_dir: str | Path) -> RunData:
     d = Path(run_dir)
     traj = d / "trajectory.npz"
     arr = read_trajectory(d, ("t", "pos", "radius", "goal"))
+    check_trajectory(arr, traj)
     pos = np.asarray(arr["pos"], dtype=float)
-    if pos.ndim != 3 or pos.shape[2] not in (2, 3) or pos.shape[0] == 0:
-        raise MjcbfError(f"RUN_DIR: {traj}: pos must be (T, N, 2) or (T, N, 3), "
-                         f"got {pos.shape}")
     goal = np.asarray(arr["goal"], float)
-    if goal.shape != pos.shape[1:]:
-        raise MjcbfError(f"RUN_DIR: {traj}: goal must be {pos.shape[1:]} like pos's last "
-                         f"two axes, got {goal.shape}")
     n = pos.shape[1]
     contact = np.asarray(arr.get("contact", np.zeros(pos.shape[:2], dtype=bool)), dtype=bool)
     passive = np.asarray(arr.get("passive", np.zeros(n, dtype=bool)), dtype=bool)
@@ -98,6 +93,8 @@ def load_run(run_dir: str | Path) -> RunData:
             metrics = json.loads((d / "metrics.json").read_text())
         except (OSError, ValueError) as exc:
             raise MjcbfError(f"RUN_DIR: {d / 'metrics.json'} cannot be read ({exc})")
+        if not isinstance(metrics, dict):
+            raise MjcbfError(f"RUN_DIR: {d / 'metrics.json'} must hold a JSON object")
     return RunData(d, np.asarray(arr["t"], dtype=float), pos, np.asarray(arr["radius"], float),
                    goal, passive, contact, obstacles, metrics)
 

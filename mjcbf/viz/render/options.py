@@ -50,8 +50,8 @@ class VideoOptions:
             if v > MAX_SIDE:
                 raise RenderError(f"--size: {name} must be <= {MAX_SIDE}, got {v}")
         if not (isinstance(self.fps, (int, float)) and math.isfinite(self.fps)
-                and 0 < self.fps <= 1000):
-            raise RenderError(f"--fps: must be in (0, 1000], got {self.fps!r}")
+                and 0.1 <= self.fps <= 1000):   # (ffmpeg refuses far slower rates)
+            raise RenderError(f"--fps: must be in [0.1, 1000], got {self.fps!r}")
         if not (self.trail_seconds >= 0 and self.arrow_seconds >= 0 and self.margin >= 1
                 and self.msaa in (0, 2, 4, 8)):
             raise RenderError("video options: trail_seconds, arrow_seconds must be >= 0, "

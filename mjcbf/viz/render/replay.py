@@ -13,7 +13,7 @@ from typing import Iterable
 import numpy as np
 
 from ...errors import RenderError
-from ...rundir import read_trajectory
+from ...rundir import check_trajectory, read_trajectory
 from .backend import check_backend
 from .frames import FrameState, expected_frames
 from .options import VideoOptions
@@ -37,9 +37,10 @@ def load_run_dir(run_dir: str | Path):
         scene = load_scene(scene_file)
     except MjcbfError as exc:
         raise RenderError(f"RUN_DIR: {scene_file}: {exc}")
-    T = len(arrays["t"])
-    if T == 0 or any(len(arrays[k]) != T for k in TRAJECTORY_KEYS):
+    T = len(arrays["t"]) if np.ndim(arrays["t"]) else 0
+    if T == 0 or any(np.ndim(arrays[k]) == 0 or len(arrays[k]) != T for k in TRAJECTORY_KEYS):
         raise RenderError(f"RUN_DIR: {traj}: arrays t, qpos, pos, vel, contact differ in length")
+    check_trajectory(arrays, traj, RenderError)
     if arrays["pos"].shape[1] != scene.n_agents:
         raise RenderError(f"RUN_DIR: {traj} has {arrays['pos'].shape[1]} agents, scene.json "
                           f"{scene.n_agents}")

@@ -5,6 +5,7 @@ and ``abort()``."""
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
 import time
 from pathlib import Path
@@ -45,11 +46,20 @@ class Mp4Sink:
         self.encode_seconds = 0.0
         self._writer = mediapy.VideoWriter(self.tmp, (options.height, options.width),
                                            codec="h264", fps=options.fps)
+        # ffmpeg starts with SIGINT blocked (a child inherits the mask): a
+        # terminal's Ctrl-C reaches the whole process group, and an ffmpeg
+        # killed by it would lose the video of a run that ends "interrupted".
+        block = hasattr(signal, "pthread_sigmask")
+        if block:
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             self._writer.__enter__()
         except BaseException:
             self.tmp.unlink(missing_ok=True)
             raise
+        finally:
+            if block:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         self._open = True
 
     def add(self, frame: np.ndarray) -> None:
