@@ -6,7 +6,7 @@ Cases (:data:`CASES`):
 * ``doorway``, ``doorway_narrow``: the shipped scenes; seed s jitters every
   start by N(0, 0.05^2) m per axis from ``numpy.random.default_rng(s)``
   (goals unchanged), as scripts/scenes_table.py and scripts/hard_suite.py do;
-  ``doorway_narrow`` runs 120 s (its file: 60 s), as in the hard suite;
+  ``doorway_narrow`` runs 120 s (its file: 60 s; the hard suite: 240 s);
 * ``circle16_r3-paper``: scenes/circle12.toml with 16 agents on a 3 m circle
   and the paper's Table I parameters (``paper_overrides()``: dt 0.01 s,
   alpha_vo 10), 120 s, starts drawn from the seed (the formation's noise) —

@@ -1025,7 +1025,7 @@ FIGURES: list[Figure] = [
     # docs/vehicles.md
     *[Figure(V, f"| {v} | {n} | {{}} | {{}} | {{}} | {{}} | {{}} |", "results/table_cars.md",
              cars_row(v, n)) for v in ("bicycle", "ackermann") for n in (2, 4, 8)],
-    Figure(V, "cars' exact QP failed {} times over the 10 runs; {} were answered by\nbraking,",
+    Figure(V, "cars' exact QP failed {} times over the 10 runs (fallbacks by\nbraking: {};",
            "results/table_cars.md",
            (Cell("QP failures (total)", {"vehicle": "ackermann", "N": "8"}),
             Calc(lambda r: (lambda c: "none" if c == "0" else c)(

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every file in results/, in order, with the commands results/README.md lists.
 #
-#   bash scripts/regenerate_results.sh            # everything (about 1-2 hours on 2 cores)
+#   bash scripts/regenerate_results.sh            # everything (about 4-5 hours on 2 cores: the steps below sum to ~260 min, hardrvo more)
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
 # Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter chatter sphere

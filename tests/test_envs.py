@@ -331,3 +331,9 @@ def test_gymnasium_at_goal_is_the_parallel_envs_and_seeding_ignores_np_random():
     plain, touched = SwapEnv(**SMALL), SwapEnv(**SMALL)
     touched.np_random.integers(10)
     assert np.array_equal(plain.reset()[0], touched.reset()[0])
+
+
+def test_swap_v0_is_an_attribute_of_mjcbf_envs():
+    import mjcbf.envs
+
+    assert callable(mjcbf.envs.swap_v0.parallel_env) and callable(mjcbf.envs.swap_v0.env)

@@ -30,6 +30,8 @@ _LAZY = {
 
 
 def __getattr__(name: str) -> Any:
+    if name == "swap_v0":   # (PettingZoo's module convention: mjcbf.envs.swap_v0.env())
+        return import_module(f"{__name__}.swap_v0")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
