@@ -149,3 +149,13 @@ def test_plot_and_render_refuse_malformed_trajectories(key, value, expected, tmp
     if key != "contact":   # (render's own length check names all five arrays)
         one_line(capsys, main(["render", str(run), "--video", str(tmp_path / "v.mp4")]),
                  expected)
+
+
+def test_clearer_messages(tmp_path, capsys):
+    one_line(capsys, main(["run", "doorway", "--agents", "4", "--quiet"]),
+             "--agents: sets a [formation]'s agent count")
+    (tmp_path / "bad.json").write_text('{"name": ')
+    one_line(capsys, main(["run", str(tmp_path / "bad.json"), "--quiet"]), "is not valid JSON")
+    err = one_line(capsys, main(["run", "nosuchscene", "--quiet"]),
+                   "no such file, shipped scene or built-in formation 'nosuchscene'")
+    assert "<scene>" not in err

@@ -46,8 +46,9 @@ def test_builtin_random_has_no_defaults():
 
 
 def test_unknown_builtin_lists_the_kinds():
-    with pytest.raises(SceneError, match=r"no such file or built-in formation 'spiral' "
-                                         r"\(built-ins: circle, crossing, layers, quad, random, random3d"):
+    with pytest.raises(SceneError, match=r"no such file, shipped scene or built-in formation "
+                                         r"'spiral' \(`mjcbf scenes` lists them; built-ins: "
+                                         r"circle, crossing, layers, quad, random, random3d"):
         builtin_scene("spiral")
 
 

@@ -115,4 +115,4 @@ def test_run_finds_a_shipped_scene_by_name_from_another_directory(tmp_path, monk
     assert len(n3) == 1 and (n3[0] / "scene.json").exists()
     capsys.readouterr()
     assert main(["run", "no_such_scene", "--quiet"]) == 2
-    assert "no such file or built-in formation 'no_such_scene'" in capsys.readouterr().err
+    assert "no such file, shipped scene or built-in formation 'no_such_scene'" in capsys.readouterr().err

@@ -30,8 +30,9 @@ def builtin_scene(kind: str, agents: int | None = None) -> dict[str, Any]:
     ``agents = N`` (default :attr:`Formation.agents`) and its table defaults.
     """
     if kind not in FORMATIONS:
-        raise SceneError("scene", f"no such file or built-in formation {kind!r} "
-                                  f"(built-ins: {', '.join(FORMATIONS.names())})")
+        raise SceneError("scene", f"no such file, shipped scene or built-in formation {kind!r} "
+                                  f"(`mjcbf scenes` lists them; built-ins: "
+                                  f"{', '.join(FORMATIONS.names())})", kind)
     form = get_formation(kind)
     n = form.agents if agents is None else agents
     doc: dict[str, Any] = {"name": f"{kind}{n}"}
@@ -122,6 +123,10 @@ def scene_source(name: str, agents: int | None = None, overrides: Sequence[str] 
             return builtin_scene(name, agents), list(overrides)
         src = str(shipped)
     if agents is not None:
+        doc = read_document(src)
+        if isinstance(doc, dict) and "formation" not in doc:
+            raise SceneError("--agents", "sets a [formation]'s agent count; this scene lists its "
+                                         "agents one by one (no [formation] table)", str(src))
         return src, [f"formation.agents={agents}"] + list(overrides)
     return src, list(overrides)
 

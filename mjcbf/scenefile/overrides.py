@@ -33,7 +33,8 @@ def read_document(path: str | Path) -> dict[str, Any]:
         return tomllib.loads(text)
     except Exception as exc:  # tomllib.TOMLDecodeError, json.JSONDecodeError
         msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
-        raise SceneError("scene", f"is not valid TOML: {msg}", str(p))
+        raise SceneError("scene", f"is not valid {'JSON' if p.suffix == '.json' else 'TOML'}: "
+                                  f"{msg}", str(p))
 
 
 def apply_overrides(doc: Mapping[str, Any], assignments: Sequence[str]) -> dict[str, Any]:

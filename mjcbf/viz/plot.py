@@ -86,7 +86,8 @@ def load_run(run_dir: str | Path) -> RunData:
         try:
             obstacles = load_scene(d / "scene.json").obstacles
         except MjcbfError as exc:
-            raise MjcbfError(f"RUN_DIR: {d / 'scene.json'}: {exc}")
+            raise MjcbfError(f"RUN_DIR: {exc}" if str(exc).startswith(str(d / "scene.json"))
+                             else f"RUN_DIR: {d / 'scene.json'}: {exc}")
     metrics: dict[str, Any] = {}
     if (d / "metrics.json").is_file():
         try:

@@ -36,7 +36,8 @@ def load_run_dir(run_dir: str | Path):
     try:
         scene = load_scene(scene_file)
     except MjcbfError as exc:
-        raise RenderError(f"RUN_DIR: {scene_file}: {exc}")
+        raise RenderError(f"RUN_DIR: {exc}" if str(exc).startswith(str(scene_file))
+                          else f"RUN_DIR: {scene_file}: {exc}")
     T = len(arrays["t"]) if np.ndim(arrays["t"]) else 0
     if T == 0 or any(np.ndim(arrays[k]) == 0 or len(arrays[k]) != T for k in TRAJECTORY_KEYS):
         raise RenderError(f"RUN_DIR: {traj}: arrays t, qpos, pos, vel, contact differ in length")
