@@ -72,7 +72,7 @@ def default_run_dir(scene_name: str, method: str, seed: int, *, agents: int | No
 # Checks made before any work.
 
 
-def _protected(path: Path) -> str | None:
+def protected(path: Path) -> str | None:
     """Why ``path`` may never be a run directory, or ``None``."""
     resolved = path.resolve()
     if resolved == Path(resolved.anchor):
@@ -109,7 +109,7 @@ def check_run_dir(out: str | Path, flag: str = "--out") -> Path:
         ``out`` as a :class:`~pathlib.Path`.
     """
     out = Path(out)
-    why = _protected(out)
+    why = protected(out)
     if why is not None:
         raise MjcbfError(f"{flag}: refusing to write a run into {out}: it {why}")
     if out.exists() or out.is_symlink():

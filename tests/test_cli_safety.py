@@ -159,3 +159,10 @@ def test_clearer_messages(tmp_path, capsys):
     err = one_line(capsys, main(["run", "nosuchscene", "--quiet"]),
                    "no such file, shipped scene or built-in formation 'nosuchscene'")
     assert "<scene>" not in err
+
+
+def test_sweep_refuses_the_working_directory(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    one_line(capsys, main(["sweep", "--methods", "cbfvo", "--agents", "2", "--seeds", "1",
+                           "--out", ".", "--quiet"]), "it is the working directory")
+    assert list(tmp_path.iterdir()) == []

@@ -31,7 +31,12 @@ def _probe_write(directory: Path, name: str, flag: str, what: str) -> None:
 def check_out_dir(out: str | Path, flag: str = "--out") -> Path:
     """Fail unless the sweep's output directory ``out`` exists as a writable
     directory or can be created."""
+    from ..rundir import protected
+
     out = Path(out)
+    why = protected(out)
+    if why is not None:   # (the sweep writes its tree of runs in there)
+        raise MjcbfError(f"{flag}: refusing to write a sweep into {out}: it {why}")
     if out.exists() and not out.is_dir():
         raise MjcbfError(f"{flag}: {out} exists and is not a directory")
     probe = _nearest_existing(out)
