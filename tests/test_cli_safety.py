@@ -166,3 +166,11 @@ def test_sweep_refuses_the_working_directory(tmp_path, monkeypatch, capsys):
     one_line(capsys, main(["sweep", "--methods", "cbfvo", "--agents", "2", "--seeds", "1",
                            "--out", ".", "--quiet"]), "it is the working directory")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_override_and_scheme_errors_name_the_scene_file(capsys):
+    scene = str(SCENES / "circle4.toml")
+    one_line(capsys, main(["run", scene, "--set", "duration", "--quiet"]),
+             f"{scene}: --set: expected key=value, got 'duration'")
+    one_line(capsys, main(["run", scene, "--set", 'deadlock.scheme="zzz"', "--quiet"]),
+             f"{scene}: deadlock.scheme: unknown deadlock scheme 'zzz'")

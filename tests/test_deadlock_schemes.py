@@ -290,8 +290,8 @@ def test_an_unknown_scheme_is_a_one_line_error_when_installed(enabled):
     ctrl = make_controller("cbfvo", World(scene))
     with pytest.raises(MjcbfError) as err:
         install(ctrl, scene)
-    assert str(err.value) == ("deadlock.scheme: unknown deadlock scheme 'roundabout' "
-                              "(valid: right_hand, symmetry)")
+    assert str(err.value) == (f"{scene.source}: deadlock.scheme: unknown deadlock scheme "
+                              "'roundabout' (valid: right_hand, symmetry)")
 
 
 def test_new_fields_round_trip():

@@ -72,7 +72,10 @@ def load_scene(source: str | Path | Mapping[str, Any], *, overrides: Sequence[st
             raise SceneError("scene", f"must be a table (a JSON object), got {_kind(doc)}",
                              origin)
     if overrides:
-        doc = apply_overrides(doc, overrides)
+        try:
+            doc = apply_overrides(doc, overrides)
+        except SceneError as exc:
+            raise SceneError(exc.field, exc.problem, origin) from None
     if seed is not None:
         doc["seed"] = seed
     if method is not None:

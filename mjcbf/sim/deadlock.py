@@ -64,6 +64,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..errors import MjcbfError
 from ..registry import Registry
 from ..spec import Scene
 from ..tables.deadlock import DIRECTIONS, TRIGGERS, DeadlockConfig  # noqa: F401
@@ -162,7 +163,10 @@ def install(controller, scene: Scene) -> list[SchemeFilter]:
             whether or not the option is enabled).
     """
     cfg = config_of(scene)
-    factory = SCHEMES.get(cfg.scheme)
+    try:
+        factory = SCHEMES.get(cfg.scheme)
+    except MjcbfError as exc:   # (name the scene file, as its other fields' errors do)
+        raise MjcbfError(f"{scene.source}: {exc}") from None
     out: list[SchemeFilter] = []
     if cfg.enabled:
         rng = np.random.default_rng([scene.seed, 0x5EED])
