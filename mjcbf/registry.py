@@ -21,6 +21,7 @@ Errors are one line and list the valid names.
 from __future__ import annotations
 
 import importlib
+import warnings
 from importlib import metadata
 from typing import Callable, Generic, Iterator, Mapping, TypeVar
 
@@ -57,13 +58,20 @@ class Registry(Generic[T]):
         self._refs: dict[str, str] = dict(builtins or {})
         self._entries: dict[str, T] = {}
         self._plugins_read = False
+        self._shadowed: set[tuple[str, str]] = set()
 
     def _read_plugins(self) -> None:
         if self._plugins_read:
             return
         self._plugins_read = True
         for ep in metadata.entry_points(group=self.group):
-            self._refs.setdefault(ep.name, ep.value)
+            have = self._refs.setdefault(ep.name, ep.value)
+            if have != ep.value and (ep.name, ep.value) not in self._shadowed:
+                # (the first one wins: a plug-in cannot replace a built-in by its name)
+                self._shadowed.add((ep.name, ep.value))
+                warnings.warn(f"{self.group}: the plug-in {self.kind} {ep.name!r} "
+                              f"({ep.value}) is not used: {ep.name!r} is taken by {have}; "
+                              f"give the entry point another name")
 
     def refresh(self) -> None:
         """Read the entry-point group again (a package installed after the

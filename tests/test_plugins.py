@@ -29,7 +29,7 @@ class Straight(Controller):
     def compute(self, data):
         states, _, _ = self.observe(data)
         out = []
-        for gi, (g, X, rows) in enumerate(zip(self.world.groups, states, self._ctrl_rows)):
+        for gi, (g, X, rows) in enumerate(zip(self.world.groups, states, self.controlled_rows)):
             U = self.reference(gi, X, self.world.goal[g.index], self.world.scene.timestep)
             out.append(U[rows])
         return out

@@ -127,13 +127,21 @@ def _n(count: int, word: str) -> str:
 
 def safety_claim(m: dict) -> str:
     """Whether the braking barrier held by construction or only by margin."""
+    from ..sim.metrics import CONSTRUCTIVE_BARRIERS
+
     if m["min_h_c"] is None:
         return "no pair came near (no braking barrier evaluated)"
     joint = m.get("joint_resolved", 0)
-    by_construction = (m["qp_failures"] == joint and m["fallback_relaxed"] == 0
-                       and m["fallback_brake"] == 0 and m["hard_row_violations"] == 0
-                       and m["min_h_c"] >= 0.0)
-    if by_construction:
+    solved = (m["qp_failures"] == joint and m["fallback_relaxed"] == 0
+              and m["fallback_brake"] == 0 and m["hard_row_violations"] == 0
+              and m["min_h_c"] >= 0.0)
+    modes = m.get("barrier_modes")
+    instants = sorted(set(modes or ()) - CONSTRUCTIVE_BARRIERS)
+    if solved and instants:
+        return (f"not by construction: the {' and '.join(instants)} barrier holds at the "
+                f"control instants only; every exact QP solved, no fallback, min h_c "
+                f"{m['min_h_c']:.3f} m >= 0 at those instants (docs/safety.md)")
+    if solved:
         how = (f"every exact QP solved or, {_n(joint, 'time')}, its conflict solved jointly "
                "with the neighbours" if joint else "every exact QP solved")
         return f"by construction: {how}, no fallback, min h_c {m['min_h_c']:.3f} m >= 0"

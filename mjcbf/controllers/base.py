@@ -19,7 +19,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import MjcbfError, ParameterError
 from ..state import Snapshot
 from ..world import World
 
@@ -220,9 +220,22 @@ class Controller(abc.ABC):
         self._last_time = now
         self._last = commands
 
+    @property
+    def controlled_rows(self) -> list[np.ndarray]:
+        """Per vehicle group, the rows (indices into the group, int64) of its
+        controlled (not passive) agents: :meth:`compute` returns one input
+        per such row, in this order."""
+        return self._ctrl_rows
+
     def _write(self, data: mujoco.MjData, commands: list[np.ndarray]) -> None:
-        for g, rows, U in zip(self.world.groups, self._ctrl_rows, commands):
+        for gi, (g, rows, U) in enumerate(zip(self.world.groups, self._ctrl_rows, commands)):
             if len(rows):
+                if np.shape(U) != (len(rows), g.vehicle.nu):
+                    raise MjcbfError(
+                        f"method {self.name!r}: compute returned inputs of shape "
+                        f"{np.shape(U)} for group {gi} ({g.vehicle.name}); it must return "
+                        f"({len(rows)}, {g.vehicle.nu}), one row per controlled agent "
+                        f"(Controller.controlled_rows)")
                 g.vehicle.write_ctrl(data, U, rows)
 
     @abc.abstractmethod

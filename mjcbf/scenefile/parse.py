@@ -26,6 +26,7 @@ Example::
 from __future__ import annotations
 
 import copy
+import dataclasses
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -203,16 +204,27 @@ def _parse_obstacle(f: Fields, dim: int = 2) -> ObstacleSpec:
     shape = f.string("shape", "disc", choices=SHAPES.names())
     if dim == 2:
         position = f.vec2("position")
-        spec = ObstacleSpec(position=position, shape=shape, **SHAPES.get(shape)().parse(f))
+        spec = _spec(f, shape, position, SHAPES.get(shape)().parse(f))
     else:
         cls = SHAPES.get(shape)
         if dim not in cls.dims:
             ok = ", ".join(n for n in SHAPES.names() if dim in SHAPES.get(n).dims)
             raise f.error("shape", f"{shape!r} obstacles are planar; a {dim}-D scene takes {ok}")
         position = read_vector(f, "position", dim, where=f" in a {dim}-D scene")
-        spec = ObstacleSpec(position=position, shape=shape, **cls().parse(f, dim=dim))
+        spec = _spec(f, shape, position, cls().parse(f, dim=dim))
     f.finish()
     return spec
+
+
+def _spec(f: Fields, shape: str, position, fields: Mapping[str, Any]) -> ObstacleSpec:
+    """The obstacle of a shape's parsed ``fields`` (a plug-in shape may only
+    fill :class:`ObstacleSpec`'s own fields)."""
+    extra = sorted(set(fields) - {fl.name for fl in dataclasses.fields(ObstacleSpec)})
+    if extra:
+        raise f.error("shape", f"{shape!r}: Shape.parse returned {', '.join(extra)}, which an "
+                               f"obstacle has no field for (ObstacleSpec: radius, size, length, "
+                               f"yaw, quat)")
+    return ObstacleSpec(position=position, shape=shape, **fields)
 
 
 def with_agents(scene: Scene, agents: Sequence[AgentSpec]) -> Scene:

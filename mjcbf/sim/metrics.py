@@ -50,6 +50,7 @@ from typing import Any, Callable
 import mujoco
 import numpy as np
 
+from ..errors import MjcbfError
 from ..registry import Registry
 from ..spec import Scene
 from ..world import World
@@ -253,6 +254,25 @@ def agent_params(world: World) -> list[dict[str, Any]]:
     return list(groups.values())
 
 
+CONSTRUCTIVE_BARRIERS = frozenset({"sampled", "bicycle"})
+"""Barrier modes whose rows hold between the control instants too (the
+sampled-data barriers, exact under the zero-order hold): with them a run
+with every exact QP solved and ``min_h_c >= 0`` is safe by construction
+(``docs/safety.md``); the others hold at the instants only."""
+
+
+def barrier_modes(world, controller) -> list[str] | None:
+    """The braking barrier each vehicle group with controlled agents used
+    (:func:`mjcbf.controllers.cbfvo.barrier.barrier_of_groups`: ``"sampled"``,
+    ``"bicycle"``, ``"stopping"`` or ``"continuous"``), sorted and unique;
+    ``None`` for a method without one."""
+    modes = getattr(controller, "modes", None)
+    if modes is None:
+        return None
+    used = {m for g, m in zip(world.groups, modes) if np.any(~world.passive[g.index])}
+    return sorted(used)
+
+
 def compute_metrics(r: RunRecord) -> dict[str, Any]:
     """The ``metrics.json`` document of a finished run (see the README)."""
     scene, world, st, rep = r.scene, r.world, r.controller.stats, r.monitor.report
@@ -280,6 +300,7 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
         "fallback_relaxed": st.fallback_relaxed, "joint_relaxed": st.joint_relaxed,
         "fallback_brake": st.fallback_brake, "hard_row_violations": st.hard_row_violations,
         "infeasible_stop": st.infeasible_stop, "min_h_c": _finite(st.min_h_c),
+        "barrier_modes": barrier_modes(world, r.controller),
         "negative_h_c_steps": st.negative_h_c_steps, "diverged": r.diverged,
         "controller_time_us": _stat_us(st.per_agent_step_us(), 1.0),
         "controller_setup_s": st.setup_seconds, "qp_time_us": _stat_us(st.solve_seconds),
@@ -300,5 +321,8 @@ def compute_metrics(r: RunRecord) -> dict[str, Any]:
     m["provenance"] = provenance()
     m["agent_params"] = agent_params(world)
     for name, fn in METRICS.items():
+        if name in m:   # (a plug-in must not replace a built-in number: collisions, min_h_c)
+            raise MjcbfError(f"metrics: the plug-in metric {name!r} has the name of a built-in "
+                             f"metrics.json key; give its entry point another name")
         m[name] = fn(r)
     return m

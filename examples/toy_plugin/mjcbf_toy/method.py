@@ -14,7 +14,7 @@ class Straight(Controller):
         dt = self.world.scene.timestep
         return [self.reference(gi, X, self.world.goal[g.index], dt)[rows]
                 for gi, (g, X, rows) in enumerate(zip(self.world.groups, states,
-                                                      self._ctrl_rows))]
+                                                      self.controlled_rows))]
 
 
 def make(world) -> Straight:

@@ -14,6 +14,7 @@ kinematic-bicycle cars (vehicles with ``bicycle_barrier``): their
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -49,6 +50,10 @@ def barrier_of_groups(world: World) -> tuple[list[str], np.ndarray]:
         # continuous row (docs/safety.md).
         if kind == "sampled" and not veh.zoh_exact:
             kind = "bicycle" if veh.bicycle_barrier else "continuous"
+            if kind == "continuous" and world.scene.param_overrides.get("barrier") == "sampled":
+                warnings.warn(f"params.barrier: 'sampled' needs a vehicle whose step is exact "
+                              f"under the zero-order hold (zoh_exact); {veh.name} is not, so "
+                              f"it keeps the continuous row")
         modes.append(kind)
         ctrl = ~world.passive[g.index]
         if kind == "sampled":
