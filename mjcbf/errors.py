@@ -27,6 +27,11 @@ class SceneError(MjcbfError):
         self.source = source
         super().__init__(f"{source}: {field}: {problem}")
 
+    def __reduce__(self):
+        # (an error raised in a worker process comes back pickled: rebuild it
+        # from its parts, not from the one formatted message)
+        return (type(self), (self.field, self.problem, self.source))
+
 
 class ParameterError(MjcbfError):
     """A controller or run parameter is out of range or of the wrong type."""

@@ -32,6 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _output import check_output, write_atomic  # noqa: E402  (scripts/_output.py)
+
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLES = (("bicycle", "cars"), ("ackermann", "ackermann"))
 SIZES = (2, 4, 8)
@@ -71,6 +74,7 @@ def main(argv=None) -> int:
     ap.add_argument("--barrier", default=None,
                     help="params.barrier for every run (default: the vehicles' own, continuous)")
     args = ap.parse_args(argv)
+    check_output(args.out)
     jobs = [(prefix, n, s, args.barrier) for _, prefix in VEHICLES for n in SIZES
             for s in range(args.seeds)]
     from mjcbf.experiments import run_tasks
@@ -128,10 +132,7 @@ def main(argv=None) -> int:
               "", "Episode time is the first instant every car is inside its goal tolerance "
               "(the run stops there). Controller time includes the bicycle-model rows and "
               "one PIQP solve per agent; timings are noisy (shared machine)."]
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    tmp.replace(args.out)
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

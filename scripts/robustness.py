@@ -26,6 +26,7 @@ import sys
 import time
 from pathlib import Path
 
+from _output import write_atomic  # scripts/_output.py
 from _provenance import code_version  # scripts/_provenance.py
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -242,12 +243,20 @@ def plot(agg: dict, path: Path) -> None:
 
 
 
-def _save(out: Path, rows: list[dict], wall: float, command: str, seeds: dict, planned: int
-          ) -> None:
-    """Raw rows so far (the sweep rewrites this file every 25 runs)."""
+PARTIAL = "robustness.partial.json"
+"""The rows of a sweep under way (every 25 runs, and at Ctrl-C): never the
+finished ``robustness.json``, which a stopped sweep must not replace."""
+
+
+def _save(out: Path, rows: list[dict], wall: float, command: str, seeds: dict, planned: int,
+          name: str = PARTIAL) -> None:
+    """Raw rows so far into ``out / name`` (sorted: the same sweep gives the
+    same file whatever order its workers finish in)."""
+    rows = sorted(rows, key=lambda r: (r["method"], r["scene"], r["perturbation"], r["level"],
+                                       r["seed"]))
     doc = {"command": command, "version": VERSION[0], "seeds": seeds, "wall_s": wall,
            "planned": planned, "partial": len(rows) < planned, "rows": rows}
-    (out / "robustness.json").write_text(json.dumps(doc, indent=1) + "\n")
+    write_atomic(out / name, json.dumps(doc, indent=1) + "\n")
 
 
 def main(argv=None) -> int:
@@ -310,9 +319,12 @@ def main(argv=None) -> int:
                       name="robustness", on_result=collect)
         except KeyboardInterrupt:
             _save(out, rows, time.perf_counter() - t0, command, seeds, len(tasks))
+            print(f"robustness: interrupted; the {len(rows)} finished runs are in "
+                  f"{out / PARTIAL} (--from-json writes their report)", file=sys.stderr)
             raise
         wall = time.perf_counter() - t0
-        _save(out, rows, wall, command, seeds, len(tasks))
+        _save(out, rows, wall, command, seeds, len(tasks), name="robustness.json")
+        (out / PARTIAL).unlink(missing_ok=True)
     rows.sort(key=lambda r: (r["method"], r["scene"], r["perturbation"], r["level"], r["seed"]))
     agg = aggregate(rows)
     write_markdown(rows, agg, seeds, command, wall, out / "robustness.md")
@@ -325,5 +337,4 @@ if __name__ == "__main__":
     try:
         sys.exit(main())
     except KeyboardInterrupt:
-        sys.exit("robustness.py: interrupted (rows so far in robustness.json; "
-                 "--from-json writes their report)")
+        sys.exit(130)   # (main said where the rows so far are)

@@ -23,7 +23,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
 import math
 import sys
 import time
@@ -31,6 +30,7 @@ from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _output import check_output, write_atomic  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "shake.md")
     args = ap.parse_args(argv)
+    check_output(args.out)
     try:
         nudges = [float(x) for x in args.nudges.split(",") if x.strip()]
     except ValueError:
@@ -131,21 +132,34 @@ def main(argv: list[str] | None = None) -> int:
     code = code_version()
     t0 = time.perf_counter()
     rows = []
-    with cf.ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for k, r in enumerate(pool.map(one, jobs), 1):
-            rows.append(r)
-            print(f"shake: {k}/{len(jobs)} {r['scene']} nudge {r['eps']:g}: "
-                  f"{r['contacts']} contacts, {r['joint_infeasible']} certified conflicts, "
-                  f"min h_c {r['min_h_c']:.4f}", file=sys.stderr, flush=True)
+    from mjcbf.experiments import run_tasks
+
+    done = [0]
+
+    def report(_, r):
+        done[0] += 1
+        print(f"shake: {done[0]}/{len(jobs)} {r['scene']} nudge {r['eps']:g}: "
+              f"{r['contacts']} contacts, {r['joint_infeasible']} certified conflicts, "
+              f"min h_c {r['min_h_c']:.4f}", file=sys.stderr, flush=True)
+
+    # (run_tasks, not a bare process pool: Ctrl-C stops the workers instead of hanging)
+    rows = run_tasks(one, [(job,) for job in jobs], workers=args.workers, name="shake",
+                     on_result=report)
     command = "python scripts/shake.py" + ("" if argv is None and len(sys.argv) == 1
                                            else " " + " ".join(sys.argv[1:]))
     text = table(rows, command, time.perf_counter() - t0, args.workers, code)
-    tmp = args.out.with_name(args.out.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(args.out)
+    write_atomic(args.out, text)
     print(f"wrote {args.out}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from mjcbf.errors import MjcbfError
+
+    try:
+        sys.exit(main())
+    except MjcbfError as exc:
+        sys.exit(f"shake: {exc}")
+    except KeyboardInterrupt:
+        print("shake: interrupted; nothing written", file=sys.stderr)
+        sys.exit(130)

@@ -49,7 +49,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
 import math
 import sys
 import time
@@ -310,19 +309,33 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         print(f"solver_runs: --scenes: no scene file for {', '.join(missing)}", file=sys.stderr)
         return 2
-    rows = {}
-    with cf.ProcessPoolExecutor(args.workers) as pool:
-        for name, row in zip(names, pool.map(one, names)):
-            rows[name] = row
-            print(f"{name}: same outcome {row['same']} (small changes {row['small_same']}), "
-                  f"gap {row['gap_exact']:.1e} m (accurate {row['gap_tight']:.1e}, nudged "
-                  f"{row['gap_nudged']:.1e}, perturbed {row['gap_perturbed']:.1e}), du max "
-                  f"{row['du_max']:.1e} u_max, leaves PIQP no sooner than accurate PIQP "
-                  f"{row['leaves_late']}, {row['seconds']:.0f} s", file=sys.stderr, flush=True)
-    write([rows[n] for n in names], args.out, sys.argv[1:] if argv is None else argv)
+    if args.workers < 1:
+        print(f"solver_runs: --workers: must be at least 1, got {args.workers}", file=sys.stderr)
+        return 2
+    from mjcbf.experiments import run_tasks
+
+    def report(i, row):
+        print(f"{names[i]}: same outcome {row['same']} (small changes {row['small_same']}), "
+              f"gap {row['gap_exact']:.1e} m (accurate {row['gap_tight']:.1e}, nudged "
+              f"{row['gap_nudged']:.1e}, perturbed {row['gap_perturbed']:.1e}), du max "
+              f"{row['du_max']:.1e} u_max, leaves PIQP no sooner than accurate PIQP "
+              f"{row['leaves_late']}, {row['seconds']:.0f} s", file=sys.stderr, flush=True)
+
+    # (run_tasks, not a bare process pool: Ctrl-C stops the workers instead of hanging)
+    rows = run_tasks(one, [(n,) for n in names], workers=args.workers, name="solver_runs",
+                     labels=names, on_result=report)
+    write(rows, args.out, sys.argv[1:] if argv is None else argv)
     print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from mjcbf.errors import MjcbfError
+
+    try:
+        sys.exit(main())
+    except MjcbfError as exc:
+        sys.exit(f"solver_runs: {exc}")
+    except KeyboardInterrupt:
+        print("solver_runs: interrupted; nothing written", file=sys.stderr)
+        sys.exit(130)

@@ -28,6 +28,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
+from _output import write_atomic  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 TRUNCATE = {"circle100": 10.0, "crossing1000": 3.0}
@@ -100,6 +101,9 @@ def check(name: str) -> dict:
     scene = scene_of(name)
     slow = run(scene, stretches=False)
     fast = run(scene)
+    if slow.metrics["interrupted"] or fast.metrics["interrupted"]:
+        # (mjcbf.run ends a run on Ctrl-C; its shorter trajectory is no difference)
+        raise KeyboardInterrupt
     return {"scene": name, "steps": fast.controller.stats.steps,
             "stretch": fast.metrics["stretch_steps"],
             "slow_us": slow.metrics["controller_time_us"]["mean"],
@@ -143,10 +147,14 @@ def main() -> None:
         lines.append(f"| {r['scene']} | {r['steps']} | {r['stretch']} | "
                      f"{'yes' if not r['diff'] else 'no: ' + ', '.join(r['diff'])} | "
                      f"{r['slow_us']:.2f} | {r['fast_us']:.2f} |")
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print(f"wrote {args.out}: {same} of {len(rows)} the same", file=sys.stderr)
     sys.exit(0 if same == len(rows) else 1)
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:
+        print("stretch_check.py: interrupted; nothing written", file=sys.stderr)
+        sys.exit(130)

@@ -174,3 +174,24 @@ def test_override_and_scheme_errors_name_the_scene_file(capsys):
              f"{scene}: --set: expected key=value, got 'duration'")
     one_line(capsys, main(["run", scene, "--set", 'deadlock.scheme="zzz"', "--quiet"]),
              f"{scene}: deadlock.scheme: unknown deadlock scheme 'zzz'")
+
+
+def _load_with(override: str):
+    import mjcbf
+
+    return mjcbf.load_scene(SCENES / "circle2.toml", overrides=[override])
+
+
+def test_a_scene_error_in_a_worker_keeps_its_message():
+    """A SceneError pickles (it came back from a worker as 'its worker process
+    died' before: unpickling it needed its two arguments)."""
+    import pickle
+
+    from mjcbf.errors import SceneError
+    from mjcbf.experiments import run_tasks
+
+    e = pickle.loads(pickle.dumps(SceneError("a.b", "is bad", "x.toml")))
+    assert (str(e), e.field, e.problem, e.source) == ("x.toml: a.b: is bad", "a.b", "is bad",
+                                                      "x.toml")
+    with pytest.raises(MjcbfError, match=r"circle2.toml: params.nosuch: unknown parameter"):
+        run_tasks(_load_with, [("params.nosuch=1",)], workers=1)
