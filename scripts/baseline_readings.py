@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # noqa: E402
 
 from mjcbf.experiments import paper_overrides, paper_table2  # noqa: E402
@@ -232,9 +233,9 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
 def main(argv=None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--seeds", type=positive_int, default=5)
     ap.add_argument("--agents", type=int, nargs="+", default=[8, 12])
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "baseline_readings",
                     help="per-run cache directory")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "baseline_readings.md")

@@ -62,6 +62,7 @@ import numpy as np
 # each tree in its own subprocess) do not import this tree's package.
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 
@@ -349,11 +350,11 @@ def block_missing(block_steps: list[int], ran: int, n: int) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[12, 50, 100, 500, 1000])
-    ap.add_argument("--steps", type=int, default=600,
+    ap.add_argument("--steps", type=positive_int, default=600,
                     help="control steps per N (fewer if all agents arrive first)")
     ap.add_argument("--block-steps", type=int, nargs="+", default=[300, 301, 302],
                     help="steps whose QPs are captured for the sparse block-diagonal test")
-    ap.add_argument("--repeats", type=int, default=3,
+    ap.add_argument("--repeats", type=positive_int, default=3,
                     help="runs per N (CBF-VO and ORCA); the median run is reported")
     ap.add_argument("--obstacles", nargs="*", default=["doorway", "corridor", "pillars"],
                     help="scenes timed beside circle12 (both solvers); none to skip")

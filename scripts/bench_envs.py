@@ -37,6 +37,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = {12: "scenes/circle12.toml", 100: "scenes/circle100.toml"}
@@ -121,8 +122,8 @@ def env_step_seconds(kind: str, steps: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=400, help="environment steps per measurement")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--steps", type=positive_int, default=400, help="environment steps per measurement")
+    ap.add_argument("--repeats", type=positive_int, default=3)
     ap.add_argument("--sizes", type=int, nargs="+", default=[12, 100])
     args = ap.parse_args(argv)
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import ROOT, code_version  # noqa: E402
 
 GAINS = (100.0, 20.0, 10.0)
@@ -49,8 +50,8 @@ def one(job):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=10)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "chatter.md")
     args = ap.parse_args(argv)
     from mjcbf.experiments import run_tasks

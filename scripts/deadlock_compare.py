@@ -44,6 +44,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # scripts/_provenance.py
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -208,10 +209,10 @@ def document(records, cases, variants, args, command: str, wall: float, code: st
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    ap.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 per cell [10]")
+    ap.add_argument("--seeds", type=positive_int, default=10, help="seeds 0..N-1 per cell [10]")
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--schemes", default=",".join(VARIANTS))
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--duration", type=float, default=None,
                     help="cap every case's duration, in [s] (smoke tests)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "deadlock.md")

@@ -35,6 +35,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 TRUNCATE = {"circle100": 20.0, "crossing1000": 20.0}
@@ -159,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True, help="digest file to write (.json)")
     ap.add_argument("--compare", type=Path, default=None, help="digest file to compare with")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--only", default=None, help="run only cases whose name contains this")
     args = ap.parse_args(argv)
     todo = jobs()

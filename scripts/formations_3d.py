@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = (("layers", 16), ("random3d", 20), ("sphere_gate", 12), ("quad_gate", 4))
@@ -91,8 +92,8 @@ def table(rows) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=10)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "formations_3d.md")
     args = ap.parse_args(argv)
     from mjcbf.experiments import run_tasks

@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -328,15 +329,15 @@ def document(records: list[dict], selected: list[Row], methods: list[str], args,
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    ap.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 per cell [10]")
+    ap.add_argument("--seeds", type=positive_int, default=10, help="seeds 0..N-1 per cell [10]")
     ap.add_argument("--rows", default=None,
                     help="comma-separated rows (a stem such as circle16_r3 selects both "
                          "settings); default: all")
     ap.add_argument("--methods", default=",".join(METHODS))
-    ap.add_argument("--rvo-seeds", type=int, default=None,
+    ap.add_argument("--rvo-seeds", type=positive_int, default=None,
                     help="seeds of the rvo cells [--seeds]: RVO's sampling is slow with many "
                          "agents (one crossing100 run took 1400 s)")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--duration", type=float, default=None,
                     help="cap every row's duration, in [s] (smoke tests)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "hard.md")

@@ -52,6 +52,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 
@@ -181,9 +182,9 @@ def compiled_loop(scene, steps: int, loop) -> tuple[dict, np.ndarray]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", default=["circle12", "doorway", "corridor", "pillars"])
-    ap.add_argument("--steps", type=int, default=600,
+    ap.add_argument("--steps", type=positive_int, default=600,
                     help="control steps per run (fewer if all agents arrive first)")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=positive_int, default=3)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "overhead.md")
     args = ap.parse_args()
     if args.repeats < 1 or args.steps < 2:

@@ -21,6 +21,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import ROOT, code_version  # noqa: E402
 
 SCENES = "quad4,quad8,quad16"
@@ -29,7 +30,7 @@ VARIANTS = "quadrotor,quad_plan30_ctrl10"
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--seeds", type=positive_int, default=10)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "quad.md")
     args = ap.parse_args(argv)
     seeds = ",".join(str(s) for s in range(args.seeds))

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _output import check_output, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,8 +69,8 @@ def pm(values) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=10)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_cars.md")
     ap.add_argument("--barrier", default=None,
                     help="params.barrier for every run (default: the vehicles' own, continuous)")

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from mjcbf.experiments import paper_overrides, paper_table2
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = {"code": ("timestep=0.05", "params.alpha_vo=100"), "paper": paper_overrides()}
@@ -103,9 +104,9 @@ def main(argv=None) -> int:
     ap.add_argument("--paper-methods", default="cbfvo,hvo,vo,rvo",
                     help="methods of the 'paper' setting (comma-separated)")
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
-    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--seeds", type=positive_int, default=10)
     ap.add_argument("--agents", type=int, nargs="+", default=[2, 4, 8, 12])
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--executor", default="local", help="'local' or dask://HOST:PORT")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "sweep",
                     help="per-run cache directory")

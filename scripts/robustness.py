@@ -26,6 +26,7 @@ import sys
 import time
 from pathlib import Path
 
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _output import write_atomic  # scripts/_output.py
 from _provenance import code_version  # scripts/_provenance.py
 
@@ -266,14 +267,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--methods", default="cbfvo,rvo,orca",
                     help="comma-separated; unregistered ones are skipped")
-    ap.add_argument("--seeds", type=int, default=10, help="seeds per level (CBF-VO, ORCA)")
-    ap.add_argument("--rvo-seeds", type=int, default=2,
+    ap.add_argument("--seeds", type=positive_int, default=10, help="seeds per level (CBF-VO, ORCA)")
+    ap.add_argument("--rvo-seeds", type=positive_int, default=2,
                     help="seeds for RVO (about 10-20x slower per run than CBF-VO here)")
     ap.add_argument("--rvo-levels", default="0,3",
                     help="indices into each perturbation's levels that RVO runs")
     ap.add_argument("--rvo-scenes", default="circle12",
                     help="comma-separated scenes that RVO runs")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out-dir", type=Path, default=ROOT / "results")
     ap.add_argument("--from-json", type=Path, default=None,
                     help="write the report from the rows saved by an earlier sweep")

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 AGENTS = (2, 4, 8, 12)
@@ -54,8 +55,8 @@ def row(setting: str, n: int, mode: str, runs: list[dict]) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=10)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--agents", type=int, nargs="+", default=list(AGENTS))
     ap.add_argument("--agents-3d", type=int, nargs="*", default=list(AGENTS_3D),
                     help="sphere-swap sizes (none: no 3-D rows)")

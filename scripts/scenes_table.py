@@ -28,6 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ("doorway", "corridor", "pillars", "crossing4", "overtake", "passive_cross",
@@ -131,8 +132,8 @@ def table(rows, seeds: int) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=10)
+    ap.add_argument("--jobs", type=positive_int, default=2)
     ap.add_argument("--jitter", type=float, default=0.05, help="start jitter std, in [m]")
     ap.add_argument("--duration", type=float, default=None, help="override every duration")
     ap.add_argument("--scenes", default=",".join(LIBRARY))

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -223,7 +224,7 @@ def summarise(rows: list[dict], command: str, wall: float) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=200)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "soak.md")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every run (repeatable), e.g. "

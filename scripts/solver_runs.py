@@ -58,6 +58,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 from stretch_check import TRUNCATE, scene_of, shipped  # noqa: E402  (the same scenes)
 
@@ -301,7 +302,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", default=None,
                     help="scene names under scenes/ (default: every shipped scene)")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "solver_runs.md")
     args = ap.parse_args(argv)
     names = args.scenes or shipped()

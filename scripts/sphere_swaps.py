@@ -23,6 +23,7 @@ import numpy as np
 
 import mjcbf
 from mjcbf.scenefile import load_scene, scene_source
+from _args import positive_int  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,8 +40,8 @@ def recomputed_contacts(traj) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--agents", type=int, nargs="+", default=[8, 16])
-    ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--timing-seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=positive_int, default=3)
+    ap.add_argument("--timing-seeds", type=positive_int, default=3)
     args = ap.parse_args(argv)
     print("| N | seed | success | MuJoCo contacts | recomputed | QP failures | min h_c [m] "
           "| episode time [s] | us/agent-step |")
