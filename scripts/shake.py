@@ -30,7 +30,6 @@ from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _output import check_output, write_atomic  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
@@ -111,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma-separated start displacements in m (0: as shipped)")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="KEY=VALUE", help="scene override for every run (repeatable)")
-    ap.add_argument("--workers", type=positive_int, default=2)
+    ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "shake.md")
     args = ap.parse_args(argv)
     check_output(args.out)
