@@ -88,4 +88,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("chatter.py: interrupted; nothing written", file=sys.stderr)
+        raise SystemExit(130)

@@ -181,4 +181,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("digests.py: interrupted; nothing written", file=sys.stderr)
+        raise SystemExit(130)

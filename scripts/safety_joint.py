@@ -119,4 +119,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("safety_joint.py: interrupted; nothing written", file=sys.stderr)
+        raise SystemExit(130)

@@ -69,4 +69,10 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:
+        import sys
+
+        print("sphere_swaps.py: interrupted; nothing written", file=sys.stderr)
+        raise SystemExit(130)

@@ -400,4 +400,8 @@ def summary(rows, batch_t, per_scene):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("verify_exact.py: interrupted; nothing written", file=sys.stderr)
+        raise SystemExit(130)
