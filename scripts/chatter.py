@@ -28,6 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _output import check_output  # noqa: E402  (scripts/_output.py)
 from _provenance import ROOT, code_version  # noqa: E402
 
 GAINS = (100.0, 20.0, 10.0)
@@ -54,6 +55,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "chatter.md")
     args = ap.parse_args(argv)
+    check_output(args.out, "--out")
     from mjcbf.experiments import run_tasks
 
     jobs = [(a, s) for a in GAINS for s in range(args.seeds)]

@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _output import check_output  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version  # scripts/_provenance.py
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -221,6 +222,9 @@ def main(argv=None) -> int:
     ap.add_argument("--from-json", type=Path, default=None,
                     help="rewrite --out from a --json file of an earlier call, running nothing")
     args = ap.parse_args(argv)
+    check_output(args.out, "--out")
+    if args.json is not None:
+        check_output(args.json, "--json")
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     variants = [v.strip() for v in args.schemes.split(",") if v.strip()]
     for name, given, valid in (("--cases", cases, CASES), ("--schemes", variants, VARIANTS)):

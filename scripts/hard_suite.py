@@ -51,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _output import check_output  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -345,6 +346,9 @@ def main(argv=None) -> int:
                     help="also write every run's metrics here [OUT with .json]")
     ap.add_argument("--list", action="store_true", help="print the rows and exit")
     args = ap.parse_args(argv)
+    check_output(args.out, "--out")
+    if args.json is not None:
+        check_output(args.json, "--json")
     all_rows = rows()
     if args.list:
         for r in all_rows:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _output import check_output  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ("doorway", "corridor", "pillars", "crossing4", "overtake", "passive_cross",
@@ -142,6 +143,7 @@ def main(argv=None) -> int:
                     help="scene override for every run (repeatable), e.g. params.pin_range=2")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "scenes.md")
     args = ap.parse_args(argv)
+    check_output(args.out, "--out")
     from mjcbf.controllers import method_names
 
     known = set(method_names())
