@@ -323,15 +323,12 @@ class SafetyFilter:
         return out
 
 
-def _finite(a: np.ndarray, name: str, world: World | None = None) -> None:
+def _finite(a: np.ndarray, name: str, world: World) -> None:
     """Raise if ``a`` (N, d) has a non-finite entry, naming the first agent."""
     if not np.isfinite(a).all():
         n = int(np.nonzero(~np.isfinite(a).all(axis=1))[0][0])
-        who = f"row {n}"
-        if world is not None:
-            name_n = world.scene.agents[n].name
-            who = f"agent {name_n or f'agent_{n}'!r}"
-        raise MjcbfError(f"{name}: must be finite ({who} is not)")
+        who = world.scene.agents[n].name or f"agent_{n}"
+        raise MjcbfError(f"{name}: must be finite (agent {who!r} is not)")
 
 
 def _check_data(world: World, data) -> None:

@@ -88,17 +88,26 @@ def protected(path: Path) -> str | None:
     return None
 
 
-def read_marker(path: Path) -> list[str] | None:
-    """Files listed by the marker of run directory ``path`` (``None``: no marker)."""
-    marker = path / MARKER
+def _marker(path: str | Path) -> dict[str, Any] | None:
+    """The marker document of run directory ``path`` (``None``: no marker;
+    ``{}``: one that cannot be read)."""
+    marker = Path(path) / MARKER
     if not marker.is_file():
         return None
     try:
         doc = json.loads(marker.read_text())
-        files = doc.get("files", [])
-        return [str(f) for f in files] if isinstance(files, list) else []
-    except (OSError, ValueError, AttributeError):
-        return []
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def read_marker(path: Path) -> list[str] | None:
+    """Files listed by the marker of run directory ``path`` (``None``: no marker)."""
+    doc = _marker(path)
+    if doc is None:
+        return None
+    files = doc.get("files", [])
+    return [str(f) for f in files] if isinstance(files, list) else []
 
 
 def check_run_dir(out: str | Path, flag: str = "--out") -> Path:
@@ -144,12 +153,14 @@ def check_run_dir(out: str | Path, flag: str = "--out") -> Path:
 def marker_meta(path: str | Path) -> dict[str, Any]:
     """What the marker of run directory ``path`` records besides its files
     (``{}``: no marker, or none recorded)."""
-    try:
-        doc = json.loads((Path(path) / MARKER).read_text())
-    except (OSError, ValueError):
-        return {}
-    return dict(doc.get("meta", {})) if isinstance(doc, dict) and \
-        isinstance(doc.get("meta"), dict) else {}
+    meta = (_marker(path) or {}).get("meta")
+    return dict(meta) if isinstance(meta, dict) else {}
+
+
+def read_only(path: Path) -> bool:
+    """An existing file that may not be replaced: no write access, or no
+    write bit in its mode (checked too: ``os.access`` says yes to root)."""
+    return path.exists() and (not os.access(path, os.W_OK) or not path.stat().st_mode & 0o222)
 
 
 def check_output_file(path: str | Path, flag: str, suffixes: tuple[str, ...],
@@ -172,8 +183,7 @@ def check_output_file(path: str | Path, flag: str, suffixes: tuple[str, ...],
         os.unlink(probe)
     except OSError as exc:
         raise error(f"{flag}: cannot write {p} ({exc.strerror or exc} in {parent})")
-    # (the mode bits too: os.access says yes to root)
-    if p.exists() and (not os.access(p, os.W_OK) or not p.stat().st_mode & 0o222):
+    if read_only(p):
         raise error(f"{flag}: cannot overwrite {p} (file is read-only)")
     if p.exists() and not overwrite:
         raise error(f"{flag}: {p} exists; pass --overwrite to replace it")
@@ -192,6 +202,24 @@ def publish(tmp: Path | str, final: Path | str, *, directory: bool = False) -> N
     os.umask(umask)
     os.chmod(tmp, (0o777 if directory else 0o666) & ~umask)
     os.replace(tmp, final)
+
+
+def write_file(path: str | Path, write: Callable[[Path], None]) -> None:
+    """Write one file whole or not at all: ``write(tmp)`` fills a temporary
+    file beside ``path`` (never a name of the user's), then it is moved in
+    place (:func:`publish`); on any error the temporary file goes and
+    ``path`` stays as it was."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp",
+                               dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        publish(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def json_safe(value: Any) -> Any:

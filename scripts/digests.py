@@ -30,7 +30,6 @@ import argparse
 import concurrent.futures as cf
 import hashlib
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -181,8 +180,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("digests.py: interrupted; nothing written", file=sys.stderr)
-        raise SystemExit(130)
+    from _args import run_main
+
+    run_main(main)

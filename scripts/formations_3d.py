@@ -123,8 +123,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("formations_3d.py: interrupted; nothing written", file=sys.stderr)
-        raise SystemExit(130)
+    from _args import run_main
+
+    run_main(main)

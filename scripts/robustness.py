@@ -335,7 +335,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        sys.exit(130)   # (main said where the rows so far are)
+    from _args import run_main
+
+    run_main(main, interrupted=None)   # (main said where the rows so far are)

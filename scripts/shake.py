@@ -154,12 +154,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from mjcbf.errors import MjcbfError
+    from _args import run_main
 
-    try:
-        sys.exit(main())
-    except MjcbfError as exc:
-        sys.exit(f"shake: {exc}")
-    except KeyboardInterrupt:
-        print("shake: interrupted; nothing written", file=sys.stderr)
-        sys.exit(130)
+    run_main(main, errors=True)

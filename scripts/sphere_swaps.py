@@ -69,10 +69,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        raise SystemExit(main())
-    except KeyboardInterrupt:
-        import sys
+    from _args import run_main
 
-        print("sphere_swaps.py: interrupted; nothing written", file=sys.stderr)
-        raise SystemExit(130)
+    run_main(main)

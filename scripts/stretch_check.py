@@ -153,8 +153,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except KeyboardInterrupt:
-        print("stretch_check.py: interrupted; nothing written", file=sys.stderr)
-        sys.exit(130)
+    from _args import run_main
+
+    run_main(main)

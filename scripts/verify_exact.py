@@ -400,8 +400,6 @@ def summary(rows, batch_t, per_scene):
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("verify_exact.py: interrupted; nothing written", file=sys.stderr)
-        raise SystemExit(130)
+    from _args import run_main
+
+    run_main(main)

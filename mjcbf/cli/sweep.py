@@ -109,25 +109,13 @@ def select_methods(text: str | None) -> list[str]:
 
 
 def _write(path: Path, flag: str, write) -> None:
-    """Write ``path`` whole or not at all: into a temporary file beside it,
-    moved in place when written."""
-    import os
-    import tempfile
+    """Write ``path`` whole or not at all (:func:`mjcbf.rundir.write_file`)."""
+    from ..rundir import write_file
 
-    from ..rundir import publish
-
-    tmp = None
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-        os.close(fd)
-        write(Path(tmp))
-        publish(tmp, path)
+        write_file(path, write)
     except OSError as exc:
         raise MjcbfError(f"{flag}: cannot write {path} ({exc.strerror or exc})") from None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def handle_sweep(args: argparse.Namespace) -> int:

@@ -57,6 +57,11 @@ _UNSTABLE = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarnin
                               mujoco.mjtWarning.mjWARN_BADQVEL)]
 
 
+def _real(v: Any) -> bool:
+    """A real number (numpy's too), not a bool."""
+    return not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))
+
+
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the reward terms.
@@ -76,8 +81,7 @@ class RewardWeights:
         for field, arg in (("progress", "progress_weight"), ("contact", "contact_penalty"),
                            ("action", "action_penalty")):
             v = getattr(self, field)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
-                    or not math.isfinite(v):
+            if not _real(v) or not math.isfinite(v):
                 raise MjcbfError(f"{arg}: must be a finite number, got {v!r}")
 
 
@@ -148,10 +152,7 @@ class EnvCore:
             raise MjcbfError(f"max_neighbours: must be an integer >= 0, got {max_neighbours!r}")
         if int(max_obstacles) != max_obstacles or max_obstacles < 0:
             raise MjcbfError(f"max_obstacles: must be an integer >= 0, got {max_obstacles!r}")
-        radius = sensing_radius
-        if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer,
-                                                                np.floating)) \
-                or not radius > 0:
+        if not _real(sensing_radius) or not sensing_radius > 0:
             raise MjcbfError(f"sensing_radius: must be a number > 0 (inf: every agent), "
                              f"got {sensing_radius!r}")
         if not isinstance(method, str):
@@ -208,6 +209,12 @@ class EnvCore:
             np.array([o.bounding_radius for o in obstacles], dtype=float),
             self.sensing_radius)
         self.generation += 1  # a renderer made for an older world is remade
+
+    @property
+    def at_goal(self) -> np.ndarray:
+        """Controlled agents within their goal tolerance now (n,) bool (the
+        environments' ``info["at_goal"]``; :attr:`done` also counts earlier)."""
+        return self.distance <= self.tolerance
 
     @property
     def n_controlled(self) -> int:
@@ -319,7 +326,7 @@ class EnvCore:
                   - w.action * np.einsum("kn,kn->k", a, a))
         reward[parked] = -w.contact * contact[parked]
         self.distance = dist
-        self.done |= dist <= self.tolerance
+        self.done |= self.at_goal
         self.steps += 1
         truncated = bool(diverged or self.steps >= self.max_steps)
         obs = self.observer(P, V)

@@ -102,7 +102,7 @@ class SwapEnv(gymnasium.Env):
             self._renderer.restart()
         core = self.core
         n = core.n_controlled
-        info = self._info(contact, core.distance.copy(), core.distance <= core.tolerance,
+        info = self._info(contact, core.distance.copy(), core.at_goal,
                           core.done.copy(), np.zeros(n) if core.filter is not None else None,
                           False)
         return obs.ravel(), info
@@ -118,7 +118,7 @@ class SwapEnv(gymnasium.Env):
             self._renderer.record()
         terminated = bool(np.all(out.terminated))
         truncated = bool(out.truncated) and not terminated
-        info = self._info(out.contact, out.distance, out.distance <= core.tolerance,
+        info = self._info(out.contact, out.distance, core.at_goal,
                           out.terminated, out.correction, out.diverged)
         return out.obs.ravel(), float(out.reward.sum()), terminated, truncated, info
 

@@ -100,7 +100,7 @@ class SwapParallelEnv(ParallelEnv):
         if self._renderer is not None:
             self._renderer.restart()
         dist = self.core.distance
-        at_goal = dist <= self.core.tolerance
+        at_goal = self.core.at_goal
         infos = {a: self._info(bool(contact[i]), float(dist[i]), bool(at_goal[i]), False,
                                0.0 if self.core.filter is not None else None)
                  for i, a in enumerate(self.agents)}
@@ -131,7 +131,7 @@ class SwapParallelEnv(ParallelEnv):
         obs, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
         reward, term = out.reward.tolist(), out.terminated.tolist()
         contact, dist = out.contact.tolist(), out.distance.tolist()
-        at_goal = (out.distance <= core.tolerance).tolist()
+        at_goal = core.at_goal.tolist()
         corr = None if out.correction is None else out.correction.tolist()
         for a in self.agents:
             i = self._slot[a]

@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import MjcbfError
+from ..rundir import protected, read_only
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -31,7 +32,6 @@ def _probe_write(directory: Path, name: str, flag: str, what: str) -> None:
 def check_out_dir(out: str | Path, flag: str = "--out") -> Path:
     """Fail unless the sweep's output directory ``out`` exists as a writable
     directory or can be created."""
-    from ..rundir import protected
 
     out = Path(out)
     why = protected(out)
@@ -58,6 +58,6 @@ def check_output_path(path: str | Path, flag: str) -> Path:
     if not probe.is_dir():
         raise MjcbfError(f"{flag}: cannot write {path} ({probe} is not a directory)")
     _probe_write(probe, path.name, flag, f"write {path}")
-    if path.exists() and (not os.access(path, os.W_OK) or not path.stat().st_mode & 0o222):
+    if read_only(path):
         raise MjcbfError(f"{flag}: cannot overwrite {path} (file is read-only)")
     return path
