@@ -20,6 +20,49 @@ def positive_int(text: str) -> int:
     return value
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def scene_stem(text: str) -> str:
+    """A shipped scene's name, the stem of a file under ``scenes/``."""
+    if not (ROOT / "scenes" / f"{text}.toml").is_file():
+        raise argparse.ArgumentTypeError(
+            f"no scene {text!r} (the names are the stems of scenes/*.toml: mjcbf scenes)")
+    return text
+
+
+def scene_file(text: str) -> str:
+    """A scene file's path, as given or relative to the repository."""
+    if not (Path(text).is_file() or (ROOT / text).is_file()):
+        raise argparse.ArgumentTypeError(f"no scene file {text!r}")
+    return text
+
+
+def read_json(path: Path, flag: str, keys: tuple[str, ...] = ()) -> dict:
+    """The JSON object in ``path`` (an earlier call's output, given as
+    ``flag``), with each of ``keys``; otherwise exit 2 with one line."""
+    import json
+
+    name = Path(sys.argv[0]).name
+    try:
+        doc = json.loads(Path(path).read_text())
+    except OSError as exc:
+        _exit(f"{name}: {flag}: cannot read {path} ({exc.strerror or exc})")
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        _exit(f"{name}: {flag}: {path} is not JSON ({exc})")
+    if not isinstance(doc, dict):
+        _exit(f"{name}: {flag}: {path} is not a JSON object")
+    missing = [k for k in keys if k not in doc]
+    if missing:
+        _exit(f"{name}: {flag}: {path} has no {missing[0]!r} (not written by this script?)")
+    return doc
+
+
+def _exit(message: str) -> NoReturn:
+    print(message, file=sys.stderr)
+    sys.exit(2)
+
+
 def run_main(main: Callable[[], int | None], *, errors: bool = False,
              interrupted: str | None = "nothing written") -> NoReturn:
     """Exit with ``main()``'s status; on Ctrl-C with one line (``interrupted``

@@ -35,6 +35,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # noqa: E402
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 from mjcbf.experiments import paper_overrides, paper_table2  # noqa: E402
 
@@ -239,9 +240,11 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "baseline_readings",
                     help="per-run cache directory")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "baseline_readings.md")
+    add_overwrite(ap)
     ap.add_argument("--force", action="store_true", help="rerun cached runs")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
 
     from mjcbf import experiments as sweep
 
@@ -256,7 +259,7 @@ def main(argv=None) -> int:
     text = render(res.records, args.agents, args.seeds, command.strip(), wall, res.simulated,
                   args.runs.resolve(), args.workers)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    write_atomic(args.out, text)
     print(f"wrote {args.out} ({len(todo)} runs, {res.simulated} simulated, {wall:.0f} s)")
     return 0
 

@@ -62,8 +62,9 @@ import numpy as np
 # each tree in its own subprocess) do not import this tree's package.
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import positive_int, scene_stem  # noqa: E402  (scripts/_args.py)
 from _provenance import cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 
 def scene_for(n: int, steps: int, solver: str = "piqp"):
@@ -356,15 +357,16 @@ def main() -> None:
                     help="steps whose QPs are captured for the sparse block-diagonal test")
     ap.add_argument("--repeats", type=positive_int, default=3,
                     help="runs per N (CBF-VO and ORCA); the median run is reported")
-    ap.add_argument("--obstacles", nargs="*", default=["doorway", "corridor", "pillars"],
+    ap.add_argument("--obstacles", nargs="*", type=scene_stem, default=["doorway", "corridor", "pillars"],
                     help="scenes timed beside circle12 (both solvers); none to skip")
-    ap.add_argument("--three-d", nargs="*", default=["sphere16", "quad16"],
+    ap.add_argument("--three-d", nargs="*", type=scene_stem, default=["sphere16", "quad16"],
                     help="3-D scenes timed beside circle12 (both solvers; ORCA is planar "
                          "only); none to skip")
-    ap.add_argument("--cars", nargs="*", default=["cars8", "ackermann8"],
+    ap.add_argument("--cars", nargs="*", type=scene_stem, default=["cars8", "ackermann8"],
                     help="car scenes timed beside circle12 (both solvers; no compiled "
                          "stretches: those are the double integrator's)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
+    add_overwrite(ap)
     cmp = ap.add_argument_group("comparison with another revision (replaces the benchmark)")
     cmp.add_argument("--against", metavar="REV",
                      help="time this tree's controller against git revision REV on circle12 "
@@ -379,7 +381,7 @@ def main() -> None:
     cmp.add_argument("--against-set", action="append", default=[], metavar="KEY=VALUE",
                      help="scene override of both timed scenes in both trees (repeatable), "
                           "e.g. params.qp_solver=\"exact\"")
-    cmp.add_argument("--against-scenes", nargs="+", metavar="SCENE",
+    cmp.add_argument("--against-scenes", nargs="+", metavar="SCENE", type=scene_stem,
                      default=["circle12", "crossing1000"],
                      help="the timed scenes (stems under scenes/; crossing1000 runs "
                           "--against-steps steps, the others whole)")
@@ -399,6 +401,7 @@ def main() -> None:
         except RuntimeError as exc:
             sys.exit(f"bench.py: --against {args.against}: {exc}")
         sys.exit(0 if ok else 1)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     rows, block, stretched = [], {}, {}
     for n in args.sizes:
         scene = scene_for(n, args.steps)
@@ -594,8 +597,7 @@ def write_md(args, rows, block, sections=(), stretched=None) -> None:
     for title, what, timed in sections:
         if any(r["scene"] != "circle12" for r in timed):
             lines += obstacle_md(args, timed, title, what)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)
 
 

@@ -28,8 +28,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
-from _output import check_output  # noqa: E402  (scripts/_output.py)
 from _provenance import ROOT, code_version  # noqa: E402
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 GAINS = (100.0, 20.0, 10.0)
 
@@ -54,8 +54,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=positive_int, default=10)
     ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "chatter.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
-    check_output(args.out, "--out")
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     from mjcbf.experiments import run_tasks
 
     jobs = [(a, s) for a in GAINS for s in range(args.seeds)]
@@ -84,7 +85,7 @@ def main(argv=None) -> int:
             f"{sum(r['qp_failures'] for r in rs)} | "
             f"{min(r['min_h_c'] for r in rs if r['min_h_c'] is not None):.3f} |")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

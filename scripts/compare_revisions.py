@@ -236,3 +236,9 @@ def _load() -> str:
 
 if __name__ == "__main__" and sys.argv[1:2] == ["probe"]:
     print("PROBE " + json.dumps(probe(json.loads(sys.argv[2]))), flush=True)
+elif __name__ == "__main__":
+    # (not a command of its own: bench.py --against is; help says so)
+    print("usage: python scripts/bench.py --against REV [--against-scenes ...] "
+          "(this file is its library and the timed probe)",
+          file=sys.stdout if sys.argv[1:2] in (["-h"], ["--help"]) else sys.stderr)
+    sys.exit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)

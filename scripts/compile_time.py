@@ -29,7 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from _args import scene_file  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # scripts/_provenance.py
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ["scenes/circle12.toml", "scenes/circle12.toml:exact", "scenes/sphere16.toml"]
@@ -55,11 +57,23 @@ def _label(scene: str) -> str:
     return Path(path).stem + (f" ({solver} solver)" if solver else "")
 
 
+def scene_arg(text: str) -> str:
+    """``--scenes``: a scene file, optionally with ``:piqp`` or ``:exact``."""
+    path, _, solver = text.partition(":")
+    if solver not in ("", "piqp", "exact"):
+        raise argparse.ArgumentTypeError(f"{text!r}: unknown solver {solver!r} (piqp, exact)")
+    scene_file(path)
+    return text
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scenes", nargs="+", default=SCENES)
+    ap.add_argument("--scenes", nargs="+", type=scene_arg, default=SCENES,
+                    help="scene files, each optionally with :SOLVER (piqp or exact)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "compile_time.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     code = code_version()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -84,7 +98,7 @@ def main(argv=None) -> int:
     for scene, cold, warm in rows:
         lines.append(f"| {_label(scene)} | {cold[0]:.1f} | {warm[0]:.2f} | {cold[1]:.1f} "
                      f"| {warm[1]:.1f} |")
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print(f"wrote {args.out}")
     return 0
 

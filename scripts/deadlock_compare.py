@@ -44,9 +44,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
-from _output import check_output  # noqa: E402  (scripts/_output.py)
+from _args import positive_int, read_json  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # scripts/_provenance.py
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -221,10 +221,9 @@ def main(argv=None) -> int:
                     help="also write every run's record (and the command) here")
     ap.add_argument("--from-json", type=Path, default=None,
                     help="rewrite --out from a --json file of an earlier call, running nothing")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
-    check_output(args.out, "--out")
-    if args.json is not None:
-        check_output(args.json, "--json")
+    check_outputs({"--out": args.out, "--json": args.json}, overwrite=args.overwrite)
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     variants = [v.strip() for v in args.schemes.split(",") if v.strip()]
     for name, given, valid in (("--cases", cases, CASES), ("--schemes", variants, VARIANTS)):
@@ -238,7 +237,8 @@ def main(argv=None) -> int:
         raise SystemExit("deadlock_compare.py: --duration must be > 0")
     if args.from_json is not None:
         # The runs, command and options of the call that wrote the file.
-        saved = json.loads(args.from_json.read_text())
+        saved = read_json(args.from_json, "--from-json", ("records", "command", "wall", "code",
+                                                          "options"))
         records, command, wall = saved["records"], saved["command"], saved["wall"]
         code = saved["code"]
         args = argparse.Namespace(**{**vars(args), **saved["options"]})
@@ -249,10 +249,10 @@ def main(argv=None) -> int:
         records, command, wall = run(args, cases, variants, argv)
     text = document(records, cases, variants, args, command, wall, code)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    write_atomic(args.out, text)
     if args.json is not None:
         options = {k: getattr(args, k) for k in ("seeds", "workers", "duration")}
-        args.json.write_text(json.dumps({"command": command, "code": code, "wall": wall,
+        write_atomic(args.json, json.dumps({"command": command, "code": code, "wall": wall,
                                          "options": options, "records": records},
                                         indent=1) + "\n")
     print(text)

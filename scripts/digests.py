@@ -34,7 +34,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import positive_int, read_json  # noqa: E402  (scripts/_args.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 TRUNCATE = {"circle100": 20.0, "crossing1000": 20.0}
@@ -161,7 +162,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--compare", type=Path, default=None, help="digest file to compare with")
     ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--only", default=None, help="run only cases whose name contains this")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
+    before = None if args.compare is None else read_json(args.compare, "--compare")
     todo = jobs()
     if args.only:
         todo = [j for j in todo if args.only in Path(j[0]).stem or args.only == j[1]]
@@ -172,10 +176,10 @@ def main(argv: list[str] | None = None) -> int:
             results[label] = digests
             print(f"{label}: {len(digests)} digests", flush=True)
     results[MACHINE] = machine()
-    args.out.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    write_atomic(args.out, json.dumps(results, indent=1, sort_keys=True) + "\n")
     print(f"wrote {args.out} ({len(results) - 1} cases, {time.perf_counter() - t0:.0f} s)")
-    if args.compare is not None:
-        return compare(results, json.loads(args.compare.read_text()))
+    if before is not None:
+        return compare(results, before)
     return 0
 
 

@@ -22,17 +22,33 @@ import sys
 import time
 from pathlib import Path
 
+from _args import scene_file  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # scripts/_provenance.py
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def solvers(text: str) -> str:
+    """``--solvers``: comma-separated ``params.qp_solver`` values."""
+    import argparse
+
+    bad = [s for s in text.split(",") if s not in ("piqp", "exact")]
+    if bad:
+        raise argparse.ArgumentTypeError(f"unknown solver {bad[0]!r} (piqp, exact)")
+    return text
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scenes", nargs="+", default=["scenes/crossing1000.toml"])
-    ap.add_argument("--solvers", default="piqp,exact")
+    ap.add_argument("--scenes", nargs="+", type=scene_file, default=["scenes/crossing1000.toml"],
+                    help="scene files (relative to the repository or as given)")
+    ap.add_argument("--solvers", type=solvers, default="piqp,exact",
+                    help="comma-separated params.qp_solver values")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "episode_wall.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
 
@@ -63,7 +79,7 @@ def main(argv=None) -> int:
     for name, solver, outcome, sim, steps, wall, total, ctrl, col in rows:
         lines.append(f"| {name} | {solver} | {outcome} | {sim:.2f} | {steps} | {wall:.1f} | "
                      f"{total:.1f} | {ctrl:.1f} | {col} |")
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)
     return 0
 

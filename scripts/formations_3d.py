@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = (("layers", 16), ("random3d", 20), ("sphere_gate", 12), ("quad_gate", 4))
@@ -95,7 +96,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=positive_int, default=10)
     ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "formations_3d.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     from mjcbf.experiments import run_tasks
 
     jobs = [(k, n, m, s) for k, n in CASES for m in ONLY.get(k, METHODS)
@@ -117,7 +120,7 @@ def main(argv=None) -> int:
             "'(runs)' = runs with at least one. Floor contacts: `floor_contacts` of "
             "metrics.json. Episode time over successful runs.", "", table(rows)]
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(text) + "\n")
+    write_atomic(args.out, "\n".join(text) + "\n")
     print("\n".join(text))
     return 0
 

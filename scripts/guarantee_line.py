@@ -17,6 +17,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 SPEEDS = [0.5, 1.0, 1.5, 1.9, 2.0, 2.5, 3.0, 4.0]          # m/s
 DISTANCES = [3.0, 6.0, 20.0]                               # m, centre distance at t = 0
 DISC_CASES = [(2.0, 3.0), (2.0, 2.2), (2.0, 1.9), (2.0, 1.0), (1.0, 1.0), (1.0, 0.5),
@@ -24,8 +26,11 @@ DISC_CASES = [(2.0, 3.0), (2.0, 2.2), (2.0, 1.9), (2.0, 1.0), (1.0, 1.0), (1.0, 
 
 
 def main(argv=None) -> int:
-    argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split())
-                            ).parse_args(argv)
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "guarantee_line.md")
+    add_overwrite(ap)
+    args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     import mjcbf  # noqa: F401
     from mjcbf.scenefile import load_scene
     from mjcbf.sim import run
@@ -62,9 +67,7 @@ def main(argv=None) -> int:
         lines.append(f"| {v:g} | {g:g} | {h0:.2f} | {m['obstacle_collisions']} | "
                      f"{m['qp_failures']} | {m['min_h_c']:.3f} | "
                      f"{m['min_obstacle_clearance']:.3f} |")
-    out = ROOT / "results" / "guarantee_line.md"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

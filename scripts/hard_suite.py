@@ -51,8 +51,8 @@ from pathlib import Path
 import numpy as np
 
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
-from _output import check_output  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 OPTIONS = {
@@ -345,15 +345,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=None,
                     help="also write every run's metrics here [OUT with .json]")
     ap.add_argument("--list", action="store_true", help="print the rows and exit")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
-    check_output(args.out, "--out")
-    if args.json is not None:
-        check_output(args.json, "--json")
     all_rows = rows()
     if args.list:
         for r in all_rows:
             print(f"{r.name:<20} {r.scene:<36} {' '.join(r.overrides)}")
         return 0
+    check_outputs({"--out": args.out, "--json": args.json or args.out.with_suffix(".json")},
+                  overwrite=args.overwrite)
     if args.seeds < 1 or args.workers < 1 or (args.rvo_seeds is not None
                                               and args.rvo_seeds < 0):
         raise SystemExit("hard_suite.py: --seeds and --workers must be >= 1, --rvo-seeds >= 0")
@@ -391,9 +391,9 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     text = document(records, selected, methods, args, command, wall)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    write_atomic(args.out, text)
     js = args.json or args.out.with_suffix(".json")
-    js.write_text(json.dumps({"command": command, "records": records}, indent=1) + "\n")
+    write_atomic(js, json.dumps({"command": command, "records": records}, indent=1) + "\n")
     print(text)
     return 0
 

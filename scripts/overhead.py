@@ -54,6 +54,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 
 def _make_loop(kernel_step):
@@ -186,7 +187,9 @@ def main() -> None:
                     help="control steps per run (fewer if all agents arrive first)")
     ap.add_argument("--repeats", type=positive_int, default=3)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "overhead.md")
+    add_overwrite(ap)
     args = ap.parse_args()
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     if args.repeats < 1 or args.steps < 2:
         sys.exit("overhead.py: --repeats must be >= 1 and --steps >= 2")
     import bench   # (scripts/bench.py: the scenes and ORCA's run)
@@ -269,7 +272,7 @@ def write_md(args, rows, orca_us: float, orca: list[dict]) -> None:
         f"controller / ORCA: run loop {base['ctrl'] / orca_us:.2f}x, mjcbf.run with stretches "
         f"{base['stretched'] / orca_us:.2f}x, compiled loop {base['compiled'] / orca_us:.2f}x.",
     ]
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import ROOT, code_version  # noqa: E402
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 SCENES = "quad4,quad8,quad16"
 VARIANTS = "quadrotor,quad_plan30_ctrl10"
@@ -32,7 +33,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=positive_int, default=10)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "quad.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     seeds = ",".join(str(s) for s in range(args.seeds))
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "quad_sweep.py"), SCENES,
@@ -67,7 +70,7 @@ def main(argv=None) -> int:
             f"{max(float(r[12]) for r in rs):.2f} | {max(float(r[13]) for r in rs):.1f} | "
             f"{sum(int(r[14]) for r in rs)} |")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

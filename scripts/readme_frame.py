@@ -14,13 +14,17 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+from _output import add_overwrite, check_outputs  # noqa: E402  (scripts/_output.py)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "circle12_frame.png")
     ap.add_argument("--time", type=float, default=8.0, help="simulation time of the frame [s]")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
 
     import mediapy
 
@@ -37,7 +41,10 @@ def main(argv: list[str] | None = None) -> int:
         if k >= len(sink.frames):
             print(f"readme_frame.py: --time {args.time}: the run ends before it", file=sys.stderr)
             return 2
-        mediapy.write_image(str(args.out), sink.frames[k])
+        frame = sink.frames[k]
+        from mjcbf.rundir import write_file
+
+        write_file(args.out, lambda tmp: mediapy.write_image(str(tmp), frame))
     print(f"wrote {args.out} (frame {k} of {len(sink.frames)}, t = {k / options.fps:.2f} s)")
     return 0
 

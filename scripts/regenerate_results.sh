@@ -24,9 +24,15 @@ STEPS=("$@")
 [ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter
                                chatter sphere table3d formations3d quad exact solvers robustness stretch bench overhead bench10k episode compile scale render frame digests)
 
-headed() {  # CMD | headed OUT TITLE "CMD": write OUT as a title, the command line, then stdin
+headed() {  # CMD | headed OUT TITLE "CMD"; placed OUT: OUT is a title, the command line, then stdin
+    # (written beside OUT first: a failing CMD stops the script before "placed"
+    # moves it in, so OUT is written whole or not at all)
     { echo "# $2"; echo; echo "Command: \`$3\` (commit $(git rev-parse --short HEAD))"; echo
-      cat; } > "$1"
+      cat; } > "$(dirname "$1")/.$(basename "$1").part"
+}
+
+placed() {  # placed OUT: move the file "headed" wrote into place
+    mv -f "$(dirname "$1")/.$(basename "$1").part" "$1"
 }
 
 step() {  # step NAME: announce it, with the time
@@ -37,10 +43,10 @@ for s in "${STEPS[@]}"; do
     case "$s" in
     frame)  # docs/circle12_frame.png, the README's frame at t = 8 s (~20 s)
         step "$s"
-        python scripts/readme_frame.py ;;
+        python scripts/readme_frame.py --overwrite ;;
     table)  # results/table.md, table.csv, table_ours.md (~5 min from scratch)
         step "$s"
-        python scripts/reproduce_table.py --force --quiet ;;
+        python scripts/reproduce_table.py --overwrite --force --quiet ;;
     fig3)   # results/fig3.png, from the runs the table step cached in runs/sweep/
         step "$s"
         dirs=""
@@ -50,46 +56,46 @@ for s in "${STEPS[@]}"; do
         mjcbf plot $dirs --cols 7 --out results/fig3.png --overwrite ;;
     cars)   # results/table_cars.md, table_cars_stopping.md, table_cars_sampled.md (~2 min)
         step "$s"
-        python scripts/reproduce_cars.py --seeds 10 --workers 2
-        python scripts/reproduce_cars.py --seeds 10 --workers 2 --barrier stopping \
+        python scripts/reproduce_cars.py --overwrite --seeds 10 --workers 2
+        python scripts/reproduce_cars.py --overwrite --seeds 10 --workers 2 --barrier stopping \
             --out results/table_cars_stopping.md
-        python scripts/reproduce_cars.py --seeds 10 --workers 2 --barrier sampled \
+        python scripts/reproduce_cars.py --overwrite --seeds 10 --workers 2 --barrier sampled \
             --out results/table_cars_sampled.md ;;
     scenes) # results/scenes.md, results/scenes_pinned.md (~8 min)
         step "$s"
-        python scripts/scenes_table.py --seeds 10 --jobs 2 --out results/scenes.md
-        python scripts/scenes_table.py --seeds 10 --jobs 2 \
+        python scripts/scenes_table.py --overwrite --seeds 10 --jobs 2 --out results/scenes.md
+        python scripts/scenes_table.py --overwrite --seeds 10 --jobs 2 \
             --scenes doorway,pillars,crossing4,doorway_narrow --methods cbfvo,cbfvo+deadlock \
             --set params.pin_range=2.0 --out results/scenes_pinned.md ;;
     soak)   # results/soak.md (~1 min)
         step "$s"
-        python scripts/soak.py ;;
+        python scripts/soak.py --overwrite ;;
     guarantee)  # results/guarantee_line.md
         step "$s"
-        python scripts/guarantee_line.py ;;
+        python scripts/guarantee_line.py --overwrite ;;
     readings)   # results/baseline_readings.md (~20 min)
         step "$s"
-        python scripts/baseline_readings.py ;;
+        python scripts/baseline_readings.py --overwrite ;;
     deadlock)   # results/deadlock.md (~20 min)
         step "$s"
-        python scripts/deadlock_compare.py ;;
+        python scripts/deadlock_compare.py --overwrite ;;
     hard)       # results/hard.md, hard.json, hard_noyield.md, random20_seeds40.md (~45 min)
         step "$s"
-        python scripts/hard_suite.py --seeds 10 --methods cbfvo,cbfvo+deadlock,orca --workers 2 \
+        python scripts/hard_suite.py --overwrite --seeds 10 --methods cbfvo,cbfvo+deadlock,orca --workers 2 \
             --out results/hard.md
-        python scripts/hard_suite.py --seeds 10 --methods cbfvo+deadlock+noyield --workers 2 \
+        python scripts/hard_suite.py --overwrite --seeds 10 --methods cbfvo+deadlock+noyield --workers 2 \
             --out results/hard_noyield.md
-        python scripts/hard_suite.py --seeds 40 --rows random20 \
+        python scripts/hard_suite.py --overwrite --seeds 40 --rows random20 \
             --methods cbfvo+deadlock+noyield,cbfvo+deadlock --workers 2 \
             --out results/random20_seeds40.md ;;
     ymove)      # results/random20_ymove.md (~4 min): [deadlock] yield_moving against the default
         step "$s"
-        python scripts/hard_suite.py --seeds 40 --rows random20 \
+        python scripts/hard_suite.py --overwrite --seeds 40 --rows random20 \
             --methods cbfvo+deadlock,cbfvo+deadlock+ymove --workers 2 \
             --out results/random20_ymove.md ;;
     trigger)    # results/random20_trigger.md (~4 min): [deadlock] trigger = "progress" against the default
         step "$s"
-        python scripts/hard_suite.py --seeds 40 --rows random20 \
+        python scripts/hard_suite.py --overwrite --seeds 40 --rows random20 \
             --methods cbfvo+deadlock,cbfvo+deadlock+progress --workers 2 \
             --out results/random20_trigger.md ;;
     room)       # results/random20_room.md, circle16_room.md (~12 min): [deadlock] yield_room
@@ -97,30 +103,30 @@ for s in "${STEPS[@]}"; do
                 # the previous rule on the packed circle in the paper setting (hard.md has
                 # the default there)
         step "$s"
-        python scripts/hard_suite.py --seeds 40 --rows random20 \
+        python scripts/hard_suite.py --overwrite --seeds 40 --rows random20 \
             --methods cbfvo+deadlock,cbfvo+deadlock+noroom --workers 2 \
             --out results/random20_room.md
-        python scripts/hard_suite.py --seeds 10 --rows circle16_r3-paper \
+        python scripts/hard_suite.py --overwrite --seeds 10 --rows circle16_r3-paper \
             --methods cbfvo+deadlock+noroom --workers 2 --out results/circle16_room.md ;;
     joint)      # results/safety_joint.md, scenes_fallback.md, soak_fallback.md (~10 min):
                 # the joint conflict resolution (the default) against the fallback alone
         step "$s"
-        python scripts/safety_joint.py --seeds 10 --workers 2
-        python scripts/scenes_table.py --seeds 10 --jobs 2 --methods cbfvo,cbfvo+deadlock \
+        python scripts/safety_joint.py --overwrite --seeds 10 --workers 2
+        python scripts/scenes_table.py --overwrite --seeds 10 --jobs 2 --methods cbfvo,cbfvo+deadlock \
             --set params.joint_conflicts=false --out results/scenes_fallback.md
-        python scripts/soak.py --set params.joint_conflicts=false --out results/soak_fallback.md ;;
+        python scripts/soak.py --overwrite --set params.joint_conflicts=false --out results/soak_fallback.md ;;
     shake)      # results/shake.md, shake_agent.md, hard_fallback.md (~5 min): rounding-level
                 # nudges of the starts, with the cluster's and with each agent's relaxed QP
         step "$s"
-        python scripts/shake.py
-        python scripts/shake.py --set 'params.conflict_fallback="agent"' \
+        python scripts/shake.py --overwrite
+        python scripts/shake.py --overwrite --set 'params.conflict_fallback="agent"' \
             --out results/shake_agent.md
-        python scripts/hard_suite.py --seeds 10 --rows doorway_narrow \
+        python scripts/hard_suite.py --overwrite --seeds 10 --rows doorway_narrow \
             --methods cbfvo,cbfvo+peragent,cbfvo+deadlock,cbfvo+deadlock+peragent --workers 2 \
             --out results/hard_fallback.md ;;
     hardrvo)    # results/hard_rvo.md, hard_rvo.json (RVO's sampling: 20-1400 s per run)
         step "$s"
-        python scripts/hard_suite.py --seeds 1 --methods rvo \
+        python scripts/hard_suite.py --overwrite --seeds 1 --methods rvo \
             --rows circle16_r3,random20,cross4_fast,radii8,doorway,doorway_narrow --workers 2 \
             --out results/hard_rvo.md ;;
     filter)     # results/filter_greedy.md (~30 s)
@@ -128,66 +134,70 @@ for s in "${STEPS[@]}"; do
         python examples/filter_own_policy.py --seeds 10 --method cbfvo cbf hvo | grep "^|" \
             | headed results/filter_greedy.md \
             "A greedy nominal policy on circle12, with and without the CBF-VO family's filters" \
-            "python examples/filter_own_policy.py --seeds 10 --method cbfvo cbf hvo" ;;
+            "python examples/filter_own_policy.py --seeds 10 --method cbfvo cbf hvo"
+        placed results/filter_greedy.md ;;
     chatter)    # results/chatter.md (~20 s)
         step "$s"
-        python scripts/chatter.py ;;
+        python scripts/chatter.py --overwrite ;;
     sphere)     # results/sphere_swaps.md (~30 s)
         step "$s"
         python scripts/sphere_swaps.py --agents 8 16 32 --seeds 10 --timing-seeds 3 | headed \
             results/sphere_swaps.md \
             "Sphere swaps in 3-D and the controller time against the planar circle" \
-            "python scripts/sphere_swaps.py --agents 8 16 32 --seeds 10 --timing-seeds 3" ;;
+            "python scripts/sphere_swaps.py --agents 8 16 32 --seeds 10 --timing-seeds 3"
+        placed results/sphere_swaps.md ;;
     quad)       # results/quad.md (~75 s)
         step "$s"
-        python scripts/quad_results.py ;;
+        python scripts/quad_results.py --overwrite ;;
     table3d)    # results/table_3d.md (~17 min)
         step "$s"
-        python scripts/table_3d.py ;;
+        python scripts/table_3d.py --overwrite ;;
     formations3d) # results/formations_3d.md (~2 min)
         step "$s"
-        python scripts/formations_3d.py --seeds 10 --out results/formations_3d.md ;;
+        python scripts/formations_3d.py --overwrite --seeds 10 --out results/formations_3d.md ;;
     exact)      # results/verify_exact.md, verify_exact_3d.md (~10 min)
         step "$s"
         { echo '```'; python scripts/verify_exact.py --max-qps 100000; echo '```'; } | headed \
             results/verify_exact.md \
             "The exact 2-D QP solver against PIQP on 100 000 recorded controller QPs" \
             "python scripts/verify_exact.py --max-qps 100000"
+        placed results/verify_exact.md
         { echo '```'; python scripts/verify_exact.py --dim 3 --max-qps 60000; echo '```'; } \
             | headed results/verify_exact_3d.md \
             "The exact 3-D QP solver against PIQP on 60 000 recorded controller QPs" \
-            "python scripts/verify_exact.py --dim 3 --max-qps 60000" ;;
+            "python scripts/verify_exact.py --dim 3 --max-qps 60000"
+        placed results/verify_exact_3d.md ;;
     digests)    # results/digests.json (~2 min)
         step "$s"
-        python scripts/digests.py --out results/digests.json ;;
+        python scripts/digests.py --overwrite --out results/digests.json ;;
     robustness) # results/robustness.md, .json, .png: the 960 runs of the published file
                 # in one sweep (~20 min)
         step "$s"
-        python scripts/robustness.py --rvo-seeds 10 --rvo-levels 0,1,2,3 \
+        python scripts/robustness.py --overwrite --rvo-seeds 10 --rvo-levels 0,1,2,3 \
             --rvo-scenes circle12,random20 ;;
     bench)  # results/bench.md (without the same-process comparisons with older
             # revisions: bench.py's --reference option is gone; see results/README.md)
         step "$s"
-        python scripts/bench.py ;;
+        python scripts/bench.py --overwrite ;;
     solvers)   # results/solver_runs.md (~5 min: every scene, PIQP and the exact solver)
         step "$s"
-        python scripts/solver_runs.py ;;
+        python scripts/solver_runs.py --overwrite ;;
     stretch)   # results/stretch_check.md (~1 min: every scene, stretches on and off)
         step "$s"
-        python scripts/stretch_check.py ;;
+        python scripts/stretch_check.py --overwrite ;;
     overhead)  # results/overhead.md (~20 s: the run loop against a compiled loop)
         step "$s"
-        python scripts/overhead.py ;;
+        python scripts/overhead.py --overwrite ;;
     bench10k)  # results/bench_10k.md (~30 min, ~4 GB)
         step "$s"
-        python scripts/bench.py --sizes 10000 --steps 40 --repeats 1 --block-steps 20 \
+        python scripts/bench.py --overwrite --sizes 10000 --steps 40 --repeats 1 --block-steps 20 \
             --out results/bench_10k.md ;;
     episode)   # results/episode_wall.md (~10 min: crossing1000, PIQP and exact)
         step "$s"
-        python scripts/episode_wall.py ;;
+        python scripts/episode_wall.py --overwrite ;;
     compile)   # results/compile_time.md (~3 min: two cold and two warm runs)
         step "$s"
-        python scripts/compile_time.py ;;
+        python scripts/compile_time.py --overwrite ;;
     scale)  # measurements for results/scale_runs.md (~20 min; edit the file by hand)
         step "$s"
         for args in "scenes/circle100.toml --out runs/circle100" \

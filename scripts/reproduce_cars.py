@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
-from _output import check_output, write_atomic  # noqa: E402  (scripts/_output.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLES = (("bicycle", "cars"), ("ackermann", "ackermann"))
@@ -72,10 +72,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=positive_int, default=10)
     ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_cars.md")
+    add_overwrite(ap)
     ap.add_argument("--barrier", default=None,
                     help="params.barrier for every run (default: the vehicles' own, continuous)")
     args = ap.parse_args(argv)
-    check_output(args.out)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     jobs = [(prefix, n, s, args.barrier) for _, prefix in VEHICLES for n in SIZES
             for s in range(args.seeds)]
     from mjcbf.experiments import run_tasks

@@ -40,6 +40,7 @@ import numpy as np
 
 from mjcbf.experiments import paper_overrides, paper_table2
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = {"code": ("timestep=0.05", "params.alpha_vo=100"), "paper": paper_overrides()}
@@ -114,7 +115,11 @@ def main(argv=None) -> int:
                     help="where table.md, table.csv and table_ours.md go")
     ap.add_argument("--force", action="store_true", help="rerun cached runs")
     ap.add_argument("--quiet", action="store_true")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({f"--results ({name})": args.results / name
+                   for name in ("table.md", "table.csv", "table_ours.md")},
+                  overwrite=args.overwrite)
 
     from mjcbf import experiments as sweep
 
@@ -149,11 +154,13 @@ def main(argv=None) -> int:
              "where an agent stayed below 0.05 m/s for 5 s outside its goal. See "
              "docs/baselines.md for every method's definition and choice.")
     args.results.mkdir(parents=True, exist_ok=True)
-    (args.results / "table.md").write_text(sweep.format_markdown(
+    write_atomic(args.results / "table.md", sweep.format_markdown(
         rows, title="Circle swap: CBF-VO, the paper's baselines and ORCA (Table II, extended)",
         command=command, notes=notes))
-    sweep.write_csv(rows, args.results / "table.csv")
-    (args.results / "table_ours.md").write_text(
+    from mjcbf.rundir import write_file
+
+    write_file(args.results / "table.csv", lambda tmp: sweep.write_csv(rows, tmp))
+    write_atomic(args.results / "table_ours.md",
         ours_table(res.records, args.settings, args.agents, command, wall))
     if not args.quiet:
         print((args.results / "table.md").read_text())

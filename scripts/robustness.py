@@ -26,8 +26,8 @@ import sys
 import time
 from pathlib import Path
 
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
-from _output import write_atomic  # scripts/_output.py
+from _args import positive_int, read_json  # noqa: E402  (scripts/_args.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version  # scripts/_provenance.py
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,7 +210,7 @@ def write_markdown(rows: list[dict], agg: dict, seeds: dict[str, int], command: 
                                       f"{r['level']} seed {r['seed']}: {r['error']}"
                                       for r in errors] + [""]
     lines += ["![collisions vs level](robustness.png)", ""]
-    path.write_text("\n".join(lines))
+    write_atomic(path, "\n".join(lines))
 
 
 def plot(agg: dict, path: Path) -> None:
@@ -239,7 +239,9 @@ def plot(agg: dict, path: Path) -> None:
             ax.tick_params(labelsize=7)
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    from mjcbf.rundir import write_file
+
+    write_file(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
 
 
@@ -278,7 +280,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out-dir", type=Path, default=ROOT / "results")
     ap.add_argument("--from-json", type=Path, default=None,
                     help="write the report from the rows saved by an earlier sweep")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    outputs = ("robustness.md", "robustness.png") + (
+        () if args.from_json else ("robustness.json", PARTIAL))
+    check_outputs({f"--out-dir ({name})": args.out_dir / name for name in outputs},
+                  overwrite=args.overwrite)
+    saved = None if args.from_json is None else read_json(
+        args.from_json, "--from-json", ("rows", "wall_s", "command", "version", "seeds"))
     command = "python scripts/robustness.py" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
     methods = [m for m in args.methods.split(",") if m in method_names()]
@@ -295,9 +304,8 @@ def main(argv=None) -> int:
     rows = []
     out = args.out_dir
     out.mkdir(parents=True, exist_ok=True)
-    if args.from_json:
+    if saved is not None:
         # Re-write the report from the raw rows of an earlier (possibly partial) sweep.
-        saved = json.loads(args.from_json.read_text())
         rows, wall, command = saved["rows"], saved["wall_s"], saved["command"]
         VERSION[0], seeds = saved["version"], saved["seeds"]
         if saved.get("partial"):

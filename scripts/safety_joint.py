@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 AGENTS = (2, 4, 8, 12)
@@ -63,12 +64,12 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "safety_joint",
                     help="per-run directory (re-run every time)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "safety_joint.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
+    out = args.out
 
     from mjcbf import experiments as sweep
-    from mjcbf.experiments.checks import check_output_path
-
-    out = check_output_path(args.out, "--out")
     settings = {"code": ("timestep=0.05", "params.alpha_vo=100"),
                 "paper": sweep.paper_overrides()}
     scene = str(ROOT / "scenes" / "circle{n}.toml")
@@ -113,7 +114,7 @@ def main(argv=None) -> int:
         for n in sizes:
             for mode in MODES:
                 lines.append(row(s, n, mode, by[(f"{s}-{mode}", n)]))
-    out.write_text("\n".join(lines) + "\n")
+    write_atomic(out, "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
-from _output import check_output  # noqa: E402  (scripts/_output.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ("doorway", "corridor", "pillars", "crossing4", "overtake", "passive_cross",
@@ -142,8 +142,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every run (repeatable), e.g. params.pin_range=2")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "scenes.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
-    check_output(args.out, "--out")
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     from mjcbf.controllers import method_names
 
     known = set(method_names())
@@ -184,7 +185,7 @@ def main(argv=None) -> int:
     if missing:
         text += ["", f"Not run (method not registered): {', '.join(missing)}."]
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(text) + "\n")
+    write_atomic(args.out, "\n".join(text) + "\n")
     print("\n".join(text))
     return 0
 

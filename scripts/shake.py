@@ -30,8 +30,8 @@ from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _output import check_output, write_atomic  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("doorway", "doorway_narrow", "corridor", "pillars", "crossing4", "overtake",
@@ -112,8 +112,9 @@ def main(argv: list[str] | None = None) -> int:
                     metavar="KEY=VALUE", help="scene override for every run (repeatable)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "shake.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
-    check_output(args.out)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     try:
         nudges = [float(x) for x in args.nudges.split(",") if x.strip()]
     except ValueError:

@@ -26,6 +26,7 @@ import numpy as np
 
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 """Code version of the run, set by main() when it starts."""
@@ -226,10 +227,12 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "soak.md")
+    add_overwrite(ap)
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every run (repeatable), e.g. "
                          "params.joint_conflicts=false")
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     command = "python scripts/soak.py" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
     from mjcbf.experiments import run_tasks
@@ -240,7 +243,7 @@ def main(argv=None) -> int:
                      progress=True, name="soak", labels=[f"seed {s}" for s in seeds])
     text = summarise(rows, command, time.perf_counter() - t0)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    write_atomic(args.out, text)
     print(text)
     return 0 if all(r["crash"] is None for r in rows) else 1
 

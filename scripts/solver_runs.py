@@ -60,6 +60,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 from stretch_check import TRUNCATE, scene_of, shipped  # noqa: E402  (the same scenes)
 
 NUDGE = 1e-9
@@ -295,7 +296,7 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
             + " | ".join(_times(r["leave"][pair]) for pair in LEAVE)
             + f" | {'yes' if r['leaves_late'] else '**no**'} | "
             f"{'yes' if r['stays_accurate'] else '**no**'} |")
-    path.write_text("\n".join(lines) + "\n")
+    write_atomic(path, "\n".join(lines) + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -304,7 +305,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="scene names under scenes/ (default: every shipped scene)")
     ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "solver_runs.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     names = args.scenes or shipped()
     missing = [n for n in names if not (ROOT / "scenes" / f"{n}.toml").exists()]
     if missing:

@@ -28,8 +28,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
-from _output import write_atomic  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 TRUNCATE = {"circle100": 10.0, "crossing1000": 3.0}
 """Simulated seconds of the scenes cut short (their full runs take minutes)."""
@@ -115,7 +115,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", help="scene names under scenes/ (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "stretch_check.md")
+    add_overwrite(ap)
     args = ap.parse_args()
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     names = args.scenes or shipped()
     unknown = [n for n in names if not (ROOT / "scenes" / f"{n}.toml").is_file()]
     if unknown:

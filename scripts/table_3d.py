@@ -28,6 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _args import positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import ROOT, code_version  # noqa: E402
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 METHODS = ("cbfvo", "cbf", "hvo", "vo", "rvo", "ovvo")
 SAMPLING = ("vo", "rvo", "ovvo")
@@ -58,7 +59,9 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", default=",".join(METHODS),
                     help=f"comma-separated subset of {','.join(METHODS)}")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_3d.md")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out}, overwrite=args.overwrite)
     methods = tuple(m for m in args.methods.split(",") if m)
     unknown = sorted(set(methods) - set(METHODS))
     if unknown:
@@ -106,7 +109,7 @@ def main(argv=None) -> int:
                 + (f"{min(hc):.4f}" if hc else "–") + " | "
                 + (f"{min(mc):.3f}" if mc else "–") + " |")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    write_atomic(args.out, "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

@@ -36,6 +36,7 @@ from mjcbf.qp import exact, exact3
 from mjcbf.qp.problem import problem_of
 from mjcbf.qp.solver import SolverPool
 from mjcbf.scenefile import scene_source
+from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 TRUNCATE = {"circle100": 30.0, "crossing1000": 8.0, "sphere_gate": 60.0}
@@ -288,8 +289,11 @@ def main(argv=None) -> int:
     ap.add_argument("--max-qps", type=int, default=100000)
     ap.add_argument("--random-agents", type=int, default=12)
     ap.add_argument("--dump", help="pickle the QPs where the two solvers differ to this file")
-    ap.add_argument("--out", help="also write the report (markdown) to this file")
+    ap.add_argument("--out", type=Path, help="also write the report (markdown) to this file")
+    add_overwrite(ap)
     args = ap.parse_args(argv)
+    check_outputs({"--out": args.out, "--dump": None if args.dump is None else Path(args.dump)},
+                  overwrite=args.overwrite)
     dim = args.dim
     exact.warm_up()
     exact3.warm_up()
@@ -316,13 +320,12 @@ def main(argv=None) -> int:
     print("\n".join(lines))
     if args.out:
         cmd = "python scripts/verify_exact.py " + " ".join(sys.argv[1:] if argv is None else argv)
-        Path(args.out).write_text(
+        write_atomic(args.out,
             f"# The exact {dim}-D QP solver against PIQP on {len(rows)} recorded controller QPs"
             f"\n\nCommand: `{cmd}`\n\n```\n" + "\n".join(log + lines) + "\n```\n")
     if args.dump:
         import pickle
-        with open(args.dump, "wb") as fh:
-            pickle.dump(odd, fh)
+        write_atomic(Path(args.dump), pickle.dumps(odd))
     return 0
 
 
