@@ -27,7 +27,8 @@ from mjcbf.rundir import read_trajectory
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("run_dir", type=Path,
+                    help="run directory with trajectory.npz and metrics.json (mjcbf run --out)")
     ap.add_argument("--every", type=float, default=50.0, help="table period, s")
     ap.add_argument("--slow", type=float, default=0.05, help="stalled below this speed, m/s")
     ap.add_argument("--inside", type=float, default=None,

@@ -234,15 +234,19 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
 def main(argv=None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=positive_int, default=5)
-    ap.add_argument("--agents", type=int, nargs="+", default=[8, 12])
-    ap.add_argument("--workers", type=positive_int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=5,
+                    help="seeds 0..N-1 per row [%(default)s]")
+    ap.add_argument("--agents", type=int, nargs="+", default=[8, 12],
+                    help="circle sizes N of the VO, RVO, OVVO rows (hVO: always 2 4 8 12) [8 12]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "baseline_readings",
                     help="per-run cache directory")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "baseline_readings.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "baseline_readings.md",
+                    help="the report to write [results/baseline_readings.md]")
     add_overwrite(ap)
     ap.add_argument("--force", action="store_true", help="rerun cached runs")
-    ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--quiet", action="store_true", help="no progress report on stderr")
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)
 

@@ -350,7 +350,9 @@ def block_missing(block_steps: list[int], ran: int, n: int) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[12, 50, 100, 500, 1000])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[12, 50, 100, 500, 1000],
+                    help="agent counts N (12: circle12; others: the crossing formation) "
+                         "[12 50 100 500 1000]")
     ap.add_argument("--steps", type=positive_int, default=600,
                     help="control steps per N (fewer if all agents arrive first)")
     ap.add_argument("--block-steps", type=int, nargs="+", default=[300, 301, 302],
@@ -365,7 +367,8 @@ def main() -> None:
     ap.add_argument("--cars", nargs="*", type=scene_stem, default=["cars8", "ackermann8"],
                     help="car scenes timed beside circle12 (both solvers; no compiled "
                          "stretches: those are the double integrator's)")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench.md",
+                    help="the report to write [results/bench.md]")
     add_overwrite(ap)
     cmp = ap.add_argument_group("comparison with another revision (replaces the benchmark)")
     cmp.add_argument("--against", metavar="REV",

@@ -122,9 +122,14 @@ def env_step_seconds(kind: str, steps: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=positive_int, default=400, help="environment steps per measurement")
-    ap.add_argument("--repeats", type=positive_int, default=3)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[12, 100])
+    ap.add_argument("--steps", type=positive_int, default=400,
+                    help="PettingZoo steps per steps/s measurement (the comparison with "
+                         "mjcbf.run runs a whole circle12 episode) [%(default)s]")
+    ap.add_argument("--repeats", type=positive_int, default=3,
+                    help="runs per figure; the median is reported [%(default)s]")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[12, 100],
+                    help="N of the steps/s rows (12, 100: circle12, circle100; else a circle of "
+                         "N agents) [12 100]")
     args = ap.parse_args(argv)
 
     print(f"environment steps per second (PettingZoo, first {args.steps} steps, "

@@ -51,9 +51,12 @@ def one(job):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=positive_int, default=10)
-    ap.add_argument("--workers", type=positive_int, default=2)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "chatter.md")
+    ap.add_argument("--seeds", type=positive_int, default=10,
+                    help="seeds 0..N-1 per alpha_vo value [%(default)s]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "chatter.md",
+                    help="the report to write [results/chatter.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -70,7 +70,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenes", nargs="+", type=scene_arg, default=SCENES,
                     help="scene files, each optionally with :SOLVER (piqp or exact)")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "compile_time.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "compile_time.md",
+                    help="the report to write [results/compile_time.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

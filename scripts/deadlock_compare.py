@@ -211,12 +211,15 @@ def document(records, cases, variants, args, command: str, wall: float, code: st
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     ap.add_argument("--seeds", type=positive_int, default=10, help="seeds 0..N-1 per cell [10]")
-    ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--schemes", default=",".join(VARIANTS))
-    ap.add_argument("--workers", type=positive_int, default=2)
+    ap.add_argument("--cases", default=",".join(CASES), help="comma-separated cases [%(default)s]")
+    ap.add_argument("--schemes", default=",".join(VARIANTS),
+                    help="comma-separated schemes [%(default)s]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
     ap.add_argument("--duration", type=float, default=None,
                     help="cap every case's duration, in [s] (smoke tests)")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "deadlock.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "deadlock.md",
+                    help="the report to write [results/deadlock.md]")
     ap.add_argument("--json", type=Path, default=None,
                     help="also write every run's record (and the command) here")
     ap.add_argument("--from-json", type=Path, default=None,

@@ -160,8 +160,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True, help="digest file to write (.json)")
     ap.add_argument("--compare", type=Path, default=None, help="digest file to compare with")
-    ap.add_argument("--workers", type=positive_int, default=2)
-    ap.add_argument("--only", default=None, help="run only cases whose name contains this")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
+    ap.add_argument("--only", default=None,
+                    help="run only the cases whose scene file stem contains this, or whose method "
+                         "or option case (e.g. circle8+deadlock) is this")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

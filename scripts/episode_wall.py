@@ -45,7 +45,8 @@ def main(argv=None) -> int:
                     help="scene files (relative to the repository or as given)")
     ap.add_argument("--solvers", type=solvers, default="piqp,exact",
                     help="comma-separated params.qp_solver values")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "episode_wall.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "episode_wall.md",
+                    help="the report to write [results/episode_wall.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -27,7 +27,8 @@ DISC_CASES = [(2.0, 3.0), (2.0, 2.2), (2.0, 1.9), (2.0, 1.0), (1.0, 1.0), (1.0, 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "guarantee_line.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "guarantee_line.md",
+                    help="the report to write [results/guarantee_line.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

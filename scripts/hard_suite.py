@@ -334,14 +334,18 @@ def main(argv=None) -> int:
     ap.add_argument("--rows", default=None,
                     help="comma-separated rows (a stem such as circle16_r3 selects both "
                          "settings); default: all")
-    ap.add_argument("--methods", default=",".join(METHODS))
+    ap.add_argument("--methods", default=",".join(METHODS),
+                    help="comma-separated methods (a wrong name lists the valid ones) "
+                         f"[{', '.join(METHODS)}]")
     ap.add_argument("--rvo-seeds", type=positive_int, default=None,
                     help="seeds of the rvo cells [--seeds]: RVO's sampling is slow with many "
                          "agents (one crossing100 run took 1400 s)")
-    ap.add_argument("--workers", type=positive_int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
     ap.add_argument("--duration", type=float, default=None,
                     help="cap every row's duration, in [s] (smoke tests)")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "hard.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "hard.md",
+                    help="the report to write [results/hard.md]")
     ap.add_argument("--json", type=Path, default=None,
                     help="also write every run's metrics here [OUT with .json]")
     ap.add_argument("--list", action="store_true", help="print the rows and exit")

@@ -182,11 +182,15 @@ def compiled_loop(scene, steps: int, loop) -> tuple[dict, np.ndarray]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", nargs="+", default=["circle12", "doorway", "corridor", "pillars"])
+    ap.add_argument("--scenes", nargs="+", default=["circle12", "doorway", "corridor", "pillars"],
+                    help="stems of scenes/*.toml (circle12, the baseline, always runs) "
+                         "[circle12 doorway corridor pillars]")
     ap.add_argument("--steps", type=positive_int, default=600,
                     help="control steps per run (fewer if all agents arrive first)")
-    ap.add_argument("--repeats", type=positive_int, default=3)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "overhead.md")
+    ap.add_argument("--repeats", type=positive_int, default=3,
+                    help="runs per scene, interleaved; the median run is reported [%(default)s]")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "overhead.md",
+                    help="the report to write [results/overhead.md]")
     add_overwrite(ap)
     args = ap.parse_args()
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -31,8 +31,10 @@ VARIANTS = "quadrotor,quad_plan30_ctrl10"
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=positive_int, default=10)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "quad.md")
+    ap.add_argument("--seeds", type=positive_int, default=10,
+                    help="seeds 0..N-1 per row [%(default)s]")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "quad.md",
+                    help="the report to write [results/quad.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -20,7 +20,8 @@ from _output import add_overwrite, check_outputs  # noqa: E402  (scripts/_output
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "circle12_frame.png")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "circle12_frame.png",
+                    help="the PNG image to write [docs/circle12_frame.png]")
     ap.add_argument("--time", type=float, default=8.0, help="simulation time of the frame [s]")
     add_overwrite(ap)
     args = ap.parse_args(argv)

@@ -86,7 +86,7 @@ def replay_worlds(scene_ref, scene_new, make_ref, make_new, steps: int | None = 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("reference", help="path of the reference cbfvo.py")
-    ap.add_argument("scenes", nargs="+")
+    ap.add_argument("scenes", nargs="+", help="scene files to replay")
     args = ap.parse_args()
     Reference = load_reference(args.reference)
     for s in args.scenes:

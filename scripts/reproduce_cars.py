@@ -69,9 +69,12 @@ def pm(values) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=positive_int, default=10)
-    ap.add_argument("--workers", type=positive_int, default=2)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_cars.md")
+    ap.add_argument("--seeds", type=positive_int, default=10,
+                    help="seeds 0..N-1 per row [%(default)s]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes, at most 2 [%(default)s]")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_cars.md",
+                    help="the report to write [results/table_cars.md]")
     add_overwrite(ap)
     ap.add_argument("--barrier", default=None,
                     help="params.barrier for every run (default: the vehicles' own, continuous)")

@@ -104,17 +104,22 @@ def main(argv=None) -> int:
                     help="methods of the 'code' setting (comma-separated)")
     ap.add_argument("--paper-methods", default="cbfvo,hvo,vo,rvo",
                     help="methods of the 'paper' setting (comma-separated)")
-    ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
-    ap.add_argument("--seeds", type=positive_int, default=10)
-    ap.add_argument("--agents", type=int, nargs="+", default=[2, 4, 8, 12])
-    ap.add_argument("--workers", type=positive_int, default=2)
+    ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS),
+                    help="code (dt 0.05 s, alpha_vo 100), paper (Table I) [code paper]")
+    ap.add_argument("--seeds", type=positive_int, default=10,
+                    help="seeds 0..N-1 per cell [%(default)s]")
+    ap.add_argument("--agents", type=int, nargs="+", default=[2, 4, 8, 12],
+                    help="circle sizes N, scenes/circle{N}.toml [2 4 8 12]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes of the local executor [%(default)s]")
     ap.add_argument("--executor", default="local", help="'local' or dask://HOST:PORT")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "sweep",
                     help="per-run cache directory")
     ap.add_argument("--results", type=Path, default=ROOT / "results",
                     help="where table.md, table.csv and table_ours.md go")
     ap.add_argument("--force", action="store_true", help="rerun cached runs")
-    ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--quiet", action="store_true",
+                    help="no progress report on stderr, and no table printed at the end")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({f"--results ({name})": args.results / name

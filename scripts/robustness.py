@@ -276,8 +276,10 @@ def main(argv=None) -> int:
                     help="indices into each perturbation's levels that RVO runs")
     ap.add_argument("--rvo-scenes", default="circle12",
                     help="comma-separated scenes that RVO runs")
-    ap.add_argument("--workers", type=positive_int, default=2)
-    ap.add_argument("--out-dir", type=Path, default=ROOT / "results")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
+    ap.add_argument("--out-dir", type=Path, default=ROOT / "results",
+                    help="directory for robustness.md, .png and .json [results]")
     ap.add_argument("--from-json", type=Path, default=None,
                     help="write the report from the rows saved by an earlier sweep")
     add_overwrite(ap)

@@ -56,14 +56,18 @@ def row(setting: str, n: int, mode: str, runs: list[dict]) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("--seeds", type=positive_int, default=10)
-    ap.add_argument("--workers", type=positive_int, default=2)
-    ap.add_argument("--agents", type=int, nargs="+", default=list(AGENTS))
+    ap.add_argument("--seeds", type=positive_int, default=10,
+                    help="seeds 0..N-1 per row [%(default)s]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
+    ap.add_argument("--agents", type=int, nargs="+", default=list(AGENTS),
+                    help="circle-swap sizes N, in both settings [2 4 8 12]")
     ap.add_argument("--agents-3d", type=int, nargs="*", default=list(AGENTS_3D),
                     help="sphere-swap sizes (none: no 3-D rows)")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "safety_joint",
                     help="per-run directory (re-run every time)")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "safety_joint.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "safety_joint.md",
+                    help="the report to write [results/safety_joint.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -133,15 +133,19 @@ def table(rows, seeds: int) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=positive_int, default=10)
-    ap.add_argument("--jobs", type=positive_int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=10,
+                    help="seeds 0..N-1 per cell [%(default)s]")
+    ap.add_argument("--jobs", type=positive_int, default=2, help="worker processes [%(default)s]")
     ap.add_argument("--jitter", type=float, default=0.05, help="start jitter std, in [m]")
     ap.add_argument("--duration", type=float, default=None, help="override every duration")
-    ap.add_argument("--scenes", default=",".join(LIBRARY))
-    ap.add_argument("--methods", default=",".join(METHODS))
+    ap.add_argument("--scenes", default=",".join(LIBRARY),
+                    help="comma-separated library scenes [%(default)s]")
+    ap.add_argument("--methods", default=",".join(METHODS),
+                    help="comma-separated methods (unregistered ones are skipped) [%(default)s]")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every run (repeatable), e.g. params.pin_range=2")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "scenes.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "scenes.md",
+                    help="the report to write [results/scenes.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -110,8 +110,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma-separated start displacements in m (0: as shipped)")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="KEY=VALUE", help="scene override for every run (repeatable)")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "shake.md")
+    ap.add_argument("--workers", type=int, default=2, help="worker processes [%(default)s]")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "shake.md",
+                    help="the report to write [results/shake.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -224,9 +224,12 @@ def summarise(rows: list[dict], command: str, wall: float) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=200)
-    ap.add_argument("--workers", type=positive_int, default=2)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "soak.md")
+    ap.add_argument("--runs", type=int, default=200,
+                    help="random scenes to run, seeds 0..N-1 [%(default)s]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "soak.md",
+                    help="the report to write [results/soak.md]")
     add_overwrite(ap)
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every run (repeatable), e.g. "

@@ -303,8 +303,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", default=None,
                     help="scene names under scenes/ (default: every shipped scene)")
-    ap.add_argument("--workers", type=positive_int, default=2)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "solver_runs.md")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "solver_runs.md",
+                    help="the report to write [results/solver_runs.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

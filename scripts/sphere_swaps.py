@@ -39,9 +39,12 @@ def recomputed_contacts(traj) -> int:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--agents", type=int, nargs="+", default=[8, 16])
-    ap.add_argument("--seeds", type=positive_int, default=3)
-    ap.add_argument("--timing-seeds", type=positive_int, default=3)
+    ap.add_argument("--agents", type=int, nargs="+", default=[8, 16],
+                    help="sphere-swap sizes N (mjcbf run sphere --agents N) [8 16]")
+    ap.add_argument("--seeds", type=positive_int, default=3,
+                    help="seeds 0..N-1 per size [%(default)s]")
+    ap.add_argument("--timing-seeds", type=positive_int, default=3,
+                    help="seeds 0..N-1 of the sphere16 / circle16 timing runs [%(default)s]")
     args = ap.parse_args(argv)
     print("| N | seed | success | MuJoCo contacts | recomputed | QP failures | min h_c [m] "
           "| episode time [s] | us/agent-step |")

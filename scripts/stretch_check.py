@@ -114,7 +114,8 @@ def check(name: str) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", help="scene names under scenes/ (default: all)")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "stretch_check.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "stretch_check.md",
+                    help="the report to write [results/stretch_check.md]")
     add_overwrite(ap)
     args = ap.parse_args()
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

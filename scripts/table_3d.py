@@ -54,11 +54,14 @@ def one(job):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=positive_int, default=10)
-    ap.add_argument("--workers", type=positive_int, default=2)
+    ap.add_argument("--seeds", type=positive_int, default=10,
+                    help="seeds 0..N-1 per row [%(default)s]")
+    ap.add_argument("--workers", type=positive_int, default=2,
+                    help="worker processes [%(default)s]")
     ap.add_argument("--methods", default=",".join(METHODS),
                     help=f"comma-separated subset of {','.join(METHODS)}")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_3d.md")
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "table_3d.md",
+                    help="the report to write [results/table_3d.md]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -286,8 +286,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
                     help="QPs of planar (2) or 3-D (3) scenes")
-    ap.add_argument("--max-qps", type=int, default=100000)
-    ap.add_argument("--random-agents", type=int, default=12)
+    ap.add_argument("--max-qps", type=int, default=100000,
+                    help="stop after this many recorded QPs (the scenes run in turn) [%(default)s]")
+    ap.add_argument("--random-agents", type=int, default=12,
+                    help="controlled agents of random scene k: N + k mod 9 [%(default)s]")
     ap.add_argument("--dump", help="pickle the QPs where the two solvers differ to this file")
     ap.add_argument("--out", type=Path, help="also write the report (markdown) to this file")
     add_overwrite(ap)
