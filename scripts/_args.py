@@ -9,6 +9,30 @@ from pathlib import Path
 from typing import Callable, NoReturn
 
 
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0 (``--rvo-seeds``: 0 runs none)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    """A finite number >= 0 (a time in [s], ...)."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
 def positive_int(text: str) -> int:
     """An integer >= 1 (``--workers``, ``--seeds``, ``--steps``, ...)."""
     try:
@@ -32,10 +56,24 @@ def scene_stem(text: str) -> str:
 
 
 def scene_file(text: str) -> str:
-    """A scene file's path, as given or relative to the repository."""
-    if not (Path(text).is_file() or (ROOT / text).is_file()):
-        raise argparse.ArgumentTypeError(f"no scene file {text!r}")
-    return text
+    """A scene file's absolute path: as given (relative to the working
+    directory), else relative to the repository (``scenes/x.toml``)."""
+    for path in (Path(text), ROOT / text):
+        if path.is_file():
+            return str(path.resolve())
+    raise argparse.ArgumentTypeError(f"no scene file {text!r}")
+
+
+def command_line(script: str, argv: list[str] | None = None) -> str:
+    """The command a results file records: ``python scripts/NAME.py`` (from
+    the script's ``__file__``) and its arguments (``argv``, else the
+    process's), quoted for a shell. ``--overwrite`` is left out: it decides
+    which files may be replaced, not what is measured."""
+    import shlex
+
+    args = sys.argv[1:] if argv is None else argv
+    return " ".join(["python", f"scripts/{Path(script).name}",
+                     *(shlex.quote(a) for a in args if a != "--overwrite")])
 
 
 def read_json(path: Path, flag: str, keys: tuple[str, ...] = ()) -> dict:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -25,14 +26,31 @@ from mjcbf.errors import MjcbfError
 from mjcbf.rundir import read_trajectory
 
 
+def number(low: float, strict: bool):
+    """An argparse type: a finite number > ``low`` (``strict``) or >= ``low``."""
+    need = f"must be a number {'>' if strict else '>='} {low:g}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{need}, got {text!r}") from None
+        if not math.isfinite(value) or (value <= low if strict else value < low):
+            raise argparse.ArgumentTypeError(f"{need}, got {text}")
+        return value
+    return parse
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path,
                     help="run directory with trajectory.npz and metrics.json (mjcbf run --out)")
-    ap.add_argument("--every", type=float, default=50.0, help="table period, s")
+    ap.add_argument("--every", type=number(0, strict=True), default=50.0,
+                    help="table period, s, > 0 [%(default)s]")
     ap.add_argument("--slow", type=float, default=0.05, help="stalled below this speed, m/s")
-    ap.add_argument("--inside", type=float, default=None,
-                    help="half side of a centred square, m (count the others inside it)")
+    ap.add_argument("--inside", type=number(0, strict=False), default=None,
+                    help="half side of a centred square, m, >= 0 (count the others inside it) "
+                         "[no such column]")
     args = ap.parse_args()
     try:
         tr = read_trajectory(args.run_dir, ("t", "pos", "vel", "goal", "passive"))
@@ -45,7 +63,7 @@ def main() -> None:
     at_goal = np.linalg.norm(pos - tr["goal"][None], axis=2) <= tol      # (T, N)
     speed = np.linalg.norm(vel, axis=2)
     head = "| t [s] | at goal | others' mean speed [m/s] | others slower than " \
-           f"{args.slow} m/s |" + (" others inside the square |" if args.inside else "")
+           f"{args.slow} m/s |" + (" others inside the square |" if args.inside is not None else "")
     print(f"Run: {args.run_dir} ({int(ctrl.sum())} controlled agents, goal tolerance "
           f"{tol} m)\n")
     print(head)
@@ -59,7 +77,7 @@ def main() -> None:
         row = (f"| {t[s]:.1f} | {int((at_goal[s] & ctrl).sum())} | "
                f"{speed[s, others].mean() if others.any() else 0.0:.2f} | "
                f"{int((speed[s] < args.slow)[others].sum())} |")
-        if args.inside:
+        if args.inside is not None:
             inside = np.all(np.abs(pos[s]) <= args.inside, axis=1)
             row += f" {int((inside & others).sum())} |"
         print(row)

@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 """The sampling baselines under both readings of each open choice (issue 14, point 5).
 
-    python scripts/baseline_readings.py [--seeds 5] [--agents 8 12] [--workers 2]
-        [--runs runs/baseline_readings] [--out results/baseline_readings.md] [--force]
+    python scripts/baseline_readings.py [--seeds 5] [--agents 8 12] [--hvo-agents 2 4 8 12]
+        [--workers 2] [--runs runs/baseline_readings] [--out results/baseline_readings.md]
+        [--force]
 
 Runs, on the circle swap (``scenes/circle{n}.toml``):
 
@@ -13,11 +14,16 @@ Runs, on the circle swap (``scenes/circle{n}.toml``):
   alpha_vo 100) and ``paper`` (the paper's Table I, dt 0.01 s, alpha_vo 10;
   alpha_vo does not enter the sampling methods);
 * OVVO with ``sampling.combine = "sum"`` (the default) and ``"max"`` in the
-  ``code`` setting (the only one ``reproduce_table.py`` runs OVVO in).
+  ``code`` setting (the only one ``reproduce_table.py`` runs OVVO in);
+* hVO with its hard rows for pairs inside the cone (``hvo``) and for every
+  pair (``hvo_all``) in the ``paper`` setting, at N of its own
+  (``--hvo-agents``, the paper's 2, 4, 8 and 12 by default: hVO is feasible
+  only at small N, so its rows span the paper's sizes).
 
-N = 8 and 12, seeds 0-4 by default; each reading is one ``--set`` on the
-shipped scene. Writes a markdown table (first line: the command) with the
-paper's Table II row beside each of ours. Runs are cached in ``--runs``
+N = 8 and 12 (hVO: 2, 4, 8, 12), seeds 0-4 by default; each reading is one
+``--set`` on the shipped scene. Writes a markdown table (first line: the
+command) with the paper's Table II row beside each of ours ("n/a" for an N
+the paper does not have). Runs are cached in ``--runs``
 (a rerun simulates only what is missing; ``--force`` reruns).
 """
 
@@ -25,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -33,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # noqa: E402
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -53,7 +58,7 @@ def fmt(values, digits: int = 2) -> str:
     return f"{a.mean():.{digits}f}±{a.std(ddof=1) if a.size > 1 else 0.0:.{digits}f}"
 
 
-def specs(seeds: int, agents, sweep) -> list:
+def specs(seeds: int, agents, hvo_agents, sweep) -> list:
     """(setting, method, reading field, value) per spec, and the specs."""
     scene = str(ROOT / "scenes" / "circle{n}.toml")
     out = []
@@ -68,13 +73,38 @@ def specs(seeds: int, agents, sweep) -> list:
                           tag=f"code-combine-{value}")
     # hVO's reading (rows only for pairs inside the cone, or for every pair),
     # in the paper's setting, where hVO is feasible at small N.
-    out += sweep.grid(["hvo", "hvo_all"], HVO_AGENTS, range(seeds), scene=scene,
+    out += sweep.grid(["hvo", "hvo_all"], hvo_agents, range(seeds), scene=scene,
                       overrides=SETTINGS["paper"], tag="paper-hvo")
     return out
 
 
 HVO_AGENTS = (2, 4, 8, 12)
-"""N of the hVO rows (the paper's Table II sizes)."""
+"""N of the hVO rows by default (the paper's Table II sizes)."""
+NO_PAPER = ("n/a", "n/a", "n/a", "n/a")
+"""The paper columns of an N that Table II does not have."""
+
+
+def circle_sizes() -> list[int]:
+    """The N with a shipped ``scenes/circle{N}.toml``, ascending."""
+    stems = (p.stem[len("circle"):] for p in (ROOT / "scenes").glob("circle*.toml"))
+    return sorted(int(x) for x in stems if x.isdigit())
+
+
+def shipped_sizes(ap: argparse.ArgumentParser, flag: str, sizes) -> list[int]:
+    """``sizes`` without repeats; exit 2 with one line (``ap.error``) if one
+    has no ``scenes/circle{N}.toml``."""
+    have = circle_sizes()
+    bad = [n for n in sizes if n not in have]
+    if bad:
+        ap.error(f"argument {flag}: no scenes/circle{bad[0]}.toml "
+                 f"(N can be {', '.join(map(str, have))})")
+    return list(dict.fromkeys(sizes))
+
+
+def paper_row(paper, n: int, method: str) -> tuple:
+    """The paper's Table II row as printed (S.R., collisions, sim time, compute)."""
+    row = paper.get((n, method))
+    return NO_PAPER if row is None else (f"{row[0]:g}", *row[1:])
 
 
 def contacts(m) -> int:
@@ -129,7 +159,7 @@ def identical(records, runs: Path, method: str) -> tuple[int, int]:
     return same, total
 
 
-def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
+def render(records, agents, hvo_agents, seeds: int, command: str, wall: float, n_sim: int,
            runs: Path, workers: int) -> str:
     paper = paper_table2()
     by = {}
@@ -177,7 +207,7 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
     for s in SETTINGS:
         for n in agents:
             for method in ("vo", "rvo"):
-                p_sr, p_coll, p_time, _ = paper[(n, method)]
+                p_sr, p_coll, p_time, _ = paper_row(paper, n, method)
                 for value in OVERLAP:
                     rows = by.get((f"{s}-overlap-{value}", method, n))
                     if not rows:
@@ -186,7 +216,7 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
                     lines.append(
                         f"| {s} | {n} | {method} | {value} | {x['sr']} | {x['contacts']} | "
                         f"{x['per_seed']} | {x['time']} | {x['stalled']} | {x['clear']} | "
-                        f"{p_sr:g} | {p_coll} | {p_time} |")
+                        f"{p_sr} | {p_coll} | {p_time} |")
     lines += [
         "", "## OVVO: `sampling.combine` (setting `code`)", "",
         "`sum` (default): the objects' terms `d_v^-c1 t_p^-c2` are summed; `max`: the "
@@ -197,7 +227,7 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for n in agents:
-        p_sr, p_coll, p_time, _ = paper[(n, "ovvo")]
+        p_sr, p_coll, p_time, _ = paper_row(paper, n, "ovvo")
         for value in COMBINE:
             rows = by.get((f"code-combine-{value}", "ovvo", n))
             if not rows:
@@ -206,7 +236,7 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
             lines.append(
                 f"| {n} | {value} | {x['sr']} | {x['outcomes']} | {x['deadlock']} | "
                 f"{x['stalled']} | {x['contacts']} | {x['per_seed']} | {x['time']} | "
-                f"{x['sim']} | {x['clear']} | {p_sr:g} | {p_coll} | {p_time} |")
+                f"{x['sim']} | {x['clear']} | {p_sr} | {p_coll} | {p_time} |")
     lines += [
         "", "## hVO: hard VO rows for pairs inside the cone (`hvo`) or for every pair "
         "(`hvo_all`), setting `paper`", "",
@@ -218,8 +248,8 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
         "min clearance (m) | paper S.R. | paper collisions | paper sim time (s) |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for n in HVO_AGENTS:
-        p_sr, p_coll, p_time, _ = paper[(n, "hvo")]
+    for n in hvo_agents:
+        p_sr, p_coll, p_time, _ = paper_row(paper, n, "hvo")
         for method in ("hvo", "hvo_all"):
             rows = by.get(("paper-hvo", method, n))
             if not rows:
@@ -227,7 +257,7 @@ def render(records, agents, seeds: int, command: str, wall: float, n_sim: int,
             x = summary(rows)
             lines.append(
                 f"| {n} | {method} | {x['sr']} | {x['outcomes']} | {x['contacts']} | "
-                f"{x['time']} | {x['sim']} | {x['clear']} | {p_sr:g} | {p_coll} | {p_time} |")
+                f"{x['time']} | {x['sim']} | {x['clear']} | {p_sr} | {p_coll} | {p_time} |")
     return "\n".join(lines) + "\n"
 
 
@@ -236,8 +266,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=positive_int, default=5,
                     help="seeds 0..N-1 per row [%(default)s]")
-    ap.add_argument("--agents", type=int, nargs="+", default=[8, 12],
-                    help="circle sizes N of the VO, RVO, OVVO rows (hVO: always 2 4 8 12) [8 12]")
+    ap.add_argument("--agents", type=positive_int, nargs="+", default=[8, 12],
+                    help="circle sizes N of the VO, RVO, OVVO rows, each with a "
+                         "scenes/circle{N}.toml [8 12]")
+    ap.add_argument("--hvo-agents", type=positive_int, nargs="+", default=list(HVO_AGENTS),
+                    help="circle sizes N of the hVO rows, apart from --agents because hVO is "
+                         "feasible only at small N (paper setting) and its rows span the "
+                         "paper's sizes [2 4 8 12]")
     ap.add_argument("--workers", type=positive_int, default=2,
                     help="worker processes [%(default)s]")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "baseline_readings",
@@ -248,20 +283,21 @@ def main(argv=None) -> int:
     ap.add_argument("--force", action="store_true", help="rerun cached runs")
     ap.add_argument("--quiet", action="store_true", help="no progress report on stderr")
     args = ap.parse_args(argv)
+    args.agents = shipped_sizes(ap, "--agents", args.agents)
+    args.hvo_agents = shipped_sizes(ap, "--hvo-agents", args.hvo_agents)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)
 
     from mjcbf import experiments as sweep
 
-    todo = specs(args.seeds, args.agents, sweep)
-    command = "python scripts/baseline_readings.py " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    todo = specs(args.seeds, args.agents, args.hvo_agents, sweep)
+    command = command_line(__file__, argv)
     t0 = time.time()
     with sweep.open_executor("local", args.workers) as ex:
         res = sweep.run_sweep(todo, args.runs, executor=ex, force=args.force,
                               progress=not args.quiet)
     wall = time.time() - t0
-    text = render(res.records, args.agents, args.seeds, command.strip(), wall, res.simulated,
-                  args.runs.resolve(), args.workers)
+    text = render(res.records, args.agents, args.hvo_agents, args.seeds, command.strip(), wall,
+                  res.simulated, args.runs.resolve(), args.workers)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(args.out, text)
     print(f"wrote {args.out} ({len(todo)} runs, {res.simulated} simulated, {wall:.0f} s)")

@@ -62,7 +62,8 @@ import numpy as np
 # each tree in its own subprocess) do not import this tree's package.
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
-from _args import positive_int, scene_stem  # noqa: E402  (scripts/_args.py)
+from _args import (command_line, nonnegative_int, positive_int,  # noqa: E402
+                   scene_stem)  # (scripts/_args.py)
 from _provenance import cpu_model  # noqa: E402  (scripts/_provenance.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -350,12 +351,12 @@ def block_missing(block_steps: list[int], ran: int, n: int) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[12, 50, 100, 500, 1000],
+    ap.add_argument("--sizes", type=positive_int, nargs="+", default=[12, 50, 100, 500, 1000],
                     help="agent counts N (12: circle12; others: the crossing formation) "
                          "[12 50 100 500 1000]")
     ap.add_argument("--steps", type=positive_int, default=600,
                     help="control steps per N (fewer if all agents arrive first)")
-    ap.add_argument("--block-steps", type=int, nargs="+", default=[300, 301, 302],
+    ap.add_argument("--block-steps", type=nonnegative_int, nargs="+", default=[300, 301, 302],
                     help="steps whose QPs are captured for the sparse block-diagonal test")
     ap.add_argument("--repeats", type=positive_int, default=3,
                     help="runs per N (CBF-VO and ORCA); the median run is reported")
@@ -379,7 +380,7 @@ def main() -> None:
                      help="compare revision REV instead of the working tree")
     cmp.add_argument("--against-repeats", type=int, default=5,
                      help="timed runs per scene and tree (at least 3)")
-    cmp.add_argument("--against-steps", type=int, default=200,
+    cmp.add_argument("--against-steps", type=positive_int, default=200,
                      help="control steps of the crossing1000 runs")
     cmp.add_argument("--against-set", action="append", default=[], metavar="KEY=VALUE",
                      help="scene override of both timed scenes in both trees (repeatable), "
@@ -497,7 +498,7 @@ def obstacle_md(args, obstacles: list[dict], title: str, what: str) -> list[str]
 def write_md(args, rows, block, sections=(), stretched=None) -> None:
     import mujoco
 
-    cmd = "python scripts/bench.py " + " ".join(sys.argv[1:])
+    cmd = command_line(__file__)
     lines = [
         "# CBF-VO speed and scale benchmark", "",
         f"Command: `{cmd.strip()}`  ",

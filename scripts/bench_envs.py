@@ -82,7 +82,8 @@ def run_step_seconds() -> tuple[float, int]:
 
 def env_step_seconds(kind: str, steps: int) -> dict[str, float]:
     """Per-step times of a filtered circle12 environment driven by the
-    vehicles' reference law: total, filter compute, filter rest, in [s]."""
+    vehicles' reference law: total, filter compute, filter rest, in [s], over
+    ``steps`` steps or, for PettingZoo, to the end of the episode if sooner."""
     if kind == "pettingzoo":
         from mjcbf.envs import parallel_env
 
@@ -106,18 +107,20 @@ def env_step_seconds(kind: str, steps: int) -> dict[str, float]:
 
     filt.filter = timed_filter  # instance attribute: this environment's filter only
     total = 0.0
+    taken = 0  # the steps actually taken: a PettingZoo episode may end before ``steps``
     for _ in range(steps):
         U = filt.reference(core.world.data)
         action = {a: U[i] for i, a in enumerate(names)} if kind == "pettingzoo" else U.ravel()
         t = time.perf_counter()
         env.step(action)
         total += time.perf_counter() - t
+        taken += 1
         if kind == "pettingzoo" and not env.agents:
             break
     compute = float(np.sum(filt.controller.stats.step_seconds))
     env.close()
-    return {"total": total / steps, "compute": compute / steps,
-            "filter_rest": (spent[0] - compute) / steps, "env": (total - spent[0]) / steps}
+    return {"total": total / taken, "compute": compute / taken,
+            "filter_rest": (spent[0] - compute) / taken, "env": (total - spent[0]) / taken}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
                          "mjcbf.run runs a whole circle12 episode) [%(default)s]")
     ap.add_argument("--repeats", type=positive_int, default=3,
                     help="runs per figure; the median is reported [%(default)s]")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[12, 100],
+    ap.add_argument("--sizes", type=positive_int, nargs="+", default=[12, 100],
                     help="N of the steps/s rows (12, 100: circle12, circle100; else a circle of "
                          "N agents) [12 100]")
     args = ap.parse_args(argv)

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import ROOT, code_version  # noqa: E402
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     rows = run_tasks(one, [(j,) for j in jobs], workers=args.workers, progress=True,
                      name="chatter", labels=[f"alpha_vo {a:g} seed {s}" for a, s in jobs])
     wall = time.perf_counter() - t0
-    cmd = "python scripts/chatter.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    cmd = command_line(__file__, argv)
     lines = ["# CBF-VO input chatter on circle12 (code setting, dt 0.05 s) against alpha_vo",
              "", f"Command: `{cmd.strip()}`", "",
              f"{len(jobs)} runs, {wall:.0f} s wall on a shared 2-core machine; "

@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _args import scene_file  # noqa: E402  (scripts/_args.py)
+from _args import command_line, scene_file  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # scripts/_provenance.py
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -62,8 +62,7 @@ def scene_arg(text: str) -> str:
     path, _, solver = text.partition(":")
     if solver not in ("", "piqp", "exact"):
         raise argparse.ArgumentTypeError(f"{text!r}: unknown solver {solver!r} (piqp, exact)")
-    scene_file(path)
-    return text
+    return scene_file(path) + (f":{solver}" if solver else "")
 
 
 def main(argv=None) -> int:
@@ -86,7 +85,7 @@ def main(argv=None) -> int:
             rows.append((scene, cold, warm))
             print(f"{scene}: setup cold {cold[0]:.1f} s, warm {warm[0]:.2f} s", flush=True)
     lines = ["# The compile a first run pays", "",
-             "Command: `python scripts/compile_time.py`  ",
+             f"Command: `{command_line(__file__, argv)}`  ",
              f"Code: {code}; CPU: {cpu_model()} ({os.cpu_count()} logical cores); "
              f"Python {platform.python_version()}.", "",
              "Each scene ran twice as `mjcbf run SCENE --set duration=1.0` in a new process, "

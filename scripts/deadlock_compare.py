@@ -37,14 +37,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
 import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from _args import positive_int, read_json  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int, read_json  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # scripts/_provenance.py
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -269,8 +268,7 @@ def run(args, cases: list[str], variants: list[str], argv) -> tuple[list[dict], 
 
     tasks = [(c, v, s, args.duration) for c in cases for v in variants
              for s in range(args.seeds)]
-    command = "python scripts/deadlock_compare.py " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    command = command_line(__file__, argv)
     t0 = time.perf_counter()
     try:
         records = run_tasks(one, tasks, workers=args.workers, progress=True,

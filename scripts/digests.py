@@ -124,8 +124,13 @@ def machine() -> dict[str, str]:
     return out
 
 
-def compare(new: dict, old: dict) -> int:
+def compare(new: dict, old: dict, only: str | None = None) -> int:
+    """Print what differs; status 1 if a digest changed or went missing.
+    With ``only`` (``--only``), cases of ``old`` that the filter did not run
+    are left out of the comparison."""
     changed, only_new, only_old = [], [], []
+    if only is not None:
+        old = {k: v for k, v in old.items() if k == MACHINE or k in new}
     here, there = new.get(MACHINE), old.get(MACHINE)
     if here != there:
         print(f"note: the files were made on different machines or library stacks "
@@ -172,6 +177,8 @@ def main(argv: list[str] | None = None) -> int:
     todo = jobs()
     if args.only:
         todo = [j for j in todo if args.only in Path(j[0]).stem or args.only == j[1]]
+    if not todo:
+        ap.error(f"--only: no case matches {args.only!r}")
     t0 = time.perf_counter()
     results: dict[str, dict[str, str]] = {}
     with cf.ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -182,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     write_atomic(args.out, json.dumps(results, indent=1, sort_keys=True) + "\n")
     print(f"wrote {args.out} ({len(results) - 1} cases, {time.perf_counter() - t0:.0f} s)")
     if before is not None:
-        return compare(results, before)
+        return compare(results, before, args.only)
     return 0
 
 

@@ -17,12 +17,11 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 import time
 from pathlib import Path
 
-from _args import scene_file  # noqa: E402  (scripts/_args.py)
+from _args import command_line, scene_file  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # scripts/_provenance.py
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -65,8 +64,7 @@ def main(argv=None) -> int:
                          m["wall_time_s"], wall, m["controller_time_us"]["mean"], m["collisions"]))
             print(f"episode_wall: {scene.name} {solver}: {m['outcome']}, {m['sim_time']:.2f} s "
                   f"simulated, {m['wall_time_s']:.1f} s wall", file=sys.stderr)
-    cmd = "python scripts/episode_wall.py" + "".join(f" {shlex.quote(a)}" for a in (argv or
-                                                                                     sys.argv[1:]))
+    cmd = command_line(__file__, argv)
     lines = ["# Whole episodes: wall time", "",
              f"Command: `{cmd}`  ",
              f"Code: {code}. CPU: {cpu_model()}; one run per "

@@ -18,6 +18,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
+from _args import command_line  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 SPEEDS = [0.5, 1.0, 1.5, 1.9, 2.0, 2.5, 3.0, 4.0]          # m/s
 DISTANCES = [3.0, 6.0, 20.0]                               # m, centre distance at t = 0
@@ -38,7 +39,7 @@ def main(argv=None) -> int:
 
     infl = 1.1
     lines = ["# The guarantee line: braking distance h_c(0) vs MuJoCo contacts", "",
-             "Command: `python scripts/guarantee_line.py`", "",
+             f"Command: `{command_line(__file__, argv)}`", "",
              "Default parameters (u_max 1 m/s^2, v_max 2 m/s, inflation 10 %, dt 0.05 s), "
              "radii 0.5 m. `h_c(0) = d - 1.1 (r_i + r_j) - w^2 / (2 u_max)` with `w` the "
              "closing speed at the start.", "",

@@ -42,7 +42,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shlex
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -50,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, nonnegative_int, positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -337,7 +336,7 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", default=",".join(METHODS),
                     help="comma-separated methods (a wrong name lists the valid ones) "
                          f"[{', '.join(METHODS)}]")
-    ap.add_argument("--rvo-seeds", type=positive_int, default=None,
+    ap.add_argument("--rvo-seeds", type=nonnegative_int, default=None,
                     help="seeds of the rvo cells [--seeds]: RVO's sampling is slow with many "
                          "agents (one crossing100 run took 1400 s)")
     ap.add_argument("--workers", type=positive_int, default=2,
@@ -372,8 +371,7 @@ def main(argv=None) -> int:
     rvo_seeds = args.seeds if args.rvo_seeds is None else args.rvo_seeds
     jobs = [(row, m, s, args.duration) for row in selected for m in methods
             for s in range(rvo_seeds if m == "rvo" else args.seeds)]
-    command = "python scripts/hard_suite.py" + "".join(
-        f" {shlex.quote(a)}" for a in (sys.argv[1:] if argv is None else argv))
+    command = command_line(__file__, argv)
     from mjcbf.experiments import run_tasks
 
     t0 = time.perf_counter()

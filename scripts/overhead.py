@@ -52,7 +52,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import positive_int, scene_stem  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -182,7 +182,8 @@ def compiled_loop(scene, steps: int, loop) -> tuple[dict, np.ndarray]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", nargs="+", default=["circle12", "doorway", "corridor", "pillars"],
+    ap.add_argument("--scenes", nargs="+", type=scene_stem,
+                    default=["circle12", "doorway", "corridor", "pillars"],
                     help="stems of scenes/*.toml (circle12, the baseline, always runs) "
                          "[circle12 doorway corridor pillars]")
     ap.add_argument("--steps", type=positive_int, default=600,

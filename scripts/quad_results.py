@@ -21,7 +21,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import ROOT, code_version  # noqa: E402
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     agg: OrderedDict = OrderedDict()
     for r in rows:
         agg.setdefault((r[0], r[1]), []).append(r)
-    cmd = "python scripts/quad_results.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    cmd = command_line(__file__, argv)
     lines = ["# Quadrotor swaps (CBF-VO plans a 3-D double integrator, an SO(3) controller flies)",
              "", f"Command: `{cmd.strip()}`", "",
              f"{len(rows)} runs, {wall:.0f} s wall on a 2-core machine; {code_version()}. "

@@ -15,6 +15,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
+from _args import nonnegative_float  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs  # noqa: E402  (scripts/_output.py)
 
 
@@ -22,7 +23,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "circle12_frame.png",
                     help="the PNG image to write [docs/circle12_frame.png]")
-    ap.add_argument("--time", type=float, default=8.0, help="simulation time of the frame [s]")
+    ap.add_argument("--time", type=nonnegative_float, default=8.0,
+                    help="simulation time of the frame [s]")
     add_overwrite(ap)
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)

@@ -11,9 +11,15 @@ Usage::
 
     python scripts/replay_check.py OLD_CBFVO_PY scenes/circle12.toml [...]
 
-``OLD_CBFVO_PY`` is the reference version of ``mjcbf/controllers/cbfvo.py``
-(e.g. ``git show bd6ef4c:mjcbf/controllers/cbfvo.py > /tmp/cbfvo_old.py``);
-it is imported inside the installed ``mjcbf`` package.
+``OLD_CBFVO_PY`` is one Python file defining ``CbfVoController``, imported
+inside the installed ``mjcbf`` package: a revision's
+``mjcbf/controllers/cbfvo.py`` from before 007493f, when the controller was
+one module (e.g. ``git show bd6ef4c:mjcbf/controllers/cbfvo.py >
+/tmp/cbfvo_old.py``). Since then the controller is the package
+``mjcbf/controllers/cbfvo/``, which this command cannot load from another
+revision; compare two settings of today's controller with
+:func:`replay_worlds` (as ``scripts/solver_runs.py`` does for the solvers),
+and two revisions with ``scripts/digests.py``.
 """
 
 from __future__ import annotations
@@ -21,9 +27,13 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _args import scene_file  # noqa: E402  (scripts/_args.py)
 
 from mjcbf.controllers.cbfvo import CbfVoController
 from mjcbf.scenefile import load_scene
@@ -31,10 +41,19 @@ from mjcbf.world import World
 
 
 def load_reference(path: str):
+    """``CbfVoController`` of the file ``path`` (exit 2 with one line if it has none)."""
+    if not Path(path).is_file():
+        sys.exit(f"replay_check.py: reference: no file {path}")
     spec = importlib.util.spec_from_file_location("mjcbf.controllers._reference_cbfvo", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
+    try:
+        spec.loader.exec_module(mod)
+    except Exception as exc:  # (a file of another layout fails in its imports)
+        sys.exit(f"replay_check.py: reference: {path} does not import here "
+                 f"({type(exc).__name__}: {exc}); see --help")
+    if not hasattr(mod, "CbfVoController"):
+        sys.exit(f"replay_check.py: reference: {path} defines no CbfVoController")
     return mod.CbfVoController
 
 
@@ -84,9 +103,10 @@ def replay_worlds(scene_ref, scene_new, make_ref, make_new, steps: int | None = 
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("reference", help="path of the reference cbfvo.py")
-    ap.add_argument("scenes", nargs="+", help="scene files to replay")
+    ap.add_argument("scenes", nargs="+", type=scene_file, help="scene files to replay")
     args = ap.parse_args()
     Reference = load_reference(args.reference)
     for s in args.scenes:

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -39,13 +38,19 @@ from pathlib import Path
 import numpy as np
 
 from mjcbf.experiments import paper_overrides, paper_table2
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = {"code": ("timestep=0.05", "params.alpha_vo=100"), "paper": paper_overrides()}
 """Scene overrides per setting: the authors' code, and the paper's Table I
 (from mjcbf/experiments/paper_table2.json)."""
+
+
+def circle_sizes() -> list[int]:
+    """The N with a shipped ``scenes/circle{N}.toml``, ascending."""
+    stems = (p.stem[len("circle"):] for p in (ROOT / "scenes").glob("circle*.toml"))
+    return sorted(int(x) for x in stems if x.isdigit())
 
 
 def fmt(values) -> str:
@@ -86,14 +91,18 @@ def ours_table(records, settings, agents, command: str, wall: float) -> str:
             qf = sum(m["qp_failures"] for m in rows)
             hv = sum(m["hard_row_violations"] for m in rows)
             mc = min(m["min_clearance"] for m in rows)
-            p_sr, p_coll, p_time, p_ms = paper[(n, "cbfvo")]
-            paper_mean = float(p_time.split("±")[0])
-            delta = (np.mean(times) / paper_mean - 1) * 100 if times else float("nan")
+            if (n, "cbfvo") in paper:
+                p_sr, p_coll, p_time, p_ms = paper[(n, "cbfvo")]
+                paper_mean = float(p_time.split("±")[0])
+                delta = (np.mean(times) / paper_mean - 1) * 100 if times else float("nan")
+                p_sr, d_time = f"{p_sr:.0f}", f"{delta:+.1f} %"
+            else:  # an N the paper's Table II does not have
+                p_sr = p_coll = p_time = p_ms = d_time = "–"
             dt, alpha = (x.split("=")[1] for x in SETTINGS[s])
             lines.append(
-                f"| {s} (dt {dt} s, α_vo {alpha}) | {n} | {sr:.1f} | {p_sr:.0f} | "
+                f"| {s} (dt {dt} s, α_vo {alpha}) | {n} | {sr:.1f} | {p_sr} | "
                 f"{fmt(coll)} | {p_coll} | {fmt(times) if times else 'n/a'} | {p_time} | "
-                f"{delta:+.1f} % | {ct:.1f} / {cp:.1f} | {p_ms} | {qf} | {hv} | {mc:.3f} |")
+                f"{d_time} | {ct:.1f} / {cp:.1f} | {p_ms} | {qf} | {hv} | {mc:.3f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -108,8 +117,9 @@ def main(argv=None) -> int:
                     help="code (dt 0.05 s, alpha_vo 100), paper (Table I) [code paper]")
     ap.add_argument("--seeds", type=positive_int, default=10,
                     help="seeds 0..N-1 per cell [%(default)s]")
-    ap.add_argument("--agents", type=int, nargs="+", default=[2, 4, 8, 12],
-                    help="circle sizes N, scenes/circle{N}.toml [2 4 8 12]")
+    ap.add_argument("--agents", type=positive_int, nargs="+", default=[2, 4, 8, 12],
+                    help="circle sizes N, scenes/circle{N}.toml (the paper's columns are "
+                         "empty for an N its Table II does not have) [2 4 8 12]")
     ap.add_argument("--workers", type=positive_int, default=2,
                     help="worker processes of the local executor [%(default)s]")
     ap.add_argument("--executor", default="local", help="'local' or dask://HOST:PORT")
@@ -122,6 +132,12 @@ def main(argv=None) -> int:
                     help="no progress report on stderr, and no table printed at the end")
     add_overwrite(ap)
     args = ap.parse_args(argv)
+    have = circle_sizes()
+    bad = [n for n in args.agents if n not in have]
+    if bad:
+        ap.error(f"argument --agents: no scenes/circle{bad[0]}.toml "
+                 f"(N can be {', '.join(map(str, have))})")
+    args.agents = list(dict.fromkeys(args.agents))
     check_outputs({f"--results ({name})": args.results / name
                    for name in ("table.md", "table.csv", "table_ours.md")},
                   overwrite=args.overwrite)
@@ -134,8 +150,7 @@ def main(argv=None) -> int:
         methods = args.methods if s == "code" else args.paper_methods
         specs += sweep.grid([m for m in methods.split(",") if m], args.agents,
                             range(args.seeds), scene=scene, overrides=SETTINGS[s], tag=s)
-    command = "python scripts/reproduce_table.py " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    command = command_line(__file__, argv)
     t0 = time.time()
     with sweep.open_executor(args.executor, args.workers) as ex:
         res = sweep.run_sweep(specs, args.runs, executor=ex, force=args.force,

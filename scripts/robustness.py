@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from _args import positive_int, read_json  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int, read_json  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 from _provenance import code_version  # scripts/_provenance.py
 
@@ -93,8 +93,10 @@ def tasks_for(methods: list[str], seeds: dict[str, int], levels: dict[str, dict[
             for seed in range(seeds[method]):
                 out.append((method, scene, "position_noise", LEVELS["position_noise"][0], seed))
                 for pert, lv in levels[method].items():
-                    for level in lv[1:]:
-                        out.append((method, scene, pert, level, seed))
+                    # (the baseline, each perturbation's first level, is the run above)
+                    for level in lv:
+                        if level != LEVELS[pert][0]:
+                            out.append((method, scene, pert, level, seed))
     return out
 
 
@@ -290,11 +292,16 @@ def main(argv=None) -> int:
                   overwrite=args.overwrite)
     saved = None if args.from_json is None else read_json(
         args.from_json, "--from-json", ("rows", "wall_s", "command", "version", "seeds"))
-    command = "python scripts/robustness.py" + "".join(
-        f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+    command = command_line(__file__, argv)
     methods = [m for m in args.methods.split(",") if m in method_names()]
     seeds = {m: (args.rvo_seeds if m == "rvo" else args.seeds) for m in methods}
-    idx = [int(i) for i in args.rvo_levels.split(",")]
+    try:
+        idx = [int(i) for i in args.rvo_levels.split(",")]
+    except ValueError:
+        ap.error(f"--rvo-levels: comma-separated integers, got {args.rvo_levels!r}")
+    top = min(len(lv) for lv in LEVELS.values()) - 1
+    if any(not 0 <= i <= top for i in idx):
+        ap.error(f"--rvo-levels: indices must be in 0..{top}, got {args.rvo_levels!r}")
     levels = {m: ({p: [lv[i] for i in idx if i < len(lv)] for p, lv in LEVELS.items()}
                   if m == "rvo" else dict(LEVELS)) for m in methods}
     scenes = {"rvo": tuple(args.rvo_scenes.split(","))}

@@ -18,14 +18,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import shlex
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,9 +58,9 @@ def main(argv=None) -> int:
                     help="seeds 0..N-1 per row [%(default)s]")
     ap.add_argument("--workers", type=positive_int, default=2,
                     help="worker processes [%(default)s]")
-    ap.add_argument("--agents", type=int, nargs="+", default=list(AGENTS),
+    ap.add_argument("--agents", type=positive_int, nargs="+", default=list(AGENTS),
                     help="circle-swap sizes N, in both settings [2 4 8 12]")
-    ap.add_argument("--agents-3d", type=int, nargs="*", default=list(AGENTS_3D),
+    ap.add_argument("--agents-3d", type=positive_int, nargs="*", default=list(AGENTS_3D),
                     help="sphere-swap sizes (none: no 3-D rows)")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "safety_joint",
                     help="per-run directory (re-run every time)")
@@ -94,8 +92,7 @@ def main(argv=None) -> int:
         by.setdefault((spec.tag, spec.agents), []).append(m)
     rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                          capture_output=True, text=True).stdout.strip()
-    command = "python scripts/safety_joint.py " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    command = command_line(__file__, argv)
     lines = ["# Conflicts solved jointly on the paper's circle swaps and the sphere swap", "",
              f"Command: `{command.strip()}` (commit {rev}; {len(specs)} runs, wall time "
              f"{wall:.0f} s on {args.workers} workers)", "",

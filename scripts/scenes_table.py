@@ -28,13 +28,46 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ("doorway", "corridor", "pillars", "crossing4", "overtake", "passive_cross",
            "doorway_narrow")
 METHODS = ("cbfvo", "cbfvo+deadlock", "rvo", "orca")
+SUFFIXES = ("deadlock",)
+"""The one method suffix: ``+deadlock`` turns the ``[deadlock]`` option on."""
+
+
+def name_list(valid: tuple[str, ...], what: str):
+    """An argparse type: a comma-separated list of names out of ``valid``
+    (spaces around the names stripped, empty entries and repeats dropped)."""
+    def parse(text: str) -> list[str]:
+        names = list(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
+        if not names:
+            raise argparse.ArgumentTypeError(f"no {what} given (valid: {', '.join(valid)})")
+        for x in names:
+            suffix = x.partition("+")[2]
+            if what == "method" and suffix and suffix not in SUFFIXES:
+                raise argparse.ArgumentTypeError(
+                    f"{x!r}: unknown suffix '+{suffix}' (the only one is "
+                    f"{', '.join('+' + s for s in SUFFIXES)}; valid: {', '.join(valid)})")
+            if x not in valid:
+                raise argparse.ArgumentTypeError(
+                    f"unknown {what} {x!r} (valid: {', '.join(valid)})")
+        return names
+    return parse
+
+
+def positive_seconds(text: str) -> float:
+    """A finite number of seconds > 0 (``--duration``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text}")
+    return value
 
 
 def jittered(scene, seed: int, std: float):
@@ -50,18 +83,41 @@ def jittered(scene, seed: int, std: float):
     return with_agents(scene, agents)
 
 
-def one(job):
-    """Run one (scene, method, seed); returns a row of metrics."""
-    name, method, seed, jitter, duration, sets = job
+def scene_of(name: str, method: str, seed: int, duration, sets):
+    """The library scene ``name`` set up for ``method`` (``+deadlock``: the
+    option on), ``sets`` and ``duration`` (``None``: the scene's own)."""
     from mjcbf.scenefile import load_scene
-    from mjcbf.sim import run
 
     overrides = ["deadlock.enabled=true"] if method.endswith("+deadlock") else []
     overrides += list(sets)
-    if duration:
+    if duration is not None:
         overrides.append(f"duration={duration}")
-    scene = load_scene(ROOT / "scenes" / f"{name}.toml", overrides=overrides, seed=seed,
-                       method=method.split("+")[0])
+    return load_scene(ROOT / "scenes" / f"{name}.toml", overrides=overrides, seed=seed,
+                      method=method.split("+")[0])
+
+
+def check_scenes(names, methods, sets, duration) -> None:
+    """Exit 2 with one line, before any run, if a scene does not load with
+    ``--set`` and ``--duration`` (e.g. a duration shorter than a timestep)."""
+    from mjcbf.errors import MjcbfError
+
+    flags = "/".join(f for f, v in (("--set", sets), ("--duration", duration)) if v)
+    for name in names:
+        for method in methods:
+            try:
+                scene_of(name, method, 0, duration, sets)
+            except MjcbfError as exc:
+                said = f"{flags}: {exc}" if flags and flags not in str(exc) else str(exc)
+                print(f"{Path(sys.argv[0]).name}: {said}", file=sys.stderr)
+                sys.exit(2)
+
+
+def one(job):
+    """Run one (scene, method, seed); returns a row of metrics."""
+    name, method, seed, jitter, duration, sets = job
+    from mjcbf.sim import run
+
+    scene = scene_of(name, method, seed, duration, sets)
     scene = jittered(scene, seed, jitter)
     t0 = time.perf_counter()
     try:
@@ -137,11 +193,15 @@ def main(argv=None) -> int:
                     help="seeds 0..N-1 per cell [%(default)s]")
     ap.add_argument("--jobs", type=positive_int, default=2, help="worker processes [%(default)s]")
     ap.add_argument("--jitter", type=float, default=0.05, help="start jitter std, in [m]")
-    ap.add_argument("--duration", type=float, default=None, help="override every duration")
-    ap.add_argument("--scenes", default=",".join(LIBRARY),
-                    help="comma-separated library scenes [%(default)s]")
-    ap.add_argument("--methods", default=",".join(METHODS),
-                    help="comma-separated methods (unregistered ones are skipped) [%(default)s]")
+    ap.add_argument("--duration", type=positive_seconds, default=None, metavar="SECONDS",
+                    help="set every scene's duration (the episode's time limit) to SECONDS > 0, "
+                         "replacing the scene file's value, shorter or longer, and any --set "
+                         "duration=... [each scene's own]")
+    ap.add_argument("--scenes", type=name_list(LIBRARY, "scene"), default=",".join(LIBRARY),
+                    help="comma-separated library scenes, out of %(default)s [all]")
+    ap.add_argument("--methods", type=name_list(METHODS, "method"), default=",".join(METHODS),
+                    help="comma-separated methods, out of %(default)s (baselines not "
+                         "registered are skipped and listed in the report) [all]")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scene override for every run (repeatable), e.g. params.pin_range=2")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "scenes.md",
@@ -152,10 +212,11 @@ def main(argv=None) -> int:
     from mjcbf.controllers import method_names
 
     known = set(method_names())
-    methods = [m for m in args.methods.split(",") if m.split("+")[0] in known]
-    missing = [m for m in args.methods.split(",") if m.split("+")[0] not in known]
+    methods = [m for m in args.methods if m.split("+")[0] in known]
+    missing = [m for m in args.methods if m.split("+")[0] not in known]
+    check_scenes(args.scenes, methods, args.set, args.duration)
     jobs = [(s, m, seed, args.jitter, args.duration, tuple(args.set))
-            for s in args.scenes.split(",")
+            for s in args.scenes
             for m in methods for seed in range(args.seeds)]
     from mjcbf.experiments import run_tasks
 
@@ -163,7 +224,7 @@ def main(argv=None) -> int:
     rows = run_tasks(one, [(job,) for job in jobs], workers=max(1, args.jobs), progress=True,
                      name="scenes_table", labels=[f"{s} {m} seed {k}" for s, m, k, *_ in jobs])
     wall = time.perf_counter() - t0
-    cmd = "python scripts/scenes_table.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    cmd = command_line(__file__, argv)
     text = ["# Scene library: success, contacts, episode time, deadlocks",
             "", f"Command: `{cmd.strip()}`", "",
             f"{args.seeds} seeds per cell; seed s jitters every start by N(0, {args.jitter}^2) m "

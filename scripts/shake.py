@@ -31,6 +31,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _args import command_line  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -147,8 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     # (run_tasks, not a bare process pool: Ctrl-C stops the workers instead of hanging)
     rows = run_tasks(one, [(job,) for job in jobs], workers=args.workers, name="shake",
                      on_result=report)
-    command = "python scripts/shake.py" + ("" if argv is None and len(sys.argv) == 1
-                                           else " " + " ".join(sys.argv[1:]))
+    command = command_line(__file__, argv)
     text = table(rows, command, time.perf_counter() - t0, args.workers, code)
     write_atomic(args.out, text)
     print(f"wrote {args.out}")

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version  # noqa: E402  (scripts/_provenance.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -224,7 +224,7 @@ def summarise(rows: list[dict], command: str, wall: float) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=200,
+    ap.add_argument("--runs", type=positive_int, default=200,
                     help="random scenes to run, seeds 0..N-1 [%(default)s]")
     ap.add_argument("--workers", type=positive_int, default=2,
                     help="worker processes [%(default)s]")
@@ -236,8 +236,7 @@ def main(argv=None) -> int:
                          "params.joint_conflicts=false")
     args = ap.parse_args(argv)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)
-    command = "python scripts/soak.py" + "".join(
-        f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+    command = command_line(__file__, argv)
     from mjcbf.experiments import run_tasks
 
     t0 = time.perf_counter()

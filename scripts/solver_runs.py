@@ -58,7 +58,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 from stretch_check import TRUNCATE, scene_of, shipped  # noqa: E402  (the same scenes)
@@ -222,7 +222,7 @@ def write(rows: list[dict], path: Path, argv: list[str]) -> None:
                              for r in rows)) for i in range(len(DEPART)))
     lines = [
         "# Whole runs of every shipped scene with either QP solver", "",
-        f"Command: `{' '.join(['python scripts/solver_runs.py', *argv])}` "
+        f"Command: `{command_line(__file__, argv)}` "
         f"({code_version()}, {cpu_model()})", "",
         "Each scene runs with PIQP (the default), with the exact solver "
         "(`params.qp_solver = \"exact\"`), with *accurate* PIQP ("

@@ -39,7 +39,7 @@ def recomputed_contacts(traj) -> int:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--agents", type=int, nargs="+", default=[8, 16],
+    ap.add_argument("--agents", type=positive_int, nargs="+", default=[8, 16],
                     help="sphere-swap sizes N (mjcbf run sphere --agents N) [8 16]")
     ap.add_argument("--seeds", type=positive_int, default=3,
                     help="seeds 0..N-1 per size [%(default)s]")

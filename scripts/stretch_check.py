@@ -29,6 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 from _provenance import code_version, cpu_model  # noqa: E402  (scripts/_provenance.py)
+from _args import command_line  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 TRUNCATE = {"circle100": 10.0, "crossing1000": 3.0}
@@ -132,7 +133,7 @@ def main() -> None:
     same = sum(not r["diff"] for r in rows)
     lines = [
         "# Compiled stretches of steps against a step at a time in Python", "",
-        f"Command: `python scripts/stretch_check.py` ({code_version()}). CPU: {cpu_model()}.", "",
+        f"Command: `{command_line(__file__)}` ({code_version()}). CPU: {cpu_model()}.", "",
         "Every shipped scene with `params.qp_solver = \"exact\"`, run with `mjcbf.run(scene, "
         "stretches=False)` and with `mjcbf.run(scene)` (compiled stretches where the run allows "
         "them, `mjcbf/sim/stretch.py`). *Same* means: every `trajectory.npz` array, every "

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _args import positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _provenance import ROOT, code_version  # noqa: E402
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
@@ -76,7 +76,7 @@ def main(argv=None) -> int:
     rows = run_tasks(one, [(j,) for j in jobs], workers=args.workers, progress=True,
                      name="table_3d", labels=[f"{m} sphere{n} seed {s}" for m, n, s in jobs])
     wall = time.perf_counter() - t0
-    cmd = "python scripts/table_3d.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    cmd = command_line(__file__, argv)
     cpu = {m: sum(r["wall"] for r in rows if r["method"] == m) for m in methods}
     lines = ["# The 3-D sphere swap: CBF-VO, its ablations and the sampling baselines", "",
              f"Command: `{cmd.strip()}`", "",

@@ -36,6 +36,7 @@ from mjcbf.qp import exact, exact3
 from mjcbf.qp.problem import problem_of
 from mjcbf.qp.solver import SolverPool
 from mjcbf.scenefile import scene_source
+from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -286,9 +287,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
                     help="QPs of planar (2) or 3-D (3) scenes")
-    ap.add_argument("--max-qps", type=int, default=100000,
+    ap.add_argument("--max-qps", type=positive_int, default=100000,
                     help="stop after this many recorded QPs (the scenes run in turn) [%(default)s]")
-    ap.add_argument("--random-agents", type=int, default=12,
+    ap.add_argument("--random-agents", type=positive_int, default=12,
                     help="controlled agents of random scene k: N + k mod 9 [%(default)s]")
     ap.add_argument("--dump", help="pickle the QPs where the two solvers differ to this file")
     ap.add_argument("--out", type=Path, help="also write the report (markdown) to this file")
@@ -321,7 +322,7 @@ def main(argv=None) -> int:
     lines = summary(rows, batch_t, per_scene)
     print("\n".join(lines))
     if args.out:
-        cmd = "python scripts/verify_exact.py " + " ".join(sys.argv[1:] if argv is None else argv)
+        cmd = command_line(__file__, argv)
         write_atomic(args.out,
             f"# The exact {dim}-D QP solver against PIQP on {len(rows)} recorded controller QPs"
             f"\n\nCommand: `{cmd}`\n\n```\n" + "\n".join(log + lines) + "\n```\n")

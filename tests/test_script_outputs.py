@@ -143,3 +143,23 @@ def test_script_help(script):
     r = subprocess.run([sys.executable, str(SCRIPTS / f"{script}.py"), "--help"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.startswith("usage:"), r.stderr
+
+
+def test_argument_types_and_recorded_command(monkeypatch):
+    import argparse
+
+    args = _module("_args")
+    assert args.command_line("/x/scripts/bench.py", ["--out", "a b.md", "--overwrite",
+                                                    'p="q"']) \
+        == "python scripts/bench.py --out 'a b.md' 'p=\"q\"'"
+    monkeypatch.setattr(sys, "argv", ["scripts/soak.py", "--runs", "3"])
+    assert args.command_line("soak.py") == "python scripts/soak.py --runs 3"
+    assert args.nonnegative_int("0") == 0 and args.positive_int("2") == 2
+    assert args.nonnegative_float("8") == 8.0
+    for fn, text in ((args.positive_int, "0"), (args.nonnegative_int, "-1"),
+                     (args.nonnegative_float, "-1"), (args.nonnegative_float, "nan"),
+                     (args.scene_stem, "no_such_scene"), (args.scene_file, "no/such.toml")):
+        with pytest.raises(argparse.ArgumentTypeError):
+            fn(text)
+    assert args.scene_stem("circle12") == "circle12"
+    assert args.scene_file("scenes/circle12.toml") == str(ROOT / "scenes" / "circle12.toml")
