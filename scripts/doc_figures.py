@@ -498,8 +498,46 @@ def _whole_step_ms(r) -> float:
     return cell("ctrl mean, exact") * 10 + cell("mj_step [ms/step]") + \
         cell("ContactMonitor [ms/step]")
 
+MEDIA = "results/media.md"
+_VERB = {"success": "succeeds", "deadlock": "deadlocks", "timeout": "times out"}
+
+
+def media(video: str, col: str, part=None, fmt=None) -> Cell:
+    """A cell of results/media.md (the README's videos)."""
+    return Cell(col, {"video": video}, part=part, fmt=fmt, src=MEDIA)
+
+
+def media_verb(video: str) -> Calc:
+    return Calc(lambda r: _VERB.get(r.cell("outcome", {"video": video}), "?"),
+                f"{video}'s outcome as a verb", src=MEDIA)
+
+
 FIGURES: list[Figure] = [
     # README.md
+    Figure("README.md", "[doorway](docs/media/doorway.mp4) (it {} on this machine; [with the "
+           "deadlock scheme](docs/media/doorway_deadlock.mp4) it {})", MEDIA,
+           (media_verb("doorway"), media_verb("doorway_deadlock"))),
+    # docs/obstacles.md: the videos
+    Figure(O, "On this machine the run ends in a {}: an agent stalls from t = {} s, and at {} s "
+           "one agent is still {} m from its goal ({} / {} contacts between agents / with the "
+           "wall).", MEDIA,
+           (media("doorway", "outcome"), media("doorway", "how it ended", 4),
+            media("doorway", "simulated [s]", fmt="r0"), media("doorway", "how it ended", -3),
+            media("doorway", "contacts (agents / obstacles)", 0),
+            media("doorway", "contacts (agents / obstacles)", 1))),
+    Figure(O, "[doorway with the deadlock scheme](media/doorway_deadlock.mp4): {} at {} s ({} / {} "
+           "contacts;", MEDIA,
+           (media("doorway_deadlock", "outcome"), media("doorway_deadlock", "episode time [s]"),
+            media("doorway_deadlock", "contacts (agents / obstacles)", 0),
+            media("doorway_deadlock", "contacts (agents / obstacles)", 1))),
+    Figure(O, "opposing flows in a 3 m corridor ({} at {} s, {} / {} contacts)", MEDIA,
+           (media("corridor", "outcome"), media("corridor", "episode time [s]"),
+            media("corridor", "contacts (agents / obstacles)", 0),
+            media("corridor", "contacts (agents / obstacles)", 1))),
+    Figure(O, "over {} jittered seeds plain CBF-VO succeeds in {} (`results/scenes.md`",
+           "results/scenes.md", (Match(r"(\d+) seeds per cell"), Calc(lambda r: r.cell("success", {"scene": "doorway",
+                                                                   "method": "cbfvo"}).split("/")[0],
+                                      "doorway cbfvo successes"),)),
     Figure("README.md", "In short: in the {}\ncooperative soak runs the only failed exact QP", SK,
            (_coop("count"),)),
     Figure("README.md", "swap (10 seeds) the only QP failures, {}, are certified conflicts", TO,

@@ -5,7 +5,7 @@
 #   bash scripts/regenerate_results.sh table soak # only these steps
 #
 # Steps: table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter chatter sphere
-# table3d formations3d quad exact solvers robustness stretch bench overhead bench10k episode compile scale render frame digests.
+# table3d formations3d quad exact solvers robustness stretch bench overhead bench10k episode compile scale render frame media digests.
 # "scale" and "render" only measure: results/scale_runs.md and
 # results/render_timing.md are written by hand from what they print (their
 # logs go to $LOGS). At the end, scripts/doc_figures.py --check lists every
@@ -22,7 +22,7 @@ LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
 [ ${#STEPS[@]} -eq 0 ] && STEPS=(table fig3 cars scenes soak guarantee readings deadlock hard ymove trigger room joint shake hardrvo filter
-                               chatter sphere table3d formations3d quad exact solvers robustness stretch bench overhead bench10k episode compile scale render frame digests)
+                               chatter sphere table3d formations3d quad exact solvers robustness stretch bench overhead bench10k episode compile scale render frame media digests)
 
 headed() {  # CMD | headed OUT TITLE "CMD"; placed OUT: OUT is a title, the command line, then stdin
     # (written beside OUT first: a failing CMD stops the script before "placed"
@@ -44,6 +44,9 @@ for s in "${STEPS[@]}"; do
     frame)  # docs/circle12_frame.png, the README's frame at t = 8 s (~20 s)
         step "$s"
         python scripts/readme_frame.py --overwrite ;;
+    media)  # docs/media/*.mp4 (the README's videos) and results/media.md (~4 min)
+        step "$s"
+        python scripts/media.py --overwrite ;;
     table)  # results/table.md, table.csv, table_ours.md (~5 min from scratch)
         step "$s"
         python scripts/reproduce_table.py --overwrite --force --quiet ;;

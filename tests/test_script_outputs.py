@@ -106,7 +106,7 @@ OUTPUT_ARGS = {name: ["--out", "{f}"] for name in (
     "baseline_readings", "bench", "chatter", "compile_time", "deadlock_compare", "digests",
     "episode_wall", "formations_3d", "guarantee_line", "hard_suite", "overhead", "quad_results",
     "reproduce_cars", "safety_joint", "scenes_table", "shake", "soak", "solver_runs",
-    "stretch_check", "table_3d", "verify_exact")}
+    "stretch_check", "table_3d", "verify_exact", "media")}
 OUTPUT_ARGS["readme_frame"] = ["--out", "{png}"]
 OUTPUT_ARGS["robustness"] = ["--out-dir", "{dir}"]
 OUTPUT_ARGS["reproduce_table"] = ["--results", "{dir}"]
