@@ -512,6 +512,19 @@ def media_verb(video: str) -> Calc:
                 f"{video}'s outcome as a verb", src=MEDIA)
 
 
+_DEFAULT_ROW = (r"\| default episode \(stops at goal, [\d.]+ s\) \| (\d+) \| ([\d.]+) \| "
+                r"([\d.]+) \| ([\d.]+) \|")
+_L3 = "L3:"
+
+
+def _pillars_piqp_runs(r):
+    """results/README.md: pillars' PIQP ratios to circle12 over the six runs of
+    `scripts/bench.py` on 2026-12-18 (the 01c43a4 entry)."""
+    m = re.search(r"Pillars with PIQP was ([\d.,\sand]+?) times circle12 across those runs",
+                  r.text)
+    return [float(x) for x in re.findall(r"\d+\.\d+", m.group(1))] if m else []
+
+
 FIGURES: list[Figure] = [
     # README.md
     Figure("README.md", "[doorway](docs/media/doorway.mp4) (it {} on this machine; [with the "
@@ -1194,6 +1207,132 @@ FIGURES: list[Figure] = [
     Figure(RD, "makes each frame {}-{}x slower on a CPU renderer.", "results/render_timing.md",
            (Match(r"made a bare frame (\d+)-(\d+)x slower", 1),
             Match(r"made a bare frame (\d+)-(\d+)x slower", 2))),
+    # Figures the doc audit of this session found unchecked: docs/deadlock.md,
+    # docs/safety.md, docs/vehicles.md, docs/rendering.md, docs/scale.md, README.md.
+    # "(seeds 1, 5 and 6 arrive)": the random20 runs of the breaker alone that fell
+    # short (results/hard_noyield.md), each absent from results/hard.md's list.
+    Figure("docs/deadlock.md", "(seeds {}, {} and {} arrive)", "results/hard_noyield.md",
+           tuple(Calc(lambda r, k=k: (lambda seeds, hard: seeds[k] if len(seeds) == 3
+                                      and f"- random20 cbfvo+deadlock seed {seeds[k]}:" not in hard
+                                      else "differs:" + ",".join(seeds))(
+                          re.findall(r"- random20 cbfvo\+deadlock\+noyield seed (\d+):", r.text),
+                          Results(ROOT / "results/hard.md").text),
+                      f"random20 noyield run {k} of the 3 that fell short, arriving in hard.md")
+                 for k in range(3))),
+    # "the exact start ends as a `timeout` ...; a start jittered by 1 mm ends in a
+    # flagged stall instead": cross4_fast without a scheme, seeds 0 and 1.
+    Figure("docs/deadlock.md", "so the exact start ends as a `{}` with no stalled\nagent flagged",
+           "results/deadlock.md", (Match(r"- cross4_fast none seed 0: (\w+)"),)),
+    Figure("docs/deadlock.md", "a start jittered by 1 mm ends in a {} stall instead",
+           "results/deadlock.md",
+           (Calc(lambda r: "flagged" if "- cross4_fast none seed 1: deadlock" in r.text
+                 else "not-flagged", "flagged if cross4_fast none seed 1 ends in a deadlock"),)),
+    # yield_moving on seed 6 (results/random20_ymove.md): the default arrives, the
+    # option's run times out.
+    Figure("docs/deadlock.md",
+           "there the default {} every goal and the option's run ends in a\n{}.",
+           "results/random20_ymove.md",
+           (Calc(lambda r: "misses" if "- random20 cbfvo+deadlock seed 6:" in r.text else "reaches",
+                 "reaches if random20 cbfvo+deadlock seed 6 is not among the runs that fell short"),
+            Match(r"- random20 cbfvo\+deadlock\+ymove seed 6: (\w+)"))),
+    # "it reaches every goal of seed 6, and so does the default"
+    # (results/random20_trigger.md: seed 6 in neither method's list of short runs).
+    Figure("docs/deadlock.md", "it {} every goal of seed 6, and so does the default, but",
+           "results/random20_trigger.md",
+           (Calc(lambda r: "reaches" if not any(f"- random20 {m} seed 6:" in r.text for m in
+                                                ("cbfvo+deadlock", "cbfvo+deadlock+progress"))
+                 else "misses", "reaches if seed 6 is in neither method's runs that fell short"),)),
+    # docs/vehicles.md: the videos (results/media.md)
+    Figure(V, "--fps 20 --size 640x480`,\n{} at {} s, {} / {} contacts (agents / obstacles); the "
+              "same for\n`ackermann8`, {} at {} s, {} / {} contacts; `results/media.md`)", MEDIA,
+           (media("cars8", "outcome"), media("cars8", "episode time [s]"),
+            media("cars8", "contacts (agents / obstacles)", 0),
+            media("cars8", "contacts (agents / obstacles)", 1),
+            media("ackermann8", "outcome"), media("ackermann8", "episode time [s]"),
+            media("ackermann8", "contacts (agents / obstacles)", 0),
+            media("ackermann8", "contacts (agents / obstacles)", 1))),
+    # docs/safety.md: the sampled bicycle barrier's H_TOL (with it: the table's bicycle N = 8)
+    Figure(S, "with it {} (`results/table_cars_sampled.md`, bicycle\nN = 8)",
+           "results/table_cars_sampled.md",
+           (Cell("QP failures (total)", {"vehicle": "bicycle", "N": "8"}),)),
+    # docs/safety.md: the sampled bicycles' deadlocks (rows bicycle N = 2 and 8, S.R. < 1)
+    Figure(S, "`d = delta` (min clearance {} m in both rows, exactly the inflation",
+           "results/table_cars_sampled.md",
+           (Calc(lambda r: same(TOKEN.findall(x["min clearance (m), min / mean"])[0]
+                                for x in r.rows(has=("vehicle", "S.R."))
+                                if x["vehicle"] == "bicycle" and float(x["S.R."]) < 1),
+                 "min clearance (token 0) of the bicycle rows with S.R. < 1, all equal"),)),
+    # docs/safety.md: soak run counts, the same in soak.md and soak_fallback.md
+    Figure(S, "against `results/soak_fallback.md`, {}\nruns) the {} cooperative runs have", SK,
+           tuple(Calc(lambda r, row=row: same([
+                          r.cell("count", {"runs": row}),
+                          Results(ROOT / "results/soak_fallback.md").cell("count", {"runs": row})]),
+                      f"count of the {row!r} row, the same in soak.md and soak_fallback.md")
+                 for row in ("all", "cooperative (no passive agents)"))),
+    Figure(S, "either way; in the {}\nwith passive agents (which never brake", SK,
+           (Calc(lambda r: same([
+                r.cell("count", {"runs": "with passive agents"}),
+                Results(ROOT / "results/soak_fallback.md").cell(
+                    "count", {"runs": "with passive agents"})]),
+                "count of the passive row, the same in soak.md and soak_fallback.md"),)),
+    # docs/safety.md: the soak's L3 contacts (results/soak.md, contacts table)
+    Figure(S, "the other {} (seed {}) are a CBF-VO agent squeezed\nbetween two passive agents, "
+              "after {} and {} QP failure steps in the 2 s\nbefore each", SK,
+           (soak_explained(_L3),
+            Calc(lambda r: same(x["seed"] for x in r.rows(has=("seed", "explanation"))
+                                if _L3 in x["explanation"]),
+                 "seed of the contacts explained L3, all equal"),
+            *(Calc(lambda r, k=k: sorted(
+                       int(re.search(r"after (\d+) QP failure", x["explanation"]).group(1))
+                       for x in r.rows(has=("seed", "explanation"))
+                       if _L3 in x["explanation"])[k],
+                   f"QP failure steps before the L3 contacts, ascending, number {k + 1}")
+              for k in (0, 1)))),
+    # docs/rendering.md: the default circle12 episode on the quiet machine
+    Figure(RD,
+           "records\n{} frames, {} s of rendering ({} s of it encoding) and {} s of\nsimulation.",
+           "results/render_timing.md",
+           tuple(Match(_DEFAULT_ROW, k) for k in (1, 2, 3, 4))),
+    # docs/scale.md, "Exact shortcuts": the sparse block-diagonal QP against the
+    # per-agent dense solves (results/bench.md, last table of the PIQP part).
+    Figure(SC, "at the end of `results/bench.md`): it was {} faster (the sparse setup is",
+           "results/bench.md",
+           (Calc(lambda r: (lambda m: "not" if float(m.group(2)) >= float(m.group(1))
+                            else "differs:sparse-faster")(
+                 re.search(r"\| mean over 3 steps \| ([\d.]+) \| ([\d.]+) \|", r.text)),
+                 "'not' if the sparse block's ms per step >= the dense per-agent solves'"),)),
+    Figure(SC, "its solution differs from\n  theirs by up to {} (*max |dx|*, with the same PIQP",
+           "results/bench.md",
+           (Match(r"\| mean over 3 steps \| [\d.]+ \| [\d.]+ \| (\S+) \|"),)),
+    # docs/scale.md, "Measured": the commits the speed files ran at.
+    Figure(SC, "(`bench.md` at {} and `episode_wall.md` and `bench_10k.md` at {}, "
+               "all on an AMD EPYC",
+           RR,
+           (Match(r"`python scripts/bench.py` \| [^|\n]*? at (\w+) \|"),
+            Match(r"Code: commit (\w+)\.", src="results/episode_wall.md"))),
+    # docs/scale.md, "Measured", the obstacle row: how much the ratios move.
+    Figure(SC, "pillars' ratio with PIQP was {} to {} in {} runs on one day, and its ratio "
+               "in compiled "
+               "stretches {} at 01c43a4 against {} now, `results/README.md`)", RR,
+           (Calc(lambda r: f"{min(_pillars_piqp_runs(r)):.2f}",
+                 "smallest of pillars' PIQP ratios over the six bench runs of 2026-12-18"),
+            Calc(lambda r: f"{max(_pillars_piqp_runs(r)):.2f}",
+                 "largest of pillars' PIQP ratios over the six bench runs of 2026-12-18"),
+            Calc(lambda r: str(len(_pillars_piqp_runs(r))),
+                 "number of pillars' PIQP ratios listed for those runs"),
+            Match(r"pillars' ([\d.]+) at 01c43a4 is now"),
+            Cell("/ circle12", {"scene": "pillars", "solver": "exact, stretches"},
+                 src="results/bench.md"))),
+    # docs/scale.md, "Measured", the N = 10 000 row: the contact monitor before c9db030.
+    Figure(SC, "the contact monitor's step had taken {} ms before its clearance search", RR,
+           (Match(r"Re-run at c9db030: `bench_10k.md` \(contact\s+monitor\s+([\d.]+)\s+->",
+                 fmt="r1"),)),
+    # README.md, "Barriers": the sampled bicycle row on the car swap.
+    Figure("README.md", "held step: {} QP failures on the car swap",
+           "results/table_cars_sampled.md",
+           (Calc(lambda r: str(sum(int(TOKEN.findall(x["QP failures (total)"])[0])
+                                   for x in r.rows(has=("vehicle", "QP failures (total)")))),
+                 "QP failures (total) summed over every row (bicycle and ackermann, N = 2/4/8)"),)),
 ]
 
 
