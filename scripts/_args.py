@@ -4,44 +4,36 @@ errors, exit 2) and the entry point's handling of Ctrl-C and errors."""
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Callable, NoReturn
 
 
-def nonnegative_int(text: str) -> int:
-    """An integer >= 0 (``--rvo-seeds``: 0 runs none)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
-    return value
+def bounded(low: float, *, integer: bool = False, strict: bool = False):
+    """An argparse type: an integer (``integer``) or a finite number, at
+    least ``low`` (above it with ``strict``)."""
+    need = f"must be {'an integer' if integer else 'a number'} {'>' if strict else '>='} {low:g}"
+
+    def parse(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{need}, got {text!r}") from None
+        if not math.isfinite(value) or (value <= low if strict else value < low):
+            raise argparse.ArgumentTypeError(f"{need}, got {text}")
+        return value
+    return parse
 
 
-def nonnegative_float(text: str) -> float:
-    """A finite number >= 0 (a time in [s], ...)."""
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
-
-
-def positive_int(text: str) -> int:
-    """An integer >= 1 (``--workers``, ``--seeds``, ``--steps``, ...)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
+positive_int = bounded(1, integer=True)
+"""An integer >= 1 (``--workers``, ``--seeds``, ``--steps``, ...)."""
+nonnegative_int = bounded(0, integer=True)
+"""An integer >= 0 (``--rvo-seeds``: 0 runs none; seeds)."""
+positive_float = bounded(0, strict=True)
+"""A finite number > 0 (a duration or a period in [s], ...)."""
+nonnegative_float = bounded(0)
+"""A finite number >= 0 (a time in [s], a half side in [m], ...)."""
 
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -25,30 +24,17 @@ import numpy as np
 from mjcbf.errors import MjcbfError
 from mjcbf.rundir import read_trajectory
 
-
-def number(low: float, strict: bool):
-    """An argparse type: a finite number > ``low`` (``strict``) or >= ``low``."""
-    need = f"must be a number {'>' if strict else '>='} {low:g}"
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{need}, got {text!r}") from None
-        if not math.isfinite(value) or (value <= low if strict else value < low):
-            raise argparse.ArgumentTypeError(f"{need}, got {text}")
-        return value
-    return parse
+from _args import nonnegative_float, positive_float  # noqa: E402  (scripts/_args.py)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path,
                     help="run directory with trajectory.npz and metrics.json (mjcbf run --out)")
-    ap.add_argument("--every", type=number(0, strict=True), default=50.0,
+    ap.add_argument("--every", type=positive_float, default=50.0,
                     help="table period, s, > 0 [%(default)s]")
     ap.add_argument("--slow", type=float, default=0.05, help="stalled below this speed, m/s")
-    ap.add_argument("--inside", type=number(0, strict=False), default=None,
+    ap.add_argument("--inside", type=nonnegative_float, default=None,
                     help="half side of a centred square, m, >= 0 (count the others inside it) "
                          "[no such column]")
     args = ap.parse_args()

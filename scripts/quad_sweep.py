@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _args import run_main, scene_stem  # noqa: E402  (scripts/_args.py)
+from _args import nonnegative_int, run_main, scene_stem  # noqa: E402  (scripts/_args.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 _VARIANT = re.compile(r"quad_plan(\d+(?:\.\d*)?)_ctrl(\d+(?:\.\d*)?)$")
@@ -41,22 +41,12 @@ def dynamics(text: str) -> str:
     return text
 
 
-def seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"seed {text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"seed {value} is negative")
-    return value
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenes", type=names(scene_stem), help="comma-separated stems of scenes/*.toml")
     ap.add_argument("dynamics", type=names(dynamics),
                     help="comma-separated: quadrotor, quad_plan<A>_ctrl<B>")
-    ap.add_argument("seeds", type=names(seed), help="comma-separated seeds, e.g. 0,1,2")
+    ap.add_argument("seeds", type=names(nonnegative_int), help="comma-separated seeds, e.g. 0,1,2")
     ap.add_argument("overrides", nargs="*", metavar="key=value", help="scene overrides")
     args = ap.parse_args(argv)
 

@@ -28,7 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from _args import command_line, positive_int  # noqa: E402  (scripts/_args.py)
+from _args import command_line, positive_float, positive_int  # noqa: E402  (scripts/_args.py)
 from _output import add_overwrite, check_outputs, write_atomic  # noqa: E402  (scripts/_output.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,17 +57,6 @@ def name_list(valid: tuple[str, ...], what: str):
                     f"unknown {what} {x!r} (valid: {', '.join(valid)})")
         return names
     return parse
-
-
-def positive_seconds(text: str) -> float:
-    """A finite number of seconds > 0 (``--duration``)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text}")
-    return value
 
 
 def jittered(scene, seed: int, std: float):
@@ -193,7 +182,7 @@ def main(argv=None) -> int:
                     help="seeds 0..N-1 per cell [%(default)s]")
     ap.add_argument("--jobs", type=positive_int, default=2, help="worker processes [%(default)s]")
     ap.add_argument("--jitter", type=float, default=0.05, help="start jitter std, in [m]")
-    ap.add_argument("--duration", type=positive_seconds, default=None, metavar="SECONDS",
+    ap.add_argument("--duration", type=positive_float, default=None, metavar="SECONDS",
                     help="set every scene's duration (the episode's time limit) to SECONDS > 0, "
                          "replacing the scene file's value, shorter or longer, and any --set "
                          "duration=... [each scene's own]")
