@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from libm_support import arctan, arctan2, tan
 
 from mjcbf.vehicles import car_laws
 
@@ -34,6 +35,7 @@ def per_agent(lo, hi, k=K):
 
 
 # -- the numpy forms (BicycleCar and AckermannCar before the kernels) -------------
+# (tan, arctan and arctan2 from libm: tests/libm_support.py says why)
 
 def np_point_dynamics(X, L):
     th, v = X[:, 2], X[:, 3]
@@ -50,12 +52,13 @@ def np_point_dynamics(X, L):
 def np_reference(X, goals, prev, steer, umax, p_steer, v_pref, p_speed, d_speed, dt):
     err = goals - X[:, 0:2]
     dist = np.linalg.norm(err, axis=1)
-    goal_dir = np.arctan2(err[:, 1], err[:, 0])
-    angle = np.angle(np.exp(1j * (goal_dir - X[:, 2])))
+    goal_dir = arctan2(err[:, 1], err[:, 0])
+    turn = goal_dir - X[:, 2]
+    angle = arctan2(np.sin(turn), np.cos(turn))      # np.angle(np.exp(1j * turn))
     behind = np.abs(angle) >= 0.5 * np.pi - 1e-9
     safe = np.where(behind, 0.0, angle)
     full_lock = np.where(angle >= 0.0, steer, -steer)
-    tan_ref = np.where(behind, full_lock, p_steer * np.tan(safe))
+    tan_ref = np.where(behind, full_lock, p_steer * tan(safe))
     tan_ref = np.where(dist > 1e-9, tan_ref, 0.0)
     tan_ref = np.clip(tan_ref, -steer, steer)
     prev = dist if prev is None else prev
@@ -76,8 +79,8 @@ def np_step_average(theta, v, tan_phi, a, wheelbase, dt):
 
 
 def np_wheel_angles(tan_phi, L, w2, max_angle):
-    left = np.arctan(L * tan_phi / np.maximum(L - w2 * tan_phi, 1e-6))
-    right = np.arctan(L * tan_phi / np.maximum(L + w2 * tan_phi, 1e-6))
+    left = arctan(L * tan_phi / np.maximum(L - w2 * tan_phi, 1e-6))
+    right = arctan(L * tan_phi / np.maximum(L + w2 * tan_phi, 1e-6))
     return np.clip(left, -max_angle, max_angle), np.clip(right, -max_angle, max_angle)
 
 
@@ -158,7 +161,7 @@ def test_wheeled_state_and_angles_bitwise():
     X = car_laws.wheeled_state(qpos, qvel, qx, qy, qrot, dx, dy)
     q = qpos[qrot[:, None] + np.arange(4)[None, :]]
     w, x, y, z = q.T
-    th = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    th = arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     want = np.stack([qpos[qx], qpos[qy], th, qvel[dx] * np.cos(th) + qvel[dy] * np.sin(th)], 1)
     assert same_bits(X, want)
     tan_phi = np.concatenate([RNG.uniform(-3, 3, 200), [0.0, -0.0, 1e6, -1e6]])

@@ -26,6 +26,18 @@ def _nudged(eps: float, fallback: str):
     return shake.nudged(scene, eps)
 
 
+def _nudges():
+    """Start nudges [m] to try, smallest first. Which of them makes a joint QP
+    fail depends on the CPU (rounding: the trajectory is chaotic in the jam);
+    on the AMD EPYC 1e-12 does, on an Intel Xeon with AVX-512 2e-12, and 5 of
+    the 144 nudges of doorway and doorway_narrow this list and the magnitude
+    1e-8 give do."""
+    for mag in (1e-12, 1e-10):
+        for k in range(1, 13):
+            for sign in (1.0, -1.0):
+                yield sign * k * mag
+
+
 def _objective(x, u0, k_u, G, h, w):
     s = np.maximum(G @ x - h, 0.0)
     return k_u * float(np.sum((x - u0) ** 2)) + float(np.sum(w * s * s))
@@ -58,7 +70,7 @@ def test_a_clusters_relaxed_qp_is_optimal_and_beats_the_agents_own(monkeypatch):
 
     monkeypatch.setattr(joint.qp, "build", recording_build)
     monkeypatch.setattr(joint, "relaxed", recording)
-    for eps in (1e-12, -1e-12, 1e-10, -1e-10, 1e-8):
+    for eps in _nudges():
         m = run(_nudged(eps, "cluster")).metrics
         if m["joint_relaxed"]:
             break
@@ -142,3 +154,37 @@ def test_a_failed_cluster_grows_to_its_component_and_is_solved_again(monkeypatch
     assert len(comp) > max(len(c) for c in smaller)
     assert np.all(G @ x - h <= 1e-6 * (1.0 + np.abs(h).max()))
     assert len(joint_h) >= len(comp) - 1     # (joined through pair rows)
+
+
+def test_relaxed_qp_of_a_hand_made_cluster_meets_its_kkt_conditions():
+    """joint.relaxed on a made-up two-agent cluster, independent of any run
+    (and so of the CPU): two agents each pushed by a soft row to
+    u_x >= 0.8, a soft pair row u1_x + u2_x <= 0.5 that no input meets
+    together with them, input boxes |u| <= 1 hard. The answer satisfies the
+    KKT conditions of min k_u |x - u0|^2 + sum_j w_j max(G_j x - h_j, 0)^2
+    on the box: the gradient g vanishes on free coordinates, g <= 0 at an
+    upper bound and g >= 0 at a lower one."""
+    from mjcbf.qp.solver import SolverPool
+
+    soft_G = np.array([[-1.0, 0, 0, 0], [0, 0, -1.0, 0], [1.0, 0, 1.0, 0]])
+    soft_h = np.array([-0.8, -0.8, 0.5])
+    soft_w = np.array([100.0, 300.0, 1000.0])
+    box_G = np.vstack([np.eye(4), -np.eye(4)])
+    jq = joint.JointQP(x=None, G=np.vstack([soft_G, box_G]),
+                       h=np.concatenate([soft_h, np.ones(8)]),
+                       slack_w=np.concatenate([soft_w, np.full(8, np.inf)]),
+                       joint_h=[0.5], u0=np.array([0.9, 0.95, 0.2, -0.99]))
+    k_u = 2.0
+    x = joint.relaxed(jq, k_u, SolverPool())
+    assert x is not None and x.shape == (4,) and np.all(np.abs(x) <= 1 + 1e-9)
+    s = np.maximum(soft_G @ x - soft_h, 0.0)
+    assert np.all(s > 1e-3)                    # every soft row is violated: a real conflict
+    g = 2 * k_u * (x - jq.u0) + soft_G.T @ (2 * soft_w * s)
+    tol = 1e-5 * (1 + np.abs(g).max())
+    for i in range(4):
+        if x[i] >= 1 - 1e-7:
+            assert g[i] <= tol
+        elif x[i] <= -1 + 1e-7:
+            assert g[i] >= -tol
+        else:
+            assert abs(g[i]) <= tol

@@ -4,6 +4,7 @@ attitudes and commands, and the edge cases of the law (level hover with an
 exactly vertical command, the tilt cap, a command below the thrust floor)."""
 
 import numpy as np
+from libm_support import arccos  # (libm: tests/libm_support.py says why)
 
 from mjcbf.vehicles import quad_laws
 from mjcbf.vehicles.quadrotor import G, INERTIA, MASS, MIX_INV
@@ -94,7 +95,7 @@ def np_flight_stats(qvel, dq, rows, U, R, saturated, floor_all, time, dt, S):
         S["track_sum"][idx] += err
         S["track_n"][idx] += 1
         S["track_max"][idx] = np.maximum(S["track_max"][idx], err)
-    tilt = np.degrees(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
+    tilt = np.degrees(arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
     S["tilt_max"][rows] = np.maximum(S["tilt_max"][rows], tilt)
     S["crashes"][rows] += floor & ~S["on_floor"][rows] & S["airborne"][rows]
     S["thrust_sat"][rows] += saturated
