@@ -25,13 +25,8 @@ def code_version() -> str:
 
 def cpu_model() -> str:
     """The CPU's model name: jammed scenes' outcomes (which seed fails, how many
-    QPs) move with a machine's rounding, so a results file says where it ran."""
-    import platform
+    QPs) move with a machine's rounding, so a results file says where it ran
+    (:func:`mjcbf.sim.provenance.cpu_model`)."""
+    from mjcbf.sim.provenance import cpu_model as model
 
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
+    return model()

@@ -407,30 +407,41 @@ def main() -> None:
         sys.exit(0 if ok else 1)
     check_outputs({"--out": args.out}, overwrite=args.overwrite)
     rows, block, stretched = [], {}, {}
-    for n in args.sizes:
-        scene = scene_for(n, args.steps)
-        exact_scene = scene_for(n, args.steps, "exact")
-        cap = set(args.block_steps) if n == max(args.sizes) else None
-        # Repeats, interleaved with ORCA; the median run (by mean controller
-        # time) is reported: one run can land in a slow spell of a shared VM.
-        runs, exact_runs, stretch_runs = [], [], []
-        for r in range(args.repeats):
-            runs.append((run_cbfvo(scene, args.steps, cap if r == 0 else None),
-                         run_orca(scene, args.steps)))
-            exact_runs.append(run_cbfvo(exact_scene, args.steps))
+    scenes = {n: (scene_for(n, args.steps), scene_for(n, args.steps, "exact"))
+              for n in args.sizes}
+    runs = {n: [] for n in args.sizes}
+    exact_runs = {n: [] for n in args.sizes}
+    stretch_runs = {n: [] for n in args.sizes}
+    rss_mb = {}
+    # Rounds of every N, CBF-VO interleaved with ORCA within each: one N's
+    # repeats lie a round apart (half a minute and more), so one slow spell
+    # of a shared VM does not reach all of them; the median run is reported.
+    for r in range(args.repeats):
+        for n in args.sizes:
+            scene, exact_scene = scenes[n]
+            cap = set(args.block_steps) if n == max(args.sizes) and r == 0 else None
+            runs[n].append((run_cbfvo(scene, args.steps, cap), run_orca(scene, args.steps)))
+            exact_runs[n].append(run_cbfvo(exact_scene, args.steps))
             if n == 12:   # (circle12: the whole step, so compiled stretches in mjcbf.run)
-                stretch_runs.append(run_stretched(exact_scene, args.steps))
-        if stretch_runs:
-            stretched[n] = median_run(stretch_runs)
-        ce = median_run(exact_runs)
-        rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-        means = [c["ctrl_mean"] for c, _ in runs]
-        c = sorted(runs, key=lambda co: co[0]["ctrl_mean"])[len(runs) // 2][0]
-        c["captured"] = runs[0][0]["captured"]
+                stretch_runs[n].append(run_stretched(exact_scene, args.steps))
+            if r == 0:   # (peak RSS after the first run of each N: monotone in N)
+                rss_mb[n] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+            print(f"round {r + 1} of {args.repeats}, N={n}: ctrl "
+                  f"{runs[n][-1][0]['ctrl_mean']:.1f} us, exact solver "
+                  f"{exact_runs[n][-1]['ctrl_mean']:.1f} us", file=sys.stderr, flush=True)
+    for n in args.sizes:
+        scene = scenes[n][0]
+        cap = set(args.block_steps) if n == max(args.sizes) else None
+        if stretch_runs[n]:
+            stretched[n] = median_run(stretch_runs[n])
+        ce = median_run(exact_runs[n])
+        means = [c["ctrl_mean"] for c, _ in runs[n]]
+        c = sorted(runs[n], key=lambda co: co[0]["ctrl_mean"])[len(runs[n]) // 2][0]
+        c["captured"] = runs[n][0][0]["captured"]
         c["ctrl_runs"] = means
-        o = sorted((o for _, o in runs), key=lambda o: o["step_us"])[len(runs) // 2]
+        o = sorted((o for _, o in runs[n]), key=lambda o: o["step_us"])[len(runs[n]) // 2]
         if cap:
-            first = runs[0][0]
+            first = runs[n][0][0]
             n_captured = sum(len(v) for v in first["captured"].values())
             if n_captured < first["solves_at_capture"]:
                 raise SystemExit(f"bench.py: the N = {n} run made {first['solves_at_capture']} "
@@ -438,10 +449,10 @@ def main() -> None:
                                  "captured: a solve bypassed SolverPool.solve_arrays")
             block = block_sparse_vs_dense(first["captured"])
             block["why"] = block_missing(args.block_steps, first["steps"], n)
-        rows.append((n, scene.name, c, o, rss_mb, ce))
+        rows.append((n, scene.name, c, o, rss_mb[n], ce))
         print(f"N={n}: ctrl {c['ctrl_mean']:.1f} us (p95 {c['ctrl_p95']:.1f}), exact solver "
               f"{ce['ctrl_mean']:.1f} us, qp {c['qp_mean']:.1f} us, orca {o['step_us']:.2f} us, "
-              f"mj_step {c['mj_ms']:.2f} ms, rss {rss_mb:.0f} MB", file=sys.stderr, flush=True)
+              f"mj_step {c['mj_ms']:.2f} ms, rss {rss_mb[n]:.0f} MB", file=sys.stderr, flush=True)
         if cap and not block["steps"]:
             print(f"block-QP comparison skipped: {block['why']}", file=sys.stderr)
     # (One interleaved series for every section, so circle12's runs are shared.)
@@ -512,9 +523,10 @@ def write_md(args, rows, block, sections=(), stretched=None) -> None:
         f"at most {args.steps} steps ({args.steps * 0.05:.0f} s). ORCA runs on the same "
         "starts and goals (radius inflated by 10 %, v_max, neighbour distance = sensing "
         "radius, 20 neighbours, time horizon 3 s). Memory is the process's peak RSS after "
-        "that N (monotone over the table). World build: composing and compiling the "
+        "that N's first run (monotone over the table). World build: composing and compiling the "
         "scene's model (`World(scene)`, the median run's). Each N ran "
-        f"{args.repeats} times (CBF-VO and ORCA interleaved); the table shows the median run "
+        f"{args.repeats} times, in rounds of every N (so one N's runs are a round apart), "
+        "CBF-VO and ORCA interleaved; the table shows the median run "
         "by mean controller time (ORCA: by doStep time), the last column every run's "
         "mean.", "",
         "| N | scene | steps | ctrl mean [us/agent-step] | ctrl p95 | ctrl CPU mean | "

@@ -113,9 +113,9 @@ def machine() -> dict[str, str]:
     import platform
     from importlib import metadata
 
-    from _provenance import cpu_model  # (scripts/_provenance.py)
+    from mjcbf.sim.provenance import numerics
 
-    out = {"cpu": cpu_model(), "python": platform.python_version()}
+    out = {**numerics(), "python": platform.python_version()}
     for dist in ("numpy", "scipy", "numba", "mujoco", "piqp"):
         try:
             out[dist] = metadata.version(dist)
@@ -132,6 +132,9 @@ def compare(new: dict, old: dict, only: str | None = None) -> int:
     if only is not None:
         old = {k: v for k, v in old.items() if k == MACHINE or k in new}
     here, there = new.get(MACHINE), old.get(MACHINE)
+    if here and there:   # (a file from before a key was recorded: compare the others)
+        shared = here.keys() & there.keys()
+        here, there = ({k: d[k] for k in sorted(shared)} for d in (here, there))
     if here != there:
         print(f"note: the files were made on different machines or library stacks "
               f"(new: {here}; old: {there or 'not recorded'}); rounding-level "
