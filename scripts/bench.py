@@ -35,7 +35,7 @@ alternating, and the ratio of the median controller times
 
 Usage::
 
-    python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 3]
+    python scripts/bench.py [--sizes 12 50 100 500 1000] [--steps 600] [--repeats 5]
                             [--obstacles doorway corridor pillars] [--three-d sphere16 quad16]
                             [--cars cars8 ackermann8] [--out results/bench.md]
     python scripts/bench.py --against REV [--current REV] [--against-repeats 5]
@@ -358,8 +358,9 @@ def main() -> None:
                     help="control steps per N (fewer if all agents arrive first)")
     ap.add_argument("--block-steps", type=nonnegative_int, nargs="+", default=[300, 301, 302],
                     help="steps whose QPs are captured for the sparse block-diagonal test")
-    ap.add_argument("--repeats", type=positive_int, default=3,
-                    help="runs per N (CBF-VO and ORCA); the median run is reported")
+    ap.add_argument("--repeats", type=positive_int, default=5,
+                    help="runs per N (CBF-VO and ORCA) and per side-by-side scene, in rounds; "
+                         "the median run is reported [5]")
     ap.add_argument("--obstacles", nargs="*", type=scene_stem, default=["doorway", "corridor", "pillars"],
                     help="scenes timed beside circle12 (both solvers); none to skip")
     ap.add_argument("--three-d", nargs="*", type=scene_stem, default=["sphere16", "quad16"],

@@ -527,14 +527,14 @@ def _pillars_piqp_runs(r):
 
 FIGURES: list[Figure] = [
     # README.md
-    Figure("README.md", "[doorway](docs/media/doorway.mp4) (it {} on this machine; [with the "
-           "deadlock scheme](docs/media/doorway_deadlock.mp4) it {})", MEDIA,
-           (media_verb("doorway"), media_verb("doorway_deadlock"))),
+    Figure("README.md", "[doorway](docs/media/doorway.mp4) (it {} on the {} machine that rendered it; "
+           "[with the deadlock scheme](docs/media/doorway_deadlock.mp4) it {})", MEDIA,
+           (media_verb("doorway"), Match(r"CPU: (\w+)"), media_verb("doorway_deadlock"))),
     # docs/obstacles.md: the videos
-    Figure(O, "On this machine the run ends in a {}: an agent stalls from t = {} s, and at {} s "
-           "one agent is still {} m from its goal ({} / {} contacts between agents / with the "
-           "wall).", MEDIA,
-           (media("doorway", "outcome"), media("doorway", "how it ended", 4),
+    Figure(O, "On the {} machine that rendered the videos the run ends in a {}: an agent stalls from "
+           "t = {} s, and at {} s one agent is still {} m from its goal ({} / {} contacts between "
+           "agents / with the wall).", MEDIA,
+           (Match(r"CPU: (\w+)"), media("doorway", "outcome"), media("doorway", "how it ended", 4),
             media("doorway", "simulated [s]", fmt="r0"), media("doorway", "how it ended", -3),
             media("doorway", "contacts (agents / obstacles)", 0),
             media("doorway", "contacts (agents / obstacles)", 1))),
@@ -1133,10 +1133,10 @@ FIGURES: list[Figure] = [
                                if x["N"] != "12"), "min closed-form share, N > 12"),
             Calc(lambda r: max(int(TOKEN.findall(x["closed form"])[0]) for x in r.rows(has=("N", "closed form"))
                                if x["N"] != "12"), "max closed-form share, N > 12"))),
-    Figure(SC, "(median of 3 runs) | {} us/agent-step mean (runs {} / {} / {}; CPU {}) |",
+    Figure(SC, "(median of 5 runs) | {} us/agent-step mean (runs {} / {} / {} / {} / {}; CPU {}) |",
            "results/bench.md",
            (bench(12, "ctrl mean [us/agent-step]", None),
-            *[bench(12, "ctrl mean, each run", k) for k in range(3)],
+            *[bench(12, "ctrl mean, each run", k) for k in range(5)],
             bench(12, "ctrl CPU mean", None))),
     Figure(SC, "*compiled step's calls*) | {} and {} of the controller's {} us/agent-step: together "
            "{} us; the rest, {} us, the Python around them | issue target <= 15 us with PIQP: {}.",
@@ -1148,10 +1148,12 @@ FIGURES: list[Figure] = [
             Match(r"the rest, (\S+) us, the Python around them"),
             Calc(lambda r: "met" if float(r.cell("ctrl mean [us/agent-step]", {"N": "12"})) <= 15
                  else "missed", "N = 12 PIQP controller time <= 15 us"))),
-    Figure(SC, "PIQP's calls and the compiled step alone {} it, so", "results/bench.md",
-           (Calc(lambda r: "exceed" if float(re.search(r"compiled step's \S+: together (\S+) us",
-                                                       r.text).group(1)) > 15 else "do not exceed",
-                 "PIQP's and the compiled step's calls together above 15 us"),)),
+    Figure(SC, "PIQP's calls and the compiled step leave {} us per agent-step of the 15 for the "
+               "Python around them, which takes {} (", "results/bench.md",
+           (Calc(lambda r: format(15 - float(re.search(r"compiled step's \S+: together (\S+) us",
+                                                        r.text).group(1)), ".1f"),
+                 "15 us less PIQP's and the compiled step's calls"),
+            Match(r"the rest, (\S+) us, the Python around them"))),
     Figure(SC, "| {} us (whole {} s episode, at {}: {}) | <= 150 |", "results/bench.md",
            (bench(1000, "ctrl mean [us/agent-step]", None),
             scale("crossing1000", "cbfvo", "episode / simulated time [s]", fmt="r0"),
@@ -1306,14 +1308,14 @@ FIGURES: list[Figure] = [
            (Match(r"\| mean over 3 steps \| [\d.]+ \| [\d.]+ \| (\S+) \|"),)),
     # docs/scale.md, "Measured": the commits the speed files ran at.
     Figure(SC, "(`bench.md` at {} and `episode_wall.md` and `bench_10k.md` at {}, "
-               "all on an AMD EPYC",
+               "on an Intel Xeon",
            RR,
            (Match(r"`python scripts/bench.py` \| [^|\n]*? at (\w+) \|"),
             Match(r"Code: commit (\w+)\.", src="results/episode_wall.md"))),
     # docs/scale.md, "Measured", the obstacle row: how much the ratios move.
-    Figure(SC, "pillars' ratio with PIQP was {} to {} in {} runs on one day, and its ratio "
-               "in compiled "
-               "stretches {} at 01c43a4 against {} now, `results/README.md`)", RR,
+    Figure(SC, "on the AMD EPYC pillars' ratio with PIQP was {} to {} in {} runs on one day, "
+               "and its ratio in compiled "
+               "stretches {} at 01c43a4 and {} at bd61958, `results/README.md`)", RR,
            (Calc(lambda r: f"{min(_pillars_piqp_runs(r)):.2f}",
                  "smallest of pillars' PIQP ratios over the six bench runs of 2026-12-18"),
             Calc(lambda r: f"{max(_pillars_piqp_runs(r)):.2f}",
@@ -1321,8 +1323,7 @@ FIGURES: list[Figure] = [
             Calc(lambda r: str(len(_pillars_piqp_runs(r))),
                  "number of pillars' PIQP ratios listed for those runs"),
             Match(r"pillars' ([\d.]+) at 01c43a4 is now"),
-            Cell("/ circle12", {"scene": "pillars", "solver": "exact, stretches"},
-                 src="results/bench.md"))),
+            Match(r"pillars' [\d.]+ at 01c43a4 is now\s+([\d.]+):"))),
     # docs/scale.md, "Measured", the N = 10 000 row: the contact monitor before c9db030.
     Figure(SC, "the contact monitor's step had taken {} ms before its clearance search", RR,
            (Match(r"Re-run at c9db030: `bench_10k.md` \(contact\s+monitor\s+([\d.]+)\s+->",

@@ -90,3 +90,16 @@ def test_a_run_of_a_scene_with_every_table_writes_and_reloads(tmp_path):
     assert doc["provenance"]["mjcbf"] == mjcbf.__version__
     assert {k: v for k, v in again.tables.items() if k != "provenance"} == scene.tables
     assert again.agents == scene.agents and again.params == scene.params
+
+
+def test_provenance_numerics_round_trip_and_bad_values_are_one_line_errors(tmp_path):
+    """A saved run's provenance keeps its numerics (the CPU and code paths),
+    and a malformed numerics table is refused naming the key."""
+    scene = load_scene("scenes/circle2.toml", overrides=["duration=0.5"])
+    out = mjcbf.write_run(mjcbf.run(scene), scene, tmp_path / "run")
+    again = load_scene(out / "scene.json")
+    prov = again.table("provenance")
+    assert set(prov.numerics) == {"cpu", "numpy_simd", "piqp_build", "numba_cpu"}
+    assert prov.to_document()["numerics"] == dict(prov.numerics)
+    with pytest.raises(SceneError, match=r"provenance\.numerics: must be a table of name = string"):
+        load_scene(_doc(provenance={"numerics": {"cpu": 3}}))

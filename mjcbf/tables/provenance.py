@@ -1,8 +1,10 @@
 """``[provenance]``: where a saved scene came from (written into a run's
 ``scene.json`` by :func:`mjcbf.write_run`; it does not change the simulation).
 
-Keys: ``mjcbf`` (version), ``git_commit``, ``python``, ``platform`` (strings)
-and ``packages`` (a table of package name -> version string).
+Keys: ``mjcbf`` (version), ``git_commit``, ``python``, ``platform`` (strings),
+``packages`` (a table of package name -> version string) and ``numerics`` (a
+table of strings: the CPU and the code paths of numpy, PIQP and numba,
+:func:`mjcbf.sim.provenance.numerics`; absent in runs saved before it).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ class Provenance(Table):
     python: str | None = None
     platform: str | None = None
     packages: Mapping[str, str | None] = field(default_factory=dict)
+    numerics: Mapping[str, str | None] = field(default_factory=dict)
 
     @classmethod
     def from_fields(cls, f: Fields) -> "Provenance":
@@ -30,17 +33,23 @@ class Provenance(Table):
             return None if f.raw(key) is None else f.string(key)
 
         values = {k: text(k) for k in ("mjcbf", "git_commit", "python", "platform")}
-        packages = f.raw("packages", {})
-        if not isinstance(packages, Mapping) or not all(
-                isinstance(k, str) and (v is None or isinstance(v, str))
-                for k, v in packages.items()):
-            raise f.error("packages", "must be a table of package name = version string")
+        tables = {}
+        for key, what in (("packages", "package name = version string"),
+                          ("numerics", "name = string")):
+            table = f.raw(key, {})
+            if not isinstance(table, Mapping) or not all(
+                    isinstance(k, str) and (v is None or isinstance(v, str))
+                    for k, v in table.items()):
+                raise f.error(key, f"must be a table of {what}")
+            tables[key] = dict(table)
         f.finish()
-        return cls(packages=dict(packages), **values)
+        return cls(**tables, **values)
 
     def to_document(self) -> dict[str, Any]:
         doc = {k: v for k, v in (("mjcbf", self.mjcbf), ("git_commit", self.git_commit),
                                   ("python", self.python), ("platform", self.platform))
                if v is not None}
         doc["packages"] = dict(self.packages)
+        if self.numerics:
+            doc["numerics"] = dict(self.numerics)
         return doc
