@@ -21,10 +21,11 @@ COMMANDS: Registry[Command] = Registry(
     "command", "mjcbf.commands",
     {"run": "mjcbf.cli.run:COMMAND", "render": "mjcbf.cli.render:COMMAND",
      "plot": "mjcbf.cli.plot:COMMAND", "sweep": "mjcbf.cli.sweep:COMMAND",
-     "view": "mjcbf.cli.view:COMMAND", "scenes": "mjcbf.cli.scenes:COMMAND"},
+     "view": "mjcbf.cli.view:COMMAND", "scenes": "mjcbf.cli.scenes:COMMAND",
+     "compare": "mjcbf.cli.compare:COMMAND"},
     field="command")
 
-ORDER = ("run", "render", "plot", "sweep", "view", "scenes")
+ORDER = ("run", "render", "plot", "compare", "sweep", "view", "scenes")
 
 
 def build_parser() -> Parser:
