@@ -191,7 +191,7 @@ for s in "${STEPS[@]}"; do
     overhead)  # results/overhead.md (~20 s: the run loop against a compiled loop)
         step "$s"
         python scripts/overhead.py --overwrite ;;
-    bench10k)  # results/bench_10k.md (~30 min, ~4 GB)
+    bench10k)  # results/bench_10k.md (~5 min, ~4 GB)
         step "$s"
         python scripts/bench.py --overwrite --sizes 10000 --steps 40 --repeats 1 --block-steps 20 \
             --out results/bench_10k.md ;;
