@@ -11,6 +11,9 @@ Quick use::
 from __future__ import annotations
 
 from . import headless  # noqa: F401  (MUJOCO_GL=egl by default; before anything imports mujoco)
+from . import numerics as _numerics
+
+_numerics.select_piqp_build()   # (MJCBF_NUMERICS=portable: before anything imports piqp)
 from .errors import MjcbfError, ParameterError, RenderError, SceneError
 from .params import Params
 from .spec import AgentSpec, ObstacleSpec, Scene

@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from . import numerics
 from .errors import MjcbfError, ParameterError
 from .mjcf_append import append_only
 from .resolve import agent_params, resolve_params, scene_dim  # noqa: F401 (also mjcbf.world's)
@@ -195,6 +196,7 @@ class World:
 
     def __init__(self, scene: Scene, *, offscreen: tuple[int, int] = DEFAULT_OFFSCREEN):
         require_scene(scene)
+        numerics.require()   # (MJCBF_NUMERICS=portable: refuse a world it would not cover)
         self.scene = scene
         self.params = resolve_params(scene)
         self._param_arrays: dict[str, np.ndarray] = {}

@@ -26,7 +26,7 @@ def code_version() -> str:
 def cpu_model() -> str:
     """The CPU's model name: jammed scenes' outcomes (which seed fails, how many
     QPs) move with a machine's rounding, so a results file says where it ran
-    (:func:`mjcbf.sim.provenance.cpu_model`)."""
-    from mjcbf.sim.provenance import cpu_model as model
+    (:func:`mjcbf.numerics.cpu_model`)."""
+    from mjcbf.numerics import cpu_model as model
 
     return model()

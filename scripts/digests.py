@@ -113,7 +113,7 @@ def machine() -> dict[str, str]:
     import platform
     from importlib import metadata
 
-    from mjcbf.sim.provenance import numerics
+    from mjcbf.numerics import numerics
 
     out = {**numerics(), "python": platform.python_version()}
     for dist in ("numpy", "scipy", "numba", "mujoco", "piqp"):
@@ -135,7 +135,10 @@ def compare(new: dict, old: dict, only: str | None = None) -> int:
     if here and there:   # (a file from before a key was recorded: compare the others)
         shared = here.keys() & there.keys()
         here, there = ({k: d[k] for k in sorted(shared)} for d in (here, there))
-    if here != there:
+    if here and there and here.get("mode") == there.get("mode") == "portable":
+        print("note: both files were made with MJCBF_NUMERICS=portable: they agree to the bit "
+              "on any x86-64 CPU with AVX2 (mjcbf/numerics.py)")
+    elif here != there:
         print(f"note: the files were made on different machines or library stacks "
               f"(new: {here}; old: {there or 'not recorded'}); rounding-level "
               f"differences are then expected: compare digests made on one machine")

@@ -170,9 +170,12 @@ for s in "${STEPS[@]}"; do
             "The exact 3-D QP solver against PIQP on 60 000 recorded controller QPs" \
             "python scripts/verify_exact.py --dim 3 --max-qps 60000"
         placed results/verify_exact_3d.md ;;
-    digests)    # results/digests.json (~2 min)
+    digests)    # results/digests.json and, with MJCBF_NUMERICS=portable, digests_portable.json (~2 min)
         step "$s"
-        python scripts/digests.py --overwrite --out results/digests.json ;;
+        python scripts/digests.py --overwrite --out results/digests.json
+        MJCBF_NUMERICS=portable OPENBLAS_CORETYPE=Haswell \
+            NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" \
+            python scripts/digests.py --overwrite --out results/digests_portable.json ;;
     robustness) # results/robustness.md, .json, .png: the 960 runs of the published file
                 # in one sweep (~20 min)
         step "$s"

@@ -16,6 +16,7 @@ PKG = ROOT / "mjcbf"
 LAYERS = {
     "headless": 0, "errors": 0, "registry": 0, "version": 0, "fields": 0, "params": 0, "spec": 0,
     "shapes": 0, "tables": 0, "barriers": 0, "cells": 0, "fma": 0, "mjcf_append": 0,
+    "numerics": 0,
     "vehicles": 1, "qp": 1, "models": 1,
     "world": 2, "byom": 2, "state": 2, "resolve": 2, "scene_xml": 2,
     "controllers": 3,

@@ -87,7 +87,8 @@ def test_provenance_and_agent_params_are_recorded(tmp_path):
     assert {"mujoco", "dm-control", "piqp", "numba", "numpy"} <= set(prov["packages"])
     assert all(prov["packages"][k] for k in ("mujoco", "piqp", "numba", "numpy"))
     # (the machine's numerics: why two machines' runs differ in their last bits)
-    assert set(prov["numerics"]) == {"cpu", "numpy_simd", "piqp_build", "numba_cpu"}
+    assert set(prov["numerics"]) == {"mode", "cpu", "numpy_loop", "blas_core", "piqp_build",
+                                     "numba_cpu"}
     assert prov["numerics"]["piqp_build"].startswith("piqp_python")
     (group,) = m["agent_params"]
     assert group["agents"] == [0, 1] and group["params"]["u_max"] == 1.0

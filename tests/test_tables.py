@@ -99,7 +99,8 @@ def test_provenance_numerics_round_trip_and_bad_values_are_one_line_errors(tmp_p
     out = mjcbf.write_run(mjcbf.run(scene), scene, tmp_path / "run")
     again = load_scene(out / "scene.json")
     prov = again.table("provenance")
-    assert set(prov.numerics) == {"cpu", "numpy_simd", "piqp_build", "numba_cpu"}
+    assert set(prov.numerics) == {"mode", "cpu", "numpy_loop", "blas_core", "piqp_build",
+                                  "numba_cpu"}
     assert prov.to_document()["numerics"] == dict(prov.numerics)
     with pytest.raises(SceneError, match=r"provenance\.numerics: must be a table of name = string"):
         load_scene(_doc(provenance={"numerics": {"cpu": 3}}))

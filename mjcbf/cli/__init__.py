@@ -56,6 +56,12 @@ _default_format = warnings.formatwarning
 def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     warnings.formatwarning = _one_line_warning
+    from ..numerics import restart_env
+
+    env = restart_env()
+    if env is not None:   # (MJCBF_NUMERICS=portable: numpy and OpenBLAS read theirs at load)
+        args = list(sys.argv[1:] if argv is None else argv)
+        os.execve(sys.executable, [sys.executable, "-m", "mjcbf", *args], env)
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -10,6 +10,7 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
+from ..numerics import numerics
 from ..version import __version__
 
 PACKAGES = ("mujoco", "dm-control", "piqp", "numba", "numpy", "scipy")
@@ -45,50 +46,9 @@ def _versions() -> dict[str, str | None]:
     return out
 
 
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo``; else what :mod:`platform` knows)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
-
-
-@functools.lru_cache(maxsize=1)
-def numerics() -> dict[str, str]:
-    """What a run's last bits depend on besides the code and the versions:
-    the CPU, the widest vector extension numpy dispatches to (its own loops
-    for ``tan``, ``exp``, ``arctan2`` ... differ from the C library's where
-    AVX-512 is used), the PIQP build its package loaded (``piqp`` ships one
-    per instruction set) and the CPU numba compiles the kernels for. Two runs
-    of one scene that differ in their last bits (``scripts/digests.py``)
-    usually differ here (docs/architecture.md)."""
-    out = {"cpu": cpu_model()}
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__ as feats
-        out["numpy_simd"] = next((f for f in ("AVX512_SKX", "AVX512F", "AVX2", "SSE42",
-                                              "ASIMD") if feats.get(f)), "baseline")
-    except ImportError:   # (a private name: another numpy may not have it)
-        out["numpy_simd"] = "unknown"
-    try:
-        import piqp
-        out["piqp_build"] = piqp.DenseSolver.__module__.rpartition(".")[2]
-    except ImportError:
-        out["piqp_build"] = "absent"
-    try:
-        import numba
-        from llvmlite import binding
-        out["numba_cpu"] = numba.config.CPU_NAME or binding.get_host_cpu_name()
-    except ImportError:
-        out["numba_cpu"] = "absent"
-    return out
-
-
 def provenance() -> dict[str, object]:
     """``{"mjcbf", "git_commit", "python", "platform", "packages": {...},
-    "numerics": {...}}`` (:func:`numerics`)."""
+    "numerics": {...}}`` (:func:`mjcbf.numerics.numerics`)."""
     return {"mjcbf": __version__, "git_commit": git_commit(),
             "python": platform.python_version(), "platform": platform.platform(),
-            "packages": dict(_versions()), "numerics": dict(numerics())}
+            "packages": dict(_versions()), "numerics": numerics()}
