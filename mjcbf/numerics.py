@@ -19,7 +19,9 @@ and numpy without its AVX-512 loops (:data:`PORTABLE_ENV`: environment
 variables both libraries read when they load, so they must be set before
 Python starts; the ``mjcbf`` command restarts itself with them). With it,
 every case of ``scripts/digests.py`` on the Xeon equals the EPYC's digests
-(``results/digests_portable.json``); without it 39 of 42 differ.
+(``results/digests.json`` against ``results/digests_amd_epyc.json``); without
+it 39 of 42 differ. ``scripts/regenerate_results.sh`` makes every results file
+in this mode.
 
 :func:`numerics` says what a run used (``metrics.json``'s
 ``provenance.numerics``); :func:`require` refuses to build a world in the

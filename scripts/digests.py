@@ -135,7 +135,11 @@ def compare(new: dict, old: dict, only: str | None = None) -> int:
     if here and there:   # (a file from before a key was recorded: compare the others)
         shared = here.keys() & there.keys()
         here, there = ({k: d[k] for k in sorted(shared)} for d in (here, there))
-    if here and there and here.get("mode") == there.get("mode") == "portable":
+    if there and there.get("mode") == "portable" and (here or {}).get("mode") != "portable":
+        print("note: the old file was made with MJCBF_NUMERICS=portable and this one was not: "
+              "make both in one mode (README: MJCBF_NUMERICS=portable OPENBLAS_CORETYPE=Haswell "
+              "NPY_DISABLE_CPU_FEATURES=\"X86_V4 AVX512_ICL AVX512_SPR\")")
+    elif here and there and here.get("mode") == there.get("mode") == "portable":
         print("note: both files were made with MJCBF_NUMERICS=portable: they agree to the bit "
               "on any x86-64 CPU with AVX2 (mjcbf/numerics.py)")
     elif here != there:

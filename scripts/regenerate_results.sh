@@ -18,6 +18,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
+# The portable numerics (mjcbf/numerics.py): PIQP's, OpenBLAS's and numpy's
+# AVX2 code paths, so that every figure but a timing comes out the same to
+# the bit on any x86-64 CPU with AVX2 (MJCBF_NUMERICS=native opts out).
+export MJCBF_NUMERICS="${MJCBF_NUMERICS:-portable}"
+if [ "$MJCBF_NUMERICS" = portable ]; then
+    export OPENBLAS_CORETYPE=Haswell NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"
+fi
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"
 STEPS=("$@")
@@ -170,12 +177,9 @@ for s in "${STEPS[@]}"; do
             "The exact 3-D QP solver against PIQP on 60 000 recorded controller QPs" \
             "python scripts/verify_exact.py --dim 3 --max-qps 60000"
         placed results/verify_exact_3d.md ;;
-    digests)    # results/digests.json and, with MJCBF_NUMERICS=portable, digests_portable.json (~2 min)
+    digests)    # results/digests.json (~1 min)
         step "$s"
-        python scripts/digests.py --overwrite --out results/digests.json
-        MJCBF_NUMERICS=portable OPENBLAS_CORETYPE=Haswell \
-            NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR" \
-            python scripts/digests.py --overwrite --out results/digests_portable.json ;;
+        python scripts/digests.py --overwrite --out results/digests.json ;;
     robustness) # results/robustness.md, .json, .png: the 960 runs of the published file
                 # in one sweep (~20 min)
         step "$s"

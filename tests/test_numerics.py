@@ -1,7 +1,7 @@
 """``MJCBF_NUMERICS``: the portable mode pins PIQP's, OpenBLAS's and numpy's
 code paths to their AVX2 ones, so that runs agree to the bit across x86-64
 CPUs (mjcbf/numerics.py). Checked here against digests made in that mode
-(results/digests_portable.json, which equal an AMD EPYC's native ones)."""
+(results/digests.json, made in it, which equal an AMD EPYC's native ones)."""
 
 from __future__ import annotations
 
@@ -66,23 +66,23 @@ def test_the_command_restarts_itself_in_the_portable_mode(tmp_path):
 @pytest.mark.skipif(not AVX2, reason="the portable mode pins AVX2 code paths")
 def test_portable_runs_equal_the_reference_digests_to_the_bit(tmp_path):
     """circle12 with PIQP and pillars (boxes, capsules, discs) in the portable
-    mode give the digests of results/digests_portable.json, made on an Intel
+    mode give the digests of results/digests.json, made on an Intel
     Xeon with AVX-512 and equal to an AMD EPYC's native digests: on this
     machine too, whatever its CPU."""
     env = _env(MJCBF_NUMERICS="portable", **numerics.PORTABLE_ENV)
     for case in ("circle12", "pillars"):
         r = subprocess.run([sys.executable, "scripts/digests.py", "--only", case, "--workers",
                             "1", "--out", str(tmp_path / f"{case}.json"), "--compare",
-                            "results/digests_portable.json"], cwd=ROOT, capture_output=True,
+                            "results/digests.json"], cwd=ROOT, capture_output=True,
                            text=True, env=env)
         assert r.returncode == 0 and "changed: 0" in r.stdout, r.stdout + r.stderr
 
 
 def test_the_portable_reference_equals_the_other_machines_native_digests():
-    """results/digests_portable.json (the portable mode on an Intel Xeon with
+    """results/digests.json (the portable mode on an Intel Xeon with
     AVX-512) and results/digests_amd_epyc.json (the native mode on an AMD
     EPYC, AVX2): every case, every digest the same, on two different CPUs."""
-    portable = json.loads((ROOT / "results" / "digests_portable.json").read_text())
+    portable = json.loads((ROOT / "results" / "digests.json").read_text())
     amd = json.loads((ROOT / "results" / "digests_amd_epyc.json").read_text())
     assert portable["_machine"]["mode"] == "portable" and "AMD" in amd["_machine"]["cpu"]
     assert portable["_machine"]["cpu"] != amd["_machine"]["cpu"]
