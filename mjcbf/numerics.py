@@ -46,7 +46,8 @@ CPU with AVX2)."""
 
 PORTABLE_ENV = {"OPENBLAS_CORETYPE": "Haswell",
                 "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
-"""What the portable mode needs set before numpy (and its OpenBLAS) load."""
+"""What the portable mode needs set before numpy (and its OpenBLAS) load;
+the second only on a CPU with AVX-512 (:func:`portable_env`)."""
 
 _PIQP_PORTABLE = "piqp_python_avx2"
 
@@ -73,14 +74,26 @@ def select_piqp_build() -> None:
     sys.modules["piqp.instruction_set"] = stub
 
 
-def _has_avx2() -> bool:
+@functools.lru_cache(maxsize=1)
+def _cpu_flags() -> frozenset[str]:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("flags"):
-                return "avx2" in line.split()
+                return frozenset(line.split(":", 1)[1].split())
     except OSError:
         pass
-    return False
+    return frozenset()
+
+
+def _has_avx2() -> bool:
+    return "avx2" in _cpu_flags()
+
+
+def portable_env() -> dict[str, str]:
+    """:data:`PORTABLE_ENV` for this CPU: numpy's AVX-512 loops are disabled
+    only where it has them (numpy warns of features a CPU lacks)."""
+    return {k: v for k, v in PORTABLE_ENV.items()
+            if k != "NPY_DISABLE_CPU_FEATURES" or "avx512f" in _cpu_flags()}
 
 
 @functools.lru_cache(maxsize=1)
@@ -156,8 +169,8 @@ def missing() -> list[str]:
     mode is native)."""
     if mode() != "portable":
         return []
-    out = [f"{k} is not {v!r}" for k, v in PORTABLE_ENV.items() if os.environ.get(k) != v]
-    if _numpy_loop() == "X86_V4":
+    out = [f"{k} is not {v!r}" for k, v in portable_env().items() if os.environ.get(k) != v]
+    if _numpy_loop().startswith(("X86_V4", "AVX512")):
         out.append("numpy's AVX-512 loops are on")
     if not _has_avx2():
         out.append("this CPU has no AVX2, whose code paths the mode pins")
@@ -173,9 +186,10 @@ def restart_env() -> dict[str, str] | None:
     if os.environ.get("MJCBF_NUMERICS", "").strip() != "portable" \
             or os.environ.get("MJCBF_NUMERICS_RESTARTED"):
         return None
-    if all(os.environ.get(k) == v for k, v in PORTABLE_ENV.items()):
-        return None
-    return {**os.environ, **PORTABLE_ENV, "MJCBF_NUMERICS_RESTARTED": "1"}
+    env = portable_env()
+    if not _has_avx2() or all(os.environ.get(k) == v for k, v in env.items()):
+        return None   # (without AVX2 the mode cannot hold: World says so)
+    return {**os.environ, **env, "MJCBF_NUMERICS_RESTARTED": "1"}
 
 
 def require() -> None:
@@ -183,6 +197,6 @@ def require() -> None:
     for and not fully in effect (every :class:`mjcbf.World` calls it)."""
     gaps = missing()
     if gaps:
-        env = " ".join(f"{k}={shlex.quote(v)}" for k, v in PORTABLE_ENV.items())
+        env = " ".join(f"{k}={shlex.quote(v)}" for k, v in portable_env().items())
         raise MjcbfError(f"MJCBF_NUMERICS=portable: not in effect ({'; '.join(gaps)}); start "
                          f"Python with {env} set (the mjcbf command does this itself)")

@@ -23,7 +23,11 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 # the bit on any x86-64 CPU with AVX2 (MJCBF_NUMERICS=native opts out).
 export MJCBF_NUMERICS="${MJCBF_NUMERICS:-portable}"
 if [ "$MJCBF_NUMERICS" = portable ]; then
-    export OPENBLAS_CORETYPE=Haswell NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"
+    export OPENBLAS_CORETYPE=Haswell
+    # (numpy's AVX-512 loops off where the CPU has them: numpy warns of others)
+    if grep -qw avx512f /proc/cpuinfo 2>/dev/null; then
+        export NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"
+    fi
 fi
 LOGS="${LOGS:-runs/regenerate-logs}"
 mkdir -p "$LOGS"

@@ -60,7 +60,8 @@ def test_the_command_restarts_itself_in_the_portable_mode(tmp_path):
     assert r.returncode == 0, r.stderr
     num = json.loads((out / "metrics.json").read_text())["provenance"]["numerics"]
     assert num["mode"] == "portable" and num["piqp_build"] == "piqp_python_avx2"
-    assert num["numpy_loop"] != "X86_V4" and num["blas_core"] in ("Haswell", "unknown")
+    assert not num["numpy_loop"].startswith(("X86_V4", "AVX512"))
+    assert num["blas_core"] in ("Haswell", "unknown")
 
 
 @pytest.mark.skipif(not AVX2, reason="the portable mode pins AVX2 code paths")
@@ -69,7 +70,7 @@ def test_portable_runs_equal_the_reference_digests_to_the_bit(tmp_path):
     mode give the digests of results/digests.json, made on an Intel
     Xeon with AVX-512 and equal to an AMD EPYC's native digests: on this
     machine too, whatever its CPU."""
-    env = _env(MJCBF_NUMERICS="portable", **numerics.PORTABLE_ENV)
+    env = _env(MJCBF_NUMERICS="portable", **numerics.portable_env())
     for case in ("circle12", "pillars"):
         r = subprocess.run([sys.executable, "scripts/digests.py", "--only", case, "--workers",
                             "1", "--out", str(tmp_path / f"{case}.json"), "--compare",
@@ -88,3 +89,14 @@ def test_the_portable_reference_equals_the_other_machines_native_digests():
     assert portable["_machine"]["cpu"] != amd["_machine"]["cpu"]
     cases = {k: v for k, v in portable.items() if k != "_machine"}
     assert len(cases) == 42 and cases == {k: v for k, v in amd.items() if k != "_machine"}
+
+
+def test_numpy_is_told_to_drop_only_the_avx512_loops_a_cpu_has(monkeypatch):
+    monkeypatch.setattr(numerics, "_cpu_flags", lambda: frozenset({"avx2", "fma"}))
+    assert numerics.portable_env() == {"OPENBLAS_CORETYPE": "Haswell"}
+    monkeypatch.setattr(numerics, "_cpu_flags", lambda: frozenset({"avx2", "avx512f"}))
+    assert numerics.portable_env() == numerics.PORTABLE_ENV
+    monkeypatch.setattr(numerics, "_cpu_flags", lambda: frozenset({"sse4_2"}))
+    monkeypatch.setenv("MJCBF_NUMERICS", "portable")
+    assert numerics.restart_env() is None
+    assert any("no AVX2" in gap for gap in numerics.missing())
