@@ -12,7 +12,8 @@ code paths on the Xeon:
 * numpy dispatches ``tan``, ``exp``, ``arctan2`` ... to AVX-512 loops (SVML)
   that differ from the C library's.
 
-numba's kernels and MuJoCo gave the same bits on both. With
+numba's kernels and MuJoCo gave the same bits on both (numpy from its PyPI
+wheel, with the OpenBLAS it bundles: another BLAS is not pinned). With
 ``MJCBF_NUMERICS=portable`` the three take their AVX2 paths: PIQP's AVX2
 build (chosen here, before ``piqp`` is imported), OpenBLAS's Haswell kernels
 and numpy without its AVX-512 loops (:data:`PORTABLE_ENV`: environment
@@ -172,6 +173,13 @@ def missing() -> list[str]:
     out = [f"{k} is not {v!r}" for k, v in portable_env().items() if os.environ.get(k) != v]
     if _numpy_loop().startswith(("X86_V4", "AVX512")):
         out.append("numpy's AVX-512 loops are on")
+    core = _blas_core()
+    if core == "unknown":
+        out.append("numpy's BLAS is not the OpenBLAS its wheel bundles, whose kernels the "
+                   "mode pins")
+    elif core != PORTABLE_ENV["OPENBLAS_CORETYPE"] and \
+            os.environ.get("OPENBLAS_CORETYPE") == PORTABLE_ENV["OPENBLAS_CORETYPE"]:
+        out.append(f"OpenBLAS runs its {core} kernels")
     if not _has_avx2():
         out.append("this CPU has no AVX2, whose code paths the mode pins")
     elif _piqp_build() != _PIQP_PORTABLE:

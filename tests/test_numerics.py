@@ -100,3 +100,9 @@ def test_numpy_is_told_to_drop_only_the_avx512_loops_a_cpu_has(monkeypatch):
     monkeypatch.setenv("MJCBF_NUMERICS", "portable")
     assert numerics.restart_env() is None
     assert any("no AVX2" in gap for gap in numerics.missing())
+
+
+def test_a_blas_it_cannot_pin_is_named(monkeypatch):
+    monkeypatch.setenv("MJCBF_NUMERICS", "portable")
+    monkeypatch.setattr(numerics, "_blas_core", lambda: "unknown")
+    assert any("not the OpenBLAS its wheel bundles" in gap for gap in numerics.missing())
