@@ -61,13 +61,19 @@ def mode() -> str:
     return value
 
 
+def _asked() -> bool:
+    """Is the portable mode asked for? (No error here, unlike :func:`mode`:
+    this runs at import.)"""
+    return os.environ.get("MJCBF_NUMERICS", "").strip() == "portable"
+
+
 def select_piqp_build() -> None:
     """In the portable mode, make ``import piqp`` load PIQP's AVX2 build (its
     package loads the widest build its ``instruction_set`` module reports;
     this stands in for that module). Called by ``mjcbf/__init__.py`` before
     any mjcbf module imports piqp; nothing happens if piqp is loaded already
     (:func:`require` then says so) or the mode is native."""
-    if os.environ.get("MJCBF_NUMERICS", "").strip() != "portable" or "piqp" in sys.modules:
+    if not _asked() or "piqp" in sys.modules:
         return
     stub = types.ModuleType("piqp.instruction_set")
     stub.avx2 = _has_avx2()
@@ -191,8 +197,7 @@ def restart_env() -> dict[str, str] | None:
     """For a command started in the portable mode without :data:`PORTABLE_ENV`:
     the environment to start it again with (``None``: nothing to add, or it
     was restarted once already)."""
-    if os.environ.get("MJCBF_NUMERICS", "").strip() != "portable" \
-            or os.environ.get("MJCBF_NUMERICS_RESTARTED"):
+    if not _asked() or os.environ.get("MJCBF_NUMERICS_RESTARTED"):
         return None
     env = portable_env()
     if not _has_avx2() or all(os.environ.get(k) == v for k, v in env.items()):

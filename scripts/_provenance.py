@@ -27,6 +27,10 @@ def cpu_model() -> str:
     """The CPU's model name: jammed scenes' outcomes (which seed fails, how many
     QPs) move with a machine's rounding, so a results file says where it ran
     (:func:`mjcbf.numerics.cpu_model`)."""
-    from mjcbf.numerics import cpu_model as model
+    try:
+        from mjcbf.numerics import cpu_model as model
+    except ImportError:   # (an older package, as digests.py may run against)
+        import platform
 
+        return platform.processor() or platform.machine() or "unknown"
     return model()

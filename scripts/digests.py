@@ -113,9 +113,15 @@ def machine() -> dict[str, str]:
     import platform
     from importlib import metadata
 
-    from mjcbf.numerics import numerics
+    try:
+        from mjcbf.numerics import numerics
+    except ImportError:   # (a package from before mjcbf.numerics: docstring's "revisions")
+        from _provenance import cpu_model
 
-    out = {**numerics(), "python": platform.python_version()}
+        out = {"cpu": cpu_model()}
+    else:
+        out = numerics()
+    out["python"] = platform.python_version()
     for dist in ("numpy", "scipy", "numba", "mujoco", "piqp"):
         try:
             out[dist] = metadata.version(dist)

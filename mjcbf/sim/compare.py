@@ -199,10 +199,9 @@ def compare_runs(a: str | Path, b: str | Path) -> RunComparison:
     arrays += [f"{k} (only in {'A' if k in ta else 'B'})" for k in sorted(ta.keys() ^ tb.keys())]
     div = divergence(np.asarray(ta["t"], float), np.asarray(ta["pos"], float),
                      np.asarray(tb["pos"], float), np.asarray(tb["t"], float))
-    keep = lambda m: {k: v for k, v in m.items() if k not in UNTIMED}  # noqa: E731
-    metrics = {k: (keep(ma).get(k), keep(mb).get(k))
-               for k in sorted(keep(ma).keys() | keep(mb).keys())
-               if keep(ma).get(k) != keep(mb).get(k)}
+    ka, kb = ({k: v for k, v in m.items() if k not in UNTIMED} for m in (ma, mb))
+    metrics = {k: (ka.get(k), kb.get(k)) for k in sorted(ka.keys() | kb.keys())
+               if ka.get(k) != kb.get(k)}
     order = {k: i for i, k in enumerate(HEADLINE)}
     metrics = dict(sorted(metrics.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
     provenance = _diff(ma.get("provenance") or {}, mb.get("provenance") or {})
