@@ -62,17 +62,17 @@ def test_packed_problems_and_audit_are_the_controllers(monkeypatch):
     the controller's _solve builds from the unpacked blocks (the same bytes),
     and packed.audit counts what RowBlock.violators counts, for the applied
     inputs and for random ones, with and without exempt agents."""
-    from mjcbf.controllers.cbfvo import fused
+    from mjcbf.controllers.cbfvo import rest
     from mjcbf.qp import problem
 
     seen = []
-    original = fused.finish
+    original = rest.finish
 
-    def finish(ctrl, gi, veh, X_all, U_ref, plan, res):
+    def finish(ctrl, gi, veh, X_all, U_ref, plan, res, write=None):
         seen.append((ctrl.k_u[plan.idx].copy(), U_ref.copy(), res))
-        return original(ctrl, gi, veh, X_all, U_ref, plan, res)
+        return original(ctrl, gi, veh, X_all, U_ref, plan, res, write)
 
-    monkeypatch.setattr(fused, "finish", finish)
+    monkeypatch.setattr(rest, "finish", finish)
     scene = load_scene("scenes/circle12.toml")
     world = World(scene)
     ctrl = make_controller(scene.method, world)

@@ -172,10 +172,10 @@ def test_the_step_that_ends_a_stretch_takes_its_kernel_result(monkeypatch):
         presets.append((now, seconds))
         real_preset(ctrl, now, res, ref, X, seconds)
 
-    def after(ctrl, res, ref, X, acting):
+    def after(ctrl, res, ref, X, acting, out=None):
         if acting:
             taken.append(ctrl.carried_seconds)
-        return real_after(ctrl, res, ref, X, acting)
+        return real_after(ctrl, res, ref, X, acting, out)
 
     monkeypatch.setattr(whole, "_call", counting_call)
     monkeypatch.setattr(whole, "preset", counting_preset)

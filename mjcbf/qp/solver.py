@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import piqp
 
-from .problem import Problem
+from .problem import _BOUNDS, Problem, variable_bounds
 
 _SOLVED = piqp.PIQP_SOLVED
 
@@ -51,6 +51,8 @@ class SolverPool:
         # The variable bounds each solver holds: problems share one read-only
         # (lb, ub) pair per shape (qp.variable_bounds), which needs no update.
         self._bounds: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        # Each solver's result object (solve_packed), with the solver it is of.
+        self._results: dict[tuple[int, int], tuple] = {}
         self.eps_abs = eps_abs
         self.eps_rel = eps_rel
         self.max_iter = max_iter
@@ -112,3 +114,89 @@ class SolverPool:
         # (Python floats: cheaper than isfinite().all() or a sum for these sizes.)
         ok = status == _SOLVED and all(map(math.isfinite, x.tolist()))
         return x, ok, "PIQP_SOLVED" if ok else status.name, time.perf_counter() - t0
+
+    def solve_packed(self, qb: np.ndarray, qi: np.ndarray, U: np.ndarray, answer: np.ndarray,
+                     code: int, times: list[float], fail) -> int:
+        """:meth:`solve_arrays` on every packed problem (:func:`mjcbf.qp.packed.problems`:
+        ``qb``, ``qi``), in the order of the agents, without the Python of a
+        call per problem (at N = 12 that was ~5 us a solve): a solved
+        problem's first ``U.shape[1]`` variables go to ``U[n]`` (k, nu) and
+        ``answer[n]`` becomes ``code``; for another, ``U[n], answer[n] =
+        fail(n)``, before the next solve (a fallback may use this pool).
+        Each solve's wall time [s] is appended to ``times``. Returns the
+        number of problems solved (PIQP called).
+
+        The same calls of PIQP's, in the same order, on the same arrays as
+        :meth:`solve_arrays` on :func:`~mjcbf.qp.packed.packed_problem`'s,
+        so the same answers to the bit. :meth:`solve_arrays` stays the one
+        place every solve goes through: where it is replaced (on the class or
+        this pool: scripts that record solves, tests that make them fail),
+        nothing is solved here and -1 is returned, for the caller to call it
+        per problem."""
+        if type(self).solve_arrays is not _SOLVE_ARRAYS or "solve_arrays" in vars(self):
+            return -1
+        solvers, held, results = self._solvers, self._bounds, self._results
+        perf = time.perf_counter
+        isfinite = math.isfinite
+        nu = U.shape[1]
+        q = qi.tolist()
+        solved = 0
+        for i in [i for i in range(0, len(q), 4) if q[i] >= 0]:   # (-1: nothing packed)
+            t0 = perf()
+            n = i // 4
+            o, nn, r, m = q[i:i + 4]
+            solved += 1
+            e = o + nn * nn
+            f = e + r * nn
+            # (a C-ordered (b, a) reshape's transpose is the F-ordered (a, b) view, cheaper)
+            P = qb[o:e].reshape(nn, nn).T
+            c = qb[f:f + nn]
+            # (variable_bounds' arrays are read-only: their identity is their value)
+            lb, ub = _BOUNDS.get((nu, m)) or variable_bounds(nu, m)
+            key = (nn, r)
+            solver = solvers.get(key)
+            try:
+                if r:
+                    G, h = qb[e:f].reshape(nn, r).T, qb[f + nn:f + nn + r]
+                else:
+                    G = h = None
+                hb = held.get(key)
+                t1 = perf()
+                if solver is None:
+                    solver = self._new()
+                    solver.setup(P, c, None, None, G, None, h, lb, ub)
+                    solvers[key] = solver
+                elif G is None:
+                    solver.update(P, c, None, None, None, None, None, lb, ub)
+                elif hb is not None and hb[0] is lb and hb[1] is ub:
+                    solver.update(P, c, None, None, G, None, h)
+                else:
+                    solver.update(P, c, None, None, G, None, h, lb, ub)
+                status = solver.solve()
+                self.piqp_seconds += perf() - t1
+                held[key] = (lb, ub)
+                # (the solver's result object lives as long as the solver: looked up once)
+                res = results.get(key)
+                if res is None or res[0] is not solver:
+                    res = results[key] = (solver, solver.result)
+                x = res[1].x.tolist()
+                ok = status == _SOLVED and all(map(isfinite, x))
+            except (ValueError, RuntimeError):   # (as solve_arrays)
+                solvers.pop(key, None)
+                held.pop(key, None)
+                ok = False
+            times.append(perf() - t0)
+            if ok:
+                if nu == 2:   # (two item writes: cheaper than converting the list)
+                    U[n, 0] = x[0]
+                    U[n, 1] = x[1]
+                else:
+                    U[n] = x[:nu]
+                answer[n] = code
+            else:
+                U[n], answer[n] = fail(n)
+        return solved
+
+
+_SOLVE_ARRAYS = SolverPool.solve_arrays
+"""The method :meth:`SolverPool.solve_packed` stands for (where nobody replaced it)."""

@@ -60,7 +60,7 @@ from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
-from ..controllers.cbfvo import fused, kernel, whole
+from ..controllers.cbfvo import kernel, rest, whole
 from ..qp import jitcache
 
 LENGTH = 64
@@ -325,7 +325,7 @@ class Stretch:
         t0 = time.perf_counter()
         if j > 0:
             k = self._counts[:j].sum(axis=0).tolist()
-            fused.count(c, *k[:5])
+            rest.count(c, *k[:5])
             h = self._hmin[:j]
             whole.h_stats(c, float(h.min()), int(np.count_nonzero(h < 0)))
         res, ref = self.result(j)

@@ -25,23 +25,21 @@ agents, disc obstacles, boxes and capsules, pins are fine).
 
 from __future__ import annotations
 
-import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
 
-from ...qp import packed, step_kernel
+from ...qp import step_kernel
 from . import neighbours as nb_mod
-from . import joint, kernel
+from . import kernel, rest
 from . import static as static_mod
-from .step import GroupInputs, GroupStep, packed_blocks, packed_step
+from .step import GroupInputs
 
 _EMPTY = np.empty(0)
 _EMPTY_I = np.empty(0, dtype=np.int64)
 _EMPTY2 = np.empty((0, 2))
 _EMPTY22 = np.empty((0, 0))
-_NO_EXEMPT = np.zeros(0, dtype=bool)
 
 
 class Plan(NamedTuple):
@@ -317,75 +315,4 @@ def group_step(ctrl, gi, veh, X_all, pr, plan: Plan, allP, allV, pin):
     res = kernel.step(False, *kernel.NO_STATE, arg.step_consts(gi, plan, obstacles, consts),
                       mode, radius, src, dst, smode, *_static_args(static), distmax, allP,
                       allV, p, v, U_ref, arg(h_spd), pin)[0]
-    return finish(ctrl, gi, veh, X_all, pr.U_ref, plan, res)
-
-
-def finish(ctrl, gi, veh, X_all, U_ref, plan: Plan, res: tuple):
-    """The rest of a fused step after its compiled call: the statistics, the
-    agents left to Python (PIQP, the fallback, the joint QP, then the audit)
-    and the ``last`` entry. ``res`` is
-    :func:`~mjcbf.qp.step_kernel.group_step`'s result, ``U_ref`` (k, 2) the
-    reference inputs it was given. Returns the inputs (k, 2) and the
-    group's smallest ``h_c``."""
-    if res[5] >= 0:   # (no agent left to Python)
-        return done(ctrl, plan, U_ref, res, False)
-    U, fb, ib, hmin, sizes = res[0], res[1], res[2], res[6], res[9:]
-    rows, idx = plan.rows, plan.idx
-    k = len(idx)
-    # (unpack's block 0, without the status; _hmin_a is read by the fallback)
-    ctrl._hmin_a, answer = fb[:k], ib[:k]
-    hard, soft, speed, inputs = packed_blocks(k, fb, ib, sizes)
-    # Agents left to Python, in the unfused order: the certified
-    # infeasible ones' fallback, then PIQP for the rest.
-    status = ib[k:2 * k]
-    for n in (status == 1).nonzero()[0].tolist():
-        U[n], answer[n] = ctrl._fail(veh, X_all, rows[n], idx[n], U_ref[n], n, hard, soft,
-                                     speed, inputs, True)
-    _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, (hard, soft, speed, inputs),
-               *packed.problems_of(fb, ib, k, *sizes))
-    joint_set = joint.resolve_group(ctrl, gi, veh, X_all, rows, idx, U, answer, hard, speed,
-                                    inputs)
-    count(ctrl, res[3], res[4], packed.audit(fb, ib, k, sizes[0], U, ctrl.ROW_TOL,
-                                             _NO_EXEMPT if joint_set is None else joint_set),
-          res[7], res[8])
-    ctrl._last_steps.append(GroupStep(idx, U_ref, U, soft, hard, speed, inputs, answer))
-    return U, hmin
-
-
-def done(ctrl, plan: Plan, U_ref: np.ndarray, res: tuple, only: bool = True):
-    """:func:`finish` of a step that left no agent to Python (``res[5] >= 0``):
-    the statistics and a ``last`` entry made when first read, which replaces
-    ``ctrl._last_steps`` with ``only`` (the whole step's one group), else is
-    appended. Returns the inputs (k, 2) and the smallest ``h_c``."""
-    count(ctrl, res[3], res[4], res[5], res[7], res[8])
-    entry = functools.partial(packed_step, plan.idx, U_ref, res[0], res[1], res[2], res[9:])
-    if only:
-        ctrl._last_steps = [entry]
-    else:
-        ctrl._last_steps.append(entry)
-    return res[0], res[6]
-
-
-def count(ctrl, closed: int, exact: int, viols: int, pairs: int, queries: int) -> None:
-    """Add the counts of a step (or several: :mod:`mjcbf.sim.stretch`) to
-    the controller's: agents answered by a shortcut, certified exact answers,
-    agents violating a hard row, candidate pairs and closest-point queries
-    (results 3, 4, 5 and 7, 8 of the compiled step)."""
-    if queries:
-        ctrl.static.queries += queries
-    ctrl.pairs_considered += pairs
-    ctrl.closed_form_solves += closed
-    st = ctrl.stats
-    st.exact_solves += exact
-    st.hard_row_violations += viols
-
-
-def _piqp_rest(ctrl, veh, X_all, rows, idx, U_ref, U, answer, blocks, qb, qi) -> None:
-    """PIQP (then the fallback if it fails) for every agent ``answer`` (k,)
-    leaves at -1, on the problems the compiled step packed (the arrays the
-    controller's unfused step builds, so the same solves); ``U`` and ``answer``
-    are updated in place."""
-    todo = (answer < 0).nonzero()[0].tolist()
-    if todo:
-        ctrl._solve_qps(veh, X_all, rows, idx, U_ref, U, answer, blocks, todo,
-                        functools.partial(packed.packed_problem, qb, qi))
+    return rest.finish(ctrl, gi, veh, X_all, pr.U_ref, plan, res)

@@ -202,6 +202,26 @@ def step(whole, read, qpos, qvel, X, ctrl, goals, prev, has_prev, S, pair_mode, 
     return res, ref
 
 
+@numba.njit(cache=True)
+def audit_write(S, fb, ib, Qc, U, tol, exempt, ctrl):
+    """The end of a whole step that left agents to Python, after them:
+    :func:`mjcbf.qp.packed.audit`'s count of the agents ``U`` (k, 2)
+    violates a hard row of (``fb``, ``ib``, ``Qc``, ``tol``, ``exempt`` as
+    it takes them), and ``U`` written into ``MjData``'s ``ctrl`` as
+    :func:`step` writes it when none is left (``S``: the whole step's
+    :class:`Consts`). One call for the two: the Python of
+    :meth:`~mjcbf.controllers.base.Controller.write_ctrl`'s path was ~5 us
+    a step at N = 12."""
+    rows = S.rows
+    k = rows.shape[0]
+    count = audit(fb, ib, k, Qc, U, tol, exempt)
+    cadr = S.io[2]
+    for n in range(k):
+        ctrl[cadr[rows[n], 0]] = U[n, 0]
+        ctrl[cadr[rows[n], 1]] = U[n, 1]
+    return count
+
+
 def warm_up() -> float:
     """Compile (or load from numba's cache) :func:`step` with the argument
     types the controller passes, by fused-mode calls on small examples
@@ -222,4 +242,4 @@ _DEPENDS = ("kernel", "static", "../../fma", "../../vehicles/double_integrator")
     + tuple(f"../../qp/{d}" for d in step_kernel._DEPENDS)
 """Sources whose kernels :func:`step` compiles in (group_step's with theirs)."""
 
-jitcache.refresh("kernel", (step,), _DEPENDS, __file__)
+jitcache.refresh("kernel", (step, audit_write), _DEPENDS, __file__)

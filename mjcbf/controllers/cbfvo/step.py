@@ -78,9 +78,10 @@ def packed_blocks(k: int, fb: np.ndarray, ib: np.ndarray, sizes) -> tuple[LazyRo
 
 
 def packed_step(idx, U_ref, U, fb, ib, sizes) -> GroupStep:
-    """The :class:`GroupStep` of a fused step that left no agent to Python,
-    from its packed results (scene indices ``idx`` (k,), ``U_ref``, ``U``
-    (k, 2))."""
+    """The :class:`GroupStep` of a fused step from its packed results (scene
+    indices ``idx`` (k,), ``U_ref``, ``U`` (k, 2): the final inputs; the
+    answers are ``ib``'s first ``k``, which the agents left to Python update
+    in place)."""
     k = len(idx)
     hard, soft, speed, inputs = packed_blocks(k, fb, ib, sizes)
     return GroupStep(idx, U_ref, U, soft, hard, speed, inputs, ib[:k])

@@ -35,7 +35,7 @@ import numpy as np
 
 from ...vehicles.double_integrator import DoubleIntegrator
 from ..base import Controller
-from . import fused, kernel
+from . import fused, kernel, rest
 
 _METHODS = frozenset({"read_state", "point_dynamics", "reference", "input_rows",
                       "input_vertices", "write_ctrl"})
@@ -97,8 +97,10 @@ def warm_up(ctrl, wp: WholePlan) -> float:
     t0 = time.perf_counter()
     p = wp.plan
     data = ctrl.world.data
-    _call(wp, True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)),
-          data.ctrl.copy(), ctrl.goal[p.span], wp.no_prev, False)
+    out = data.ctrl.copy()
+    res = _call(wp, True, data.qpos.copy(), data.qvel.copy(), np.empty((len(wp.no_prev), 4)),
+                out, ctrl.goal[p.span], wp.no_prev, False)[0]
+    kernel.audit_write(wp.S, res[1], res[2], res[9], res[0], ctrl.ROW_TOL, rest._NO_EXEMPT, out)
     return time.perf_counter() - t0
 
 
@@ -127,7 +129,7 @@ def step(ctrl, data) -> list[np.ndarray]:
     pre, ctrl._whole_preset = ctrl._whole_preset, None
     if pre is not None and pre[0] == data.time and ctrl.acting:
         ctrl.carried_seconds += pre[4]
-        return after(ctrl, pre[1], pre[2], pre[3], True)
+        return after(ctrl, pre[1], pre[2], pre[3], True, data.ctrl)
     wp = ctrl._whole
     snap = ctrl._snapshot
     if snap is None or snap.time != data.time:
@@ -142,18 +144,22 @@ def step(ctrl, data) -> list[np.ndarray]:
     acting = ctrl.acting
     p = wp.plan
     # (ctrl is written by the kernel only inside act: compute alone has no side effect)
-    res, ref = _call(wp, read, data.qpos, data.qvel, X, data.ctrl if acting else wp.scratch,
-                     ctrl.goal[p.span], prev if has_prev else wp.no_prev, has_prev)
-    return after(ctrl, res, ref, X, acting)
+    out = data.ctrl if acting else wp.scratch
+    res, ref = _call(wp, read, data.qpos, data.qvel, X, out, ctrl.goal[p.span],
+                     prev if has_prev else wp.no_prev, has_prev)
+    return after(ctrl, res, ref, X, acting, out)
 
 
-def after(ctrl, res: tuple, ref: np.ndarray, X: np.ndarray, acting: bool) -> list[np.ndarray]:
+def after(ctrl, res: tuple, ref: np.ndarray, X: np.ndarray, acting: bool,
+          out: np.ndarray | None = None) -> list[np.ndarray]:
     """What :func:`step` does with the kernel's ``(res, ref)`` (its result
     and the reference inputs with the new PD memory, on the states ``X``):
     the PD memory, the statistics, the agents left to Python, if any
     (``acting``: inside :meth:`~mjcbf.controllers.base.Controller.act`, where
-    the kernel wrote ``ctrl``). Also the accounting of each step of a
-    compiled stretch (:mod:`mjcbf.sim.stretch`). Returns :func:`step`'s."""
+    the kernel wrote ``ctrl``, or, after the agents left to Python, the
+    fused step's end writes it into ``out``, ``MjData``'s ``ctrl``). Also
+    the accounting of each step of a compiled stretch
+    (:mod:`mjcbf.sim.stretch`). Returns :func:`step`'s."""
     wp = ctrl._whole
     veh = wp.vehicle
     p = wp.plan
@@ -162,12 +168,13 @@ def after(ctrl, res: tuple, ref: np.ndarray, X: np.ndarray, acting: bool) -> lis
     U_ref = ref[0] if p.full else ref[0][p.rows]
     if res[5] >= 0:   # (no agent left to Python: the kernel wrote ctrl if acting)
         ctrl._ctrl_written = acting
-        U, hmin = fused.done(ctrl, p, U_ref, res)
+        U, hmin = rest.done(ctrl, p, U_ref, res)
     else:
         ctrl._ctrl_written = False
         ctrl._last_steps = []
         ctrl._failed = []
-        U, hmin = fused.finish(ctrl, 0, veh, X, U_ref, p, res)
+        U, hmin = rest.finish(ctrl, 0, veh, X, U_ref, p, res,
+                               (wp.S, out) if acting and out is not None else None)
     h_stats(ctrl, hmin, hmin < 0)
     return [U]
 
