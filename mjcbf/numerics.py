@@ -42,8 +42,9 @@ from .errors import MjcbfError
 
 MODES = ("native", "portable")
 """``MJCBF_NUMERICS`` values: ``native`` (default: each library's fastest
-path on this CPU) and ``portable`` (the AVX2 paths, the same on every x86-64
-CPU with AVX2)."""
+path on this CPU) and ``portable`` (the AVX2 paths: the same bits on the
+x86-64 CPUs with AVX2 it was checked on, but for one figure in each of two
+3-D tables, ``results/README.md``)."""
 
 PORTABLE_ENV = {"OPENBLAS_CORETYPE": "Haswell",
                 "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}

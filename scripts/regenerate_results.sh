@@ -20,7 +20,9 @@ cd "$(dirname "$0")/.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 # The portable numerics (mjcbf/numerics.py): PIQP's, OpenBLAS's and numpy's
 # AVX2 code paths, so that every figure but a timing comes out the same to
-# the bit on any x86-64 CPU with AVX2 (MJCBF_NUMERICS=native opts out).
+# the bit on any x86-64 CPU with AVX2 (checked on two CPUs: one figure in each
+# of two 3-D tables still differs, results/README.md; MJCBF_NUMERICS=native
+# opts out).
 export MJCBF_NUMERICS="${MJCBF_NUMERICS:-portable}"
 if [ "$MJCBF_NUMERICS" = portable ]; then
     export OPENBLAS_CORETYPE=Haswell
