@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import piqp
 
-from .problem import _BOUNDS, Problem, variable_bounds
+from .problem import Problem, variable_bounds
 
 _SOLVED = piqp.PIQP_SOLVED
 
@@ -51,8 +51,6 @@ class SolverPool:
         # The variable bounds each solver holds: problems share one read-only
         # (lb, ub) pair per shape (qp.variable_bounds), which needs no update.
         self._bounds: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-        # Each solver's result object (solve_packed), with the solver it is of.
-        self._results: dict[tuple[int, int], tuple] = {}
         self.eps_abs = eps_abs
         self.eps_rel = eps_rel
         self.max_iter = max_iter
@@ -66,30 +64,16 @@ class SolverPool:
         s.settings.max_iter = self.max_iter
         return s
 
-    def solve(self, prob: Problem) -> Solution:
-        """Solve ``prob`` (its arrays are not written to)."""
-        return Solution(*self.solve_arrays(prob.P, prob.c, prob.G, prob.h, prob.lb, prob.ub))
-
-    def solve_arrays(self, P: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray,
-                     lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, bool, str, float]:
-        """:meth:`solve` on a :class:`~mjcbf.qp.problem.Problem`'s arrays, without
-        building it or the :class:`Solution` (the controller's per-agent solves:
-        ~2 us of the ~40 of a solve); returns the solution's fields ``(x, ok,
-        status, seconds)``."""
-        t0 = time.perf_counter()
-        r = G.shape[0]
-        key = (P.shape[0], r)
+    def _run(self, key: tuple[int, int], P, c, G, h, lb, ub, same: bool) -> tuple:
+        """Set up the solver of size ``key`` (the first problem of it) or
+        update it with the arrays (``G``, ``h`` ``None`` without rows;
+        ``same``: it holds these bounds already, so they are not passed), and
+        solve; PIQP's calls are timed into :attr:`piqp_seconds`. Returns
+        ``(solver, status)``, or ``(None, exc)`` where PIQP refused the data
+        (the solver is dropped). Every solve of the pool goes through here:
+        which call PIQP gets decides its answer's last bits."""
         solver = self._solvers.get(key)
-        if r:
-            G = G if G.flags.f_contiguous else np.asfortranarray(G)
-        else:
-            G = h = None
-        P = P if P.flags.f_contiguous else np.asfortranarray(P)
         try:
-            held = self._bounds.get(key)
-            # (identity is sameness only for arrays nobody can write to)
-            same = held is not None and held[0] is lb and held[1] is ub \
-                and not (lb.flags.writeable or ub.flags.writeable)
             t1 = time.perf_counter()
             if solver is None:
                 solver = self._new()
@@ -105,11 +89,38 @@ class SolverPool:
                 solver.update(P, c, None, None, G, None, h, lb, ub)
             status = solver.solve()
             self.piqp_seconds += time.perf_counter() - t1
-            self._bounds[key] = (lb, ub)
-        except (ValueError, RuntimeError) as exc:  # malformed data: never crash a run
+        except (ValueError, RuntimeError) as exc:
             self._solvers.pop(key, None)
             self._bounds.pop(key, None)
-            return (np.zeros(P.shape[0]), False, f"error: {exc}", time.perf_counter() - t0)
+            return None, exc
+        self._bounds[key] = (lb, ub)
+        return solver, status
+
+    def solve(self, prob: Problem) -> Solution:
+        """Solve ``prob`` (its arrays are not written to)."""
+        return Solution(*self.solve_arrays(prob.P, prob.c, prob.G, prob.h, prob.lb, prob.ub))
+
+    def solve_arrays(self, P: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray,
+                     lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, bool, str, float]:
+        """:meth:`solve` on a :class:`~mjcbf.qp.problem.Problem`'s arrays, without
+        building it or the :class:`Solution` (the controller's per-agent solves:
+        ~2 us of the ~40 of a solve); returns the solution's fields ``(x, ok,
+        status, seconds)``."""
+        t0 = time.perf_counter()
+        r = G.shape[0]
+        key = (P.shape[0], r)
+        if r:
+            G = G if G.flags.f_contiguous else np.asfortranarray(G)
+        else:
+            G = h = None
+        P = P if P.flags.f_contiguous else np.asfortranarray(P)
+        held = self._bounds.get(key)
+        # (identity is sameness only for arrays nobody can write to)
+        same = held is not None and held[0] is lb and held[1] is ub \
+            and not (lb.flags.writeable or ub.flags.writeable)
+        solver, status = self._run(key, P, c, G, h, lb, ub, same)
+        if solver is None:   # (malformed data: never crash a run)
+            return (np.zeros(P.shape[0]), False, f"error: {status}", time.perf_counter() - t0)
         x = np.array(solver.result.x)
         # (Python floats: cheaper than isfinite().all() or a sum for these sizes.)
         ok = status == _SOLVED and all(map(math.isfinite, x.tolist()))
@@ -135,7 +146,7 @@ class SolverPool:
         per problem."""
         if type(self).solve_arrays is not _SOLVE_ARRAYS or "solve_arrays" in vars(self):
             return -1
-        solvers, held, results = self._solvers, self._bounds, self._results
+        held = self._bounds
         perf = time.perf_counter
         isfinite = math.isfinite
         nu = U.shape[1]
@@ -150,48 +161,21 @@ class SolverPool:
             f = e + r * nn
             # (a C-ordered (b, a) reshape's transpose is the F-ordered (a, b) view, cheaper)
             P = qb[o:e].reshape(nn, nn).T
-            c = qb[f:f + nn]
-            # (variable_bounds' arrays are read-only: their identity is their value)
-            lb, ub = _BOUNDS.get((nu, m)) or variable_bounds(nu, m)
+            G, h = (qb[e:f].reshape(nn, r).T, qb[f + nn:f + nn + r]) if r else (None, None)
+            lb, ub = variable_bounds(nu, m)
             key = (nn, r)
-            solver = solvers.get(key)
-            try:
-                if r:
-                    G, h = qb[e:f].reshape(nn, r).T, qb[f + nn:f + nn + r]
-                else:
-                    G = h = None
-                hb = held.get(key)
-                t1 = perf()
-                if solver is None:
-                    solver = self._new()
-                    solver.setup(P, c, None, None, G, None, h, lb, ub)
-                    solvers[key] = solver
-                elif G is None:
-                    solver.update(P, c, None, None, None, None, None, lb, ub)
-                elif hb is not None and hb[0] is lb and hb[1] is ub:
-                    solver.update(P, c, None, None, G, None, h)
-                else:
-                    solver.update(P, c, None, None, G, None, h, lb, ub)
-                status = solver.solve()
-                self.piqp_seconds += perf() - t1
-                held[key] = (lb, ub)
-                # (the solver's result object lives as long as the solver: looked up once)
-                res = results.get(key)
-                if res is None or res[0] is not solver:
-                    res = results[key] = (solver, solver.result)
-                x = res[1].x.tolist()
+            hb = held.get(key)
+            # (variable_bounds' arrays are read-only: their identity is their value)
+            solver, status = self._run(key, P, qb[f:f + nn], G, h, lb, ub,
+                                       hb is not None and hb[0] is lb and hb[1] is ub)
+            if solver is not None:
+                x = solver.result.x.tolist()
                 ok = status == _SOLVED and all(map(isfinite, x))
-            except (ValueError, RuntimeError):   # (as solve_arrays)
-                solvers.pop(key, None)
-                held.pop(key, None)
+            else:
                 ok = False
             times.append(perf() - t0)
             if ok:
-                if nu == 2:   # (two item writes: cheaper than converting the list)
-                    U[n, 0] = x[0]
-                    U[n, 1] = x[1]
-                else:
-                    U[n] = x[:nu]
+                U[n] = x[:nu]
                 answer[n] = code
             else:
                 U[n], answer[n] = fail(n)

@@ -194,12 +194,17 @@ def step(whole, read, qpos, qvel, X, ctrl, goals, prev, has_prev, S, pair_mode, 
     res = group_step(rows, idx, pair_mode, radius, src, dst, smode, n_s, rel_s, kappa_s,
                      distmax, obstacles, P_all, V_all, p, v, U_ref, h_spd, pin, consts, tail)
     if whole and res[5] >= 0:
-        cadr = io[2]
-        U = res[0]
-        for n in range(rows.shape[0]):
-            ctrl[cadr[rows[n], 0]] = U[n, 0]
-            ctrl[cadr[rows[n], 1]] = U[n, 1]
+        _write_ctrl(ctrl, io[2], rows, res[0])
     return res, ref
+
+
+@numba.njit(cache=True, inline="always")
+def _write_ctrl(ctrl, cadr, rows, U):
+    """``MjData``'s ``ctrl`` of the group's agents ``rows`` (k,): their inputs
+    ``U`` (k, 2), at the actuator addresses ``cadr`` (k_all, 2)."""
+    for n in range(rows.shape[0]):
+        ctrl[cadr[rows[n], 0]] = U[n, 0]
+        ctrl[cadr[rows[n], 1]] = U[n, 1]
 
 
 @numba.njit(cache=True)
@@ -212,13 +217,8 @@ def audit_write(S, fb, ib, Qc, U, tol, exempt, ctrl):
     :class:`Consts`). One call for the two: the Python of
     :meth:`~mjcbf.controllers.base.Controller.write_ctrl`'s path was ~5 us
     a step at N = 12."""
-    rows = S.rows
-    k = rows.shape[0]
-    count = audit(fb, ib, k, Qc, U, tol, exempt)
-    cadr = S.io[2]
-    for n in range(k):
-        ctrl[cadr[rows[n], 0]] = U[n, 0]
-        ctrl[cadr[rows[n], 1]] = U[n, 1]
+    count = audit(fb, ib, S.rows.shape[0], Qc, U, tol, exempt)
+    _write_ctrl(ctrl, S.io[2], S.rows, U)
     return count
 
 
