@@ -208,29 +208,25 @@ def run_cbfvo(scene, steps: int, capture: set[int] | None = None):
 @contextlib.contextmanager
 def _timed_kernel(acc: list[float]):
     """Within the block, every call of the controller's compiled step
-    (``mjcbf.controllers.cbfvo.kernel.step_whole``, the whole mode, or
-    ``kernel.step``, the fused mode) adds its wall time [s] to ``acc[0]`` (a
-    Python wrapper: well under a microsecond a call)."""
+    (``mjcbf.controllers.cbfvo.kernel.step``, whole or fused mode) adds its
+    wall time [s] to ``acc[0]`` (a Python wrapper: well under a microsecond a
+    call)."""
     from mjcbf.controllers.cbfvo import kernel
 
-    reals = {name: getattr(kernel, name) for name in ("step", "step_whole")}
+    real = kernel.step
 
-    def timed(real):
-        def call(*args):
-            t0 = time.perf_counter()
-            try:
-                return real(*args)
-            finally:
-                acc[0] += time.perf_counter() - t0
-        return call
+    def timed(*args):
+        t0 = time.perf_counter()
+        try:
+            return real(*args)
+        finally:
+            acc[0] += time.perf_counter() - t0
 
-    for name, real in reals.items():
-        setattr(kernel, name, timed(real))
+    kernel.step = timed
     try:
         yield
     finally:
-        for name, real in reals.items():
-            setattr(kernel, name, real)
+        kernel.step = real
 
 
 def run_stretched(scene, steps: int) -> dict:
@@ -563,7 +559,7 @@ def write_md(args, rows, block, sections=(), stretched=None) -> None:
         lines += ["", f"*PIQP's calls*: the time inside PIQP's own `update` and `solve` "
                       f"(`SolverPool.piqp_seconds`) per agent-step, of every agent-step, "
                       f"solved by PIQP or not; *compiled step's calls*: the time of the calls "
-                      f"into the controller's compiled step (`kernel.step_whole` or `kernel.step`, its dispatch "
+                      f"into the controller's compiled step (`kernel.step`, its dispatch "
                       f"included). At N = {n} PIQP's calls took {c['piqp_calls']:.1f} of the "
                       f"controller's {c['ctrl_mean']:.1f} us per agent-step and the compiled "
                       f"step's {c['kernel_calls']:.1f}: together {both:.1f} us "

@@ -12,7 +12,7 @@ run loop's controller time is reported):
 1. **The run loop** (as ``scripts/bench.py``'s: the controller, ``mj_step``,
    MuJoCo's contact judge, the goal test): the controller time per
    agent-step (its own timer), and of it the whole step's compiled call
-   (:func:`mjcbf.controllers.cbfvo.kernel.step_whole`, timed around the call);
+   (:func:`mjcbf.controllers.cbfvo.kernel.step`, timed around the call);
    the rest is Python.
 2. **mjcbf.run**, whose loop runs compiled stretches of steps where the
    run allows them (``mjcbf/sim/stretch.py``, the product's form of item 3).
@@ -72,13 +72,14 @@ def _make_loop(kernel_step):
     call, now = stretch._call_pp, stretch._now
 
     @numba.njit
-    def loop(start, n, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, smode, qlog, secs, ts):
+    def loop(start, n, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, rest, qlog, secs, ts):
         """Steps ``start .. n-1`` until one leaves an agent to Python; returns
         ``(the step reached, the PD memory)``."""
         s = start
         while s < n:
             t0 = now(clock, ts)
-            res, ref = kernel_step(True, qpos, qvel, X, ctrl, goals, prev, True, S, smode)
+            res, ref = kernel_step(True, True, qpos, qvel, X, ctrl, goals, prev, True, S,
+                                   *rest)
             t1 = now(clock, ts)
             if res[5] < 0:   # (an agent left to Python: the controller does this step)
                 return s, prev
@@ -106,7 +107,7 @@ def run_loop(scene, steps: int, kernel_mod):
     model, data = world.model, world.data
     ctrl = make_controller(scene.method, world)
     monitor = ContactMonitor(model, world.agent_geoms, world.obstacle_geoms)
-    original = kernel_mod.step_whole
+    original = kernel_mod.step
     kernel_secs = []
 
     def timed(*args):
@@ -116,7 +117,7 @@ def run_loop(scene, steps: int, kernel_mod):
         return out
 
     qlog = []
-    kernel_mod.step_whole = timed
+    kernel_mod.step = timed
     try:
         for _ in range(min(steps, scene.steps)):
             ctrl(model, data)
@@ -126,7 +127,7 @@ def run_loop(scene, steps: int, kernel_mod):
             if np.all(world.at_goal(world.read(data)[1])[world.controlled]):
                 break
     finally:
-        kernel_mod.step_whole = original
+        kernel_mod.step = original
     st = ctrl.stats
     n = ctrl.n_controlled
     if ctrl._whole is None or len(kernel_secs) < st.steps:
@@ -164,7 +165,7 @@ def compiled_loop(scene, steps: int, loop) -> tuple[dict, np.ndarray]:
     while s < steps:
         if s > 0 and veh.pd_memory is not None:
             s, prev = loop(s, steps, model._address, data._address, data.qpos, data.qvel, wp.X,
-                           data.ctrl, goals, veh.pd_memory, wp.S, wp.smode, qlog, secs,
+                           data.ctrl, goals, veh.pd_memory, wp.S, tuple(wp.rest), qlog, secs,
                            ts)
             veh.pd_memory = prev
             if s == steps:
@@ -200,7 +201,7 @@ def main() -> None:
 
     from mjcbf.controllers.cbfvo import kernel
 
-    loop = _make_loop(kernel.step_whole)
+    loop = _make_loop(kernel.step)
     scenes = ["circle12"] + [s for s in args.scenes if s != "circle12"]
     runs: dict[str, list[dict]] = {s: [] for s in scenes}
     orca = []
@@ -240,7 +241,7 @@ def write_md(args, rows, orca_us: float, orca: list[dict]) -> None:
         "",
         "*Run loop*: `scripts/bench.py`'s loop (controller, `mj_step`, MuJoCo's contact judge, "
         "goal test); the controller's own timer, and of it the compiled whole step "
-        "(`kernel.step_whole`, timed around its call); the rest is Python. *Compiled loop*: the same "
+        "(`kernel.step`, timed around its call); the rest is Python. *Compiled loop*: the same "
         "kernel and `mj_step` (MuJoCo's C API through ctypes) in one numba loop, nothing in "
         "Python between steps (an experiment, not a mode of mjcbf: no contact judge, recorder "
         "or statistics run in it); steps that leave an agent to Python are the controller's, "

@@ -29,11 +29,11 @@ def test_the_compiled_loop_follows_the_run_loop_through_doorways_fallback_steps(
 
     from mjcbf.controllers.cbfvo import kernel
 
-    loop = oh._make_loop(kernel.step_whole)
+    loop = oh._make_loop(kernel.step)
     scene = bench.named_scene("doorway", "exact")
-    original = kernel.step_whole
+    original = kernel.step
     run, q_run = oh.run_loop(scene, 230, kernel)
-    assert kernel.step_whole is original   # (the timing wrapper is removed again)
+    assert kernel.step is original   # (the timing wrapper is removed again)
     assert run["failures"] > 0      # doorway's first failed QPs come before step 230
     compiled, q_c = oh.compiled_loop(scene, run["steps"], loop)
     # The first step and each step with a failed QP were the controller's; the rest compiled.

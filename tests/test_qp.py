@@ -173,7 +173,7 @@ def test_controller_steps_compile_nothing():
     kernels = [pair_kernel.group_rows, rows.violation, rows.violators, rows.polygon_keep,
                shortcuts.soft_minimiser_2d, problem._problem_arrays, double_integrator.pd_law,
                static_kernel.merge, closest.closest_points, static.cutoff,
-               kernel.step, kernel.step_whole, fma.speed_offsets,
+               kernel.step, fma.speed_offsets,
                bicycle_kernel.bicycle_rows, mixed_kernel.mixed_rows]
     qp.warm_up()
     static.warm_up()                            # (the controller's, when boxes are near)

@@ -41,9 +41,8 @@ def _run(scene, use_whole, steps, monkeypatch, vmax=None, past_failure=None):
     ctrl = make_controller(scene.method, world)
     assert (ctrl._whole is not None) == use_whole
     taken = []
-    fused_step, whole_step = kernel.step, kernel.step_whole
-    monkeypatch.setattr(kernel, "step", lambda *a: taken.append(a[0]) or fused_step(*a))
-    monkeypatch.setattr(kernel, "step_whole", lambda *a: taken.append(True) or whole_step(*a))
+    original = kernel.step
+    monkeypatch.setattr(kernel, "step", lambda *a: taken.append(a[0]) or original(*a))
     out = []
     veh = world.groups[0].vehicle
     end = steps

@@ -6,7 +6,7 @@ controller's work: the Python around the compiled whole step
 the Python between two steps leaves cold (``results/overhead.md``). Where a
 run allows it (:func:`applies`), :func:`mjcbf.sim.loop.run` runs up to
 :data:`LENGTH` steps at a time in one ``numba.njit`` loop (:func:`_loop`):
-the kernel :func:`mjcbf.controllers.cbfvo.kernel.step_whole` and then ``mj_step``
+the kernel :func:`mjcbf.controllers.cbfvo.kernel.step` and then ``mj_step``
 through MuJoCo's C API, with nothing in Python between them. The loop logs
 each step's kernel result, the MuJoCo state after it (``mj_getState``,
 ``mjSTATE_INTEGRATION``) and its times. A step that leaves an agent to
@@ -134,15 +134,15 @@ def _grow(buf, used, extra):
 
 
 @numba.njit(cache=True)
-def _loop(n, fns, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, smode, states, timing,
+def _loop(n, fns, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, rest, states, timing,
           U_log, ref_log, counts, hmin, f_off, i_off, ts):
     """Up to ``n`` steps of the whole step's kernel and ``mj_step``.
 
     Args:
         fns: Addresses of ``mj_step``, ``mj_getState`` and ``clock_gettime``.
         maddr, daddr: The ``mjModel*`` and ``mjData*`` (``_address``).
-        qpos .. prev, S, smode: As :func:`mjcbf.controllers.cbfvo.whole._call`
-            passes them to :func:`~mjcbf.controllers.cbfvo.kernel.step_whole`
+        qpos .. prev, S, rest: As :func:`mjcbf.controllers.cbfvo.whole._call`
+            passes them to :func:`~mjcbf.controllers.cbfvo.kernel.step`
             (``prev``: the PD memory, (k, 2)).
         ts: (2,) int64 scratch of the clock.
 
@@ -169,7 +169,7 @@ def _loop(n, fns, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, smode, stat
     broke = False
     for s in range(n):
         t0 = _now(clock, ts)
-        res, ref = kernel.step_whole(True, qpos, qvel, X, ctrl, goals, prev, True, S, smode)
+        res, ref = kernel.step(True, True, qpos, qvel, X, ctrl, goals, prev, True, S, *rest)
         t1 = _now(clock, ts)
         timing[s, 0] = t1 - t0
         U_log[s] = res[0]
@@ -196,7 +196,7 @@ def _loop(n, fns, maddr, daddr, qpos, qvel, X, ctrl, goals, prev, S, smode, stat
     return done, fbuf, ibuf, broke
 
 
-# (kernel.step_whole's sources too: numba links its compiled code into _loop's.)
+# (kernel.step's sources too: numba links its compiled code into _loop's.)
 jitcache.refresh("stretch", (_now, _grow, _loop),
                  ("stretch",) + tuple(f"../controllers/cbfvo/{d}" for d in kernel._DEPENDS),
                  __file__)
@@ -275,7 +275,7 @@ class Stretch:
         t0 = time.perf_counter()
         self.n, self._fb, self._ib, broke = _loop(
             n, _functions(), model._address, data._address, data.qpos, data.qvel, wp.X,
-            data.ctrl, c.goal[wp.plan.span], wp.vehicle.pd_memory, wp.S, wp.smode,
+            data.ctrl, c.goal[wp.plan.span], wp.vehicle.pd_memory, wp.S, wp.rest,
             self.states, self.timing, self._U, self._ref, self._counts, self._hmin,
             self._f_off, self._i_off, np.zeros(2, dtype=np.int64))
         wall = time.perf_counter() - t0
@@ -361,7 +361,7 @@ def warm_up(controller, model: mujoco.MjModel, data: mujoco.MjData) -> float:
     k, k_all = len(wp.plan.rows), len(wp.no_prev)
     z = np.zeros(1, dtype=np.int64)
     _loop(0, _functions(), model._address, data._address, data.qpos, data.qvel,
-          wp.X.copy(), data.ctrl, controller.goal[wp.plan.span], wp.no_prev, wp.S, wp.smode,
+          wp.X.copy(), data.ctrl, controller.goal[wp.plan.span], wp.no_prev, wp.S, wp.rest,
           np.empty((0, mujoco.mj_stateSize(model, _STATE))), np.zeros((0, 2)),
           np.empty((0, k, 2)), np.empty((0, 2, k_all, 2)), np.zeros((0, 9), dtype=np.int64),
           np.empty(0), z, z.copy(), np.zeros(2, dtype=np.int64))

@@ -62,9 +62,17 @@ NO_OBSTACLES = (_E, _E_I, _E2, np.empty((0, 2, 2)), _E2, _E)
 or capsules (the types of :meth:`.static.StaticRows.compiled_query`'s)."""
 NO_STATE = (False, _E, _E, np.empty((0, 4)), _E, _E2, _E2, False)
 """The whole mode's arguments ``read .. has_prev`` in the fused mode."""
+EVERY_PAIR = (EVERY, math.inf, _E_I, _E_I)
+"""The candidate-pair arguments of the whole mode (every pair)."""
 NO_CLOSEST = (_E_I, _E2, _E)
 """Closest points ``(n_s, rel_s, kappa_s)`` where none are given."""
 
+
+def whole_args(smode: int) -> tuple:
+    """:func:`step`'s arguments after ``S`` in the whole mode, ``pair_mode ..
+    pin``: every pair, static mode ``smode``, and empty stand-ins for what
+    the kernel computes itself."""
+    return (*EVERY_PAIR, smode, *NO_CLOSEST, _E, *(_E2,) * 6, _E)
 
 _NO_PV = np.empty((2, 0, 2))
 FIELDS = ("io", "obs_pos", "PV", "cut", "rows", "idx", "obstacles", "consts", "tail")
@@ -137,10 +145,9 @@ def step(whole, read, qpos, qvel, X, ctrl, goals, prev, has_prev, S, pair_mode, 
             ``S.cut`` are the cut-off's arguments :func:`.static.cutoff`
             ``(idx, v, *cut)``.
         pair_mode .. pin: As :func:`mjcbf.qp.step_kernel.group_step` takes
-            them; in the whole mode (:func:`step_whole`'s call)
-            ``pair_mode .. dst`` are every pair, ``n_s .. kappa_s`` empty,
-            and ``distmax``, ``P_all .. h_spd`` empty stand-ins: computed
-            here.
+            them; in the whole mode ``pair_mode .. dst`` are
+            :data:`EVERY_PAIR`, ``n_s .. kappa_s`` empty, and ``distmax``,
+            ``P_all .. h_spd`` empty stand-ins: computed here.
 
     Returns:
         ``(result, ref)``: ``group_step``'s result; in the whole mode the
@@ -235,24 +242,4 @@ _DEPENDS = ("kernel", "static", "../../fma", "../../vehicles/double_integrator")
     + tuple(f"../../qp/{d}" for d in step_kernel._DEPENDS)
 """Sources whose kernels :func:`step` compiles in (group_step's with theirs)."""
 
-_STEP = step
-""":func:`step` as :func:`step_whole` compiles it in (numba reads a global
-when it compiles: a wrapper set on ``kernel.step`` by a test or a timing
-script is not compiled code)."""
-
-
-@numba.njit(cache=True)
-def step_whole(read, qpos, qvel, X, ctrl, goals, prev, has_prev, S, smode):
-    """:func:`step` in its whole mode (its arguments ``read .. S``; static
-    mode ``smode``, 0 or 2): every pair, and the fused mode's arguments
-    empty stand-ins, made here. Each argument costs numba's dispatcher about
-    0.1 us a call: the 16 stand-ins passed in were ~1.5 us of a circle12
-    step's ~27 (same-process, empty and real kernels)."""
-    ei = np.empty(0, dtype=np.int64)
-    e = np.empty(0)
-    e2 = np.empty((0, 2))
-    return _STEP(True, read, qpos, qvel, X, ctrl, goals, prev, has_prev, S, EVERY, math.inf,
-                 ei, ei, smode, ei, e2, e, e, e2, e2, e2, e2, e2, e2, e)
-
-
-jitcache.refresh("kernel", (step, step_whole, audit_write), _DEPENDS, __file__)
+jitcache.refresh("kernel", (step, audit_write), _DEPENDS, __file__)

@@ -3,8 +3,7 @@
 Where the scene allows it (:func:`plan`), :func:`step` replaces the
 controller's per-step Python (reading ``MjData``, the PD reference, the
 speed rows' offsets, the fused group step of :mod:`.fused`, writing
-``ctrl``) by one call of :func:`.kernel.step` in its whole mode
-(:func:`.kernel.step_whole`). That
+``ctrl``) by one call of :func:`.kernel.step` in its whole mode. That
 kernel runs the vehicle's own compiled pieces (:func:`mjcbf.vehicles.double_integrator.pd_law`,
 :func:`mjcbf.fma.speed_offsets`) and the fused step's
 (:func:`mjcbf.qp.step_kernel.group_step`) on the same values, so the
@@ -48,7 +47,7 @@ class WholePlan(NamedTuple):
     """The constants of a world's whole step."""
 
     S: kernel.Consts    # the kernel's constants
-    smode: int          # the static mode: 0 (no boxes, capsules), 2 (the cut-off's)
+    rest: tuple         # kernel.step's arguments after S (the fused mode's: stand-ins)
     PV: tuple           # views of S's PV: every object's positions, velocities (M, 2)
     X: np.ndarray        # (k, 4): the states the kernel reads (used within a step only)
     no_prev: np.ndarray  # (k, 2): stands in for a missing PD memory
@@ -58,8 +57,9 @@ class WholePlan(NamedTuple):
 
 
 def _call(wp: WholePlan, read, qpos, qvel, X, ctrl, goals, prev, has_prev):
-    """:func:`.kernel.step` in its whole mode (:func:`.kernel.step_whole`)."""
-    return kernel.step_whole(read, qpos, qvel, X, ctrl, goals, prev, has_prev, wp.S, wp.smode)
+    """:func:`.kernel.step` in its whole mode (the fused mode's arguments
+    empty stand-ins)."""
+    return kernel.step(True, read, qpos, qvel, X, ctrl, goals, prev, has_prev, wp.S, *wp.rest)
 
 
 def plan(ctrl) -> WholePlan | None:
@@ -87,12 +87,12 @@ def plan(ctrl) -> WholePlan | None:
     PV = np.zeros((2, len(g.index) + len(obs_pos), 2))
     S = kernel.make_consts(tuple(veh.compiled_io()), obs_pos, PV, cut, p.rows, p.idx, obstacles,
                            consts, p.tail)
-    return WholePlan(S, smode, (PV[0], PV[1]), np.zeros((len(g.index), 4)),
+    return WholePlan(S, kernel.whole_args(smode), (PV[0], PV[1]), np.zeros((len(g.index), 4)),
                      np.zeros((len(g.index), 2)), np.zeros(world.model.nu), veh, p)
 
 
 def warm_up(ctrl, wp: WholePlan) -> float:
-    """Compile (or load) :func:`.kernel.step_whole` for ``ctrl``'s argument types by
+    """Compile (or load) :func:`.kernel.step` for ``ctrl``'s argument types by
     one call on copies (nothing of the run changes); returns the seconds."""
     t0 = time.perf_counter()
     p = wp.plan
