@@ -146,8 +146,9 @@ def compare(new: dict, old: dict, only: str | None = None) -> int:
               "make both in one mode (README: MJCBF_NUMERICS=portable OPENBLAS_CORETYPE=Haswell "
               "NPY_DISABLE_CPU_FEATURES=\"X86_V4 AVX512_ICL AVX512_SPR\")")
     elif here and there and here.get("mode") == there.get("mode") == "portable":
-        print("note: both files were made with MJCBF_NUMERICS=portable: they agree to the bit "
-              "on any x86-64 CPU with AVX2 (mjcbf/numerics.py)")
+        print("note: both files were made with MJCBF_NUMERICS=portable: the shipped scenes' "
+              "digests agreed to the bit on the two x86-64 CPUs with AVX2 it was checked on "
+              "(mjcbf/numerics.py)")
     elif here != there:
         print(f"note: the files were made on different machines or library stacks "
               f"(new: {here}; old: {there or 'not recorded'}); rounding-level "
