@@ -64,15 +64,20 @@ class SolverPool:
         s.settings.max_iter = self.max_iter
         return s
 
-    def _run(self, key: tuple[int, int], P, c, G, h, lb, ub, same: bool) -> tuple:
+    def _run(self, key: tuple[int, int], P, c, G, h, lb, ub) -> tuple:
         """Set up the solver of size ``key`` (the first problem of it) or
-        update it with the arrays (``G``, ``h`` ``None`` without rows;
-        ``same``: it holds these bounds already, so they are not passed), and
-        solve; PIQP's calls are timed into :attr:`piqp_seconds`. Returns
-        ``(solver, status)``, or ``(None, exc)`` where PIQP refused the data
-        (the solver is dropped). Every solve of the pool goes through here:
-        which call PIQP gets decides its answer's last bits."""
+        update it with the arrays (``G``, ``h`` ``None`` without rows; bounds
+        it holds already are not passed), and solve; PIQP's calls are timed
+        into :attr:`piqp_seconds`. Returns ``(solver, status)``, or ``(None,
+        exc)`` where PIQP refused the data (the solver is dropped). Every
+        solve of the pool goes through here: which call PIQP gets decides its
+        answer's last bits."""
         solver = self._solvers.get(key)
+        held = self._bounds.get(key)
+        # (identity is sameness only for arrays nobody can write to:
+        # variable_bounds' pairs)
+        same = held is not None and held[0] is lb and held[1] is ub \
+            and not (lb.flags.writeable or ub.flags.writeable)
         try:
             t1 = time.perf_counter()
             if solver is None:
@@ -114,11 +119,7 @@ class SolverPool:
         else:
             G = h = None
         P = P if P.flags.f_contiguous else np.asfortranarray(P)
-        held = self._bounds.get(key)
-        # (identity is sameness only for arrays nobody can write to)
-        same = held is not None and held[0] is lb and held[1] is ub \
-            and not (lb.flags.writeable or ub.flags.writeable)
-        solver, status = self._run(key, P, c, G, h, lb, ub, same)
+        solver, status = self._run(key, P, c, G, h, lb, ub)
         if solver is None:   # (malformed data: never crash a run)
             return (np.zeros(P.shape[0]), False, f"error: {status}", time.perf_counter() - t0)
         x = np.array(solver.result.x)
@@ -146,7 +147,6 @@ class SolverPool:
         per problem."""
         if type(self).solve_arrays is not _SOLVE_ARRAYS or "solve_arrays" in vars(self):
             return -1
-        held = self._bounds
         perf = time.perf_counter
         isfinite = math.isfinite
         nu = U.shape[1]
@@ -162,12 +162,7 @@ class SolverPool:
             # (a C-ordered (b, a) reshape's transpose is the F-ordered (a, b) view, cheaper)
             P = qb[o:e].reshape(nn, nn).T
             G, h = (qb[e:f].reshape(nn, r).T, qb[f + nn:f + nn + r]) if r else (None, None)
-            lb, ub = variable_bounds(nu, m)
-            key = (nn, r)
-            hb = held.get(key)
-            # (variable_bounds' arrays are read-only: their identity is their value)
-            solver, status = self._run(key, P, qb[f:f + nn], G, h, lb, ub,
-                                       hb is not None and hb[0] is lb and hb[1] is ub)
+            solver, status = self._run((nn, r), P, qb[f:f + nn], G, h, *variable_bounds(nu, m))
             if solver is not None:
                 x = solver.result.x.tolist()
                 ok = status == _SOLVED and all(map(isfinite, x))
